@@ -1,0 +1,1 @@
+"""What the tracker is and does, whichever world it runs in."""

@@ -1,0 +1,210 @@
+"""The decision maker: match, partial match and conflict resolution, batched over episodes.
+
+Rules are compiled into per-sensor-value bitmasks: bit ``p`` of ``masks[g, offset[k] + v]`` is
+set when rule ``p`` of strategy ``g`` accepts value ``v`` on sensor ``k``. Bits are ordered by
+strength, so "the strongest matching rule" is the lowest set bit, and matching an episode is six
+table look-ups and a few ANDs. Partial matches (the rules that satisfy the most conditions)
+come from a bit-sliced counter over the same six masks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.rules import MAX_RULES, SIZES, Strategy
+from agents.sensors import N_SENSORS, SENSORS, SPEEDS, STRAIGHT, TURNS_DEG
+from world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
+
+TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
+SPEED_VALUES = np.array(SPEEDS)
+N_ACTIONS = len(TURNS_DEG) * len(SPEEDS)
+OFFSETS = np.concatenate([[0], np.cumsum(SIZES)[:-1]]).astype(np.int64)
+_BITS = np.left_shift(np.uint64(1), np.arange(MAX_RULES, dtype=np.uint64))
+_STEP = np.array([SENSORS[4].step, SENSORS[5].step])
+
+
+@dataclass(frozen=True)
+class RuleTables:
+    """Compiled strategies. Per strategy ``g``: bit position ``p`` holds rule ``order[g, p]``."""
+
+    masks: np.ndarray  # (G, sum of sensor sizes) uint64
+    valid: np.ndarray  # (G,) uint64: bits of existing rules
+    default: np.ndarray  # (G,) uint64: bits of default rules
+    turn: np.ndarray  # (G, 65) turn index per bit; slot 64 = nothing to fire
+    speed: np.ndarray  # (G, 65) speed index per bit
+    strength: np.ndarray  # (G, 64) strength per bit, descending
+    order: np.ndarray  # (G, 65) rule index per bit, -1 for none
+    by_action: np.ndarray  # (G, actions) uint64: bits of the rules recommending each action
+
+    @property
+    def groups(self) -> int:
+        return self.valid.shape[0]
+
+
+def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1) -> RuleTables:
+    """Build the bitmask tables; call again whenever rules or strengths change."""
+    g_n = len(strategies)
+    masks = np.zeros((g_n, int(SIZES.sum())), np.uint64)
+    valid = np.zeros(g_n, np.uint64)
+    default = np.zeros(g_n, np.uint64)
+    turn = np.full((g_n, MAX_RULES + 1), STRAIGHT, np.int64)
+    speed = np.zeros((g_n, MAX_RULES + 1), np.int64)
+    strength = np.full((g_n, MAX_RULES), -np.inf)
+    order = np.full((g_n, MAX_RULES + 1), -1, np.int64)
+    by_action = np.zeros((g_n, N_ACTIONS), np.uint64)
+    for g, st in enumerate(strategies):
+        r = len(st)
+        if r > MAX_RULES:
+            raise ValueError(f"strategy {st.name!r} has {r} rules; at most {MAX_RULES}")
+        if r == 0:
+            continue
+        s = st.strength(sd_weight)
+        idx = np.argsort(-s, kind="stable")
+        bits = _BITS[:r]
+        for k in range(N_SENSORS):
+            v = np.arange(SIZES[k])
+            lo, hi = st.lo[idx, k][:, None], st.hi[idx, k][:, None]
+            inside = np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))  # (r, size)
+            cols = slice(OFFSETS[k], OFFSETS[k] + SIZES[k])
+            masks[g, cols] = np.bitwise_or.reduce(np.where(inside, bits[:, None], np.uint64(0)), axis=0)
+        valid[g] = np.bitwise_or.reduce(bits)
+        default[g] = np.bitwise_or.reduce(np.where(st.default[idx], bits, np.uint64(0)))
+        turn[g, :r], speed[g, :r] = st.turn[idx], st.speed[idx]
+        strength[g, :r] = s[idx]
+        order[g, :r] = idx
+        np.bitwise_or.at(by_action[g], st.turn[idx] * len(SPEEDS) + st.speed[idx], bits)
+    return RuleTables(masks, valid, default, turn, speed, strength, order, by_action)
+
+
+class RulePolicy:
+    """Plays compiled strategies: episode ``i`` uses strategy ``group[i]``.
+
+    ``bid_bias = inf`` lets the strongest rule win; a finite bias makes each action bid the best
+    strength among the rules that recommend it, raised to that power, and draws one.
+    """
+
+    def __init__(
+        self,
+        tables: RuleTables,
+        group: np.ndarray,
+        steps: int,
+        bid_bias: float = np.inf,
+        rng: np.random.Generator | None = None,
+        record: bool = False,
+    ) -> None:
+        if not np.isinf(bid_bias) and rng is None:
+            raise ValueError("a finite bid bias needs a random generator")
+        self.tables = tables
+        self.group = np.asarray(group, np.int64)
+        self.steps = steps
+        self.bid_bias = float(bid_bias)
+        self.rng = rng
+        self.record = record
+
+    def reset(self, n: int) -> None:
+        if n != len(self.group):
+            raise ValueError(f"policy built for {len(self.group)} episodes, world has {n}")
+        self.last_turn = np.full(n, STRAIGHT, np.int64)
+        self.fired = np.full((n, self.steps), -1, np.int64)
+        self.sensed: list[np.ndarray] = []
+        self._turn = np.empty(n)
+        self._speed = np.empty(n)
+        self._values = np.empty((N_SENSORS, n), np.int64)
+
+    def act(self, readings: Readings) -> tuple[np.ndarray, np.ndarray]:
+        tb = self.tables
+        n = len(self.group)
+        u = np.empty(0) if np.isinf(self.bid_bias) else self.rng.random(n)
+        t_value = readings.t * SENSORS[0].size // max(self.steps, SENSORS[0].size)
+        _act(
+            tb.masks, OFFSETS, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
+            tb.by_action, self.group, readings.values, readings.t, t_value, self.last_turn,
+            self.bid_bias, u, TURN_RAD, SPEED_VALUES, _STEP, self._turn, self._speed, self.fired,
+            self._values,
+        )  # fmt: skip
+        if self.record:
+            self.sensed.append(self._values.copy())
+        return self._turn.copy(), self._speed.copy()
+
+
+@jit
+def _lowest_bit(x):  # noqa: ANN001, ANN202
+    p = 0
+    one = np.uint64(1)
+    while (x & one) == 0:
+        x >>= one
+        p += 1
+    return p
+
+
+@jit
+def _sector(a):  # noqa: ANN001, ANN202
+    return (int(np.floor(a / (np.pi / 4.0) + 0.5)) % 8 + 8) % 8
+
+
+@jit
+def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,  # noqa: ANN001, ANN202
+         readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, step, out_turn,
+         out_speed, fired, values):  # fmt: skip
+    zero = np.uint64(0)
+    for i in range(group.shape[0]):
+        g = group[i]
+        v0 = t_value
+        v1 = last_turn[i]
+        v2 = _sector(readings[R_BEARING, i])
+        v3 = _sector(readings[R_HEADING, i])
+        v4 = int(min(readings[R_SPEED, i] / step[0], 20.0))
+        v5 = int(min(readings[R_RANGE, i] / step[1], 12.0))
+        values[0, i], values[1, i], values[2, i] = v0, v1, v2
+        values[3, i], values[4, i], values[5, i] = v3, v4, v5
+        vs = (v0, v1, v2, v3, v4, v5)
+        b0 = zero
+        b1 = zero
+        b2 = zero
+        full = ~zero
+        for k in range(6):
+            m = masks[g, offsets[k] + vs[k]]
+            full &= m
+            c0 = b0 & m
+            b0 ^= m
+            c1 = b1 & c0
+            b1 ^= c0
+            b2 |= c1
+        ok = valid[g]
+        full &= ok
+        sel = full & ~default[g]
+        if sel == zero:
+            sel = full
+        if sel == zero:  # best partial match: most conditions satisfied
+            for lv in (b2 & (b1 | b0), b2, b2 | (b1 & b0), b2 | b1, b2 | b1 | b0, ok):
+                if lv & ok != zero:
+                    sel = lv & ok
+                    break
+        if sel == zero:
+            pos = 64
+        elif np.isinf(bid_bias):
+            pos = _lowest_bit(sel)
+        else:
+            total = 0.0
+            for a in range(by_action.shape[1]):
+                per = sel & by_action[g, a]
+                if per != zero:
+                    total += max(strength[g, _lowest_bit(per)], 1e-6) ** bid_bias
+            draw = u[i] * total
+            pos = _lowest_bit(sel)
+            acc = 0.0
+            for a in range(by_action.shape[1]):
+                per = sel & by_action[g, a]
+                if per != zero:
+                    p = _lowest_bit(per)
+                    acc += max(strength[g, p], 1e-6) ** bid_bias
+                    if acc > draw:
+                        pos = p
+                        break
+        ti = turn_tab[g, pos]
+        out_turn[i] = turn_rad[ti]
+        out_speed[i] = speed_values[speed_tab[g, pos]] if pos < 64 else 0.0
+        fired[i, t] = order[g, pos]
+        last_turn[i] = ti

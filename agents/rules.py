@@ -1,0 +1,201 @@
+"""Rules and strategies as data, and their human-readable YAML form.
+
+A rule is IF c1 AND ... AND c6 THEN SET turn AND speed. Each condition is an interval
+``[lo, hi]`` over one coarse sensor, in the sensor's own steps; on a cyclic sensor ``lo > hi``
+wraps (bearing [315, 45] = ahead +-45). A condition spanning the whole scale is "any".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.sensors import N_SENSORS, SENSOR_INDEX, SENSORS, SPEEDS, TURNS_DEG
+
+MAX_RULES = 64
+SIZES = np.array([s.size for s in SENSORS])
+
+
+class StrategyError(ValueError):
+    """A malformed strategy file; the message names the file, the key and what is allowed."""
+
+
+@dataclass
+class Strategy:
+    """A set of rules as parallel arrays; the learner's unit of selection.
+
+    ``mean`` and ``var`` are each rule's payoff statistics (profit sharing); ``age`` counts the
+    generations a rule has lived and ``fired`` how often it fired in its last evaluation.
+    """
+
+    lo: np.ndarray  # (R, 6) int
+    hi: np.ndarray  # (R, 6) int
+    turn: np.ndarray  # (R,) index into TURNS_DEG
+    speed: np.ndarray  # (R,) index into SPEEDS
+    mean: np.ndarray = field(default=None)  # type: ignore[assignment]
+    var: np.ndarray = field(default=None)  # type: ignore[assignment]
+    default: np.ndarray = field(default=None)  # type: ignore[assignment]
+    age: np.ndarray = field(default=None)  # type: ignore[assignment]
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        r = len(self.turn)
+        self.lo = np.asarray(self.lo, dtype=np.int64).reshape(r, N_SENSORS)
+        self.hi = np.asarray(self.hi, dtype=np.int64).reshape(r, N_SENSORS)
+        self.turn = np.asarray(self.turn, dtype=np.int64)
+        self.speed = np.asarray(self.speed, dtype=np.int64)
+        self.mean = np.full(r, 0.5) if self.mean is None else np.asarray(self.mean, dtype=float)
+        self.var = np.zeros(r) if self.var is None else np.asarray(self.var, dtype=float)
+        self.default = np.zeros(r, bool) if self.default is None else np.asarray(self.default, bool)
+        self.age = np.zeros(r, np.int64) if self.age is None else np.asarray(self.age, np.int64)
+
+    def __len__(self) -> int:
+        return len(self.turn)
+
+    def strength(self, sd_weight: float = 0.1) -> np.ndarray:
+        """Strength = mean - b * sd of the rule's payoffs."""
+        return self.mean - sd_weight * np.sqrt(np.maximum(self.var, 0.0))
+
+    def take(self, idx: np.ndarray) -> Strategy:
+        """A new strategy made of the rules at ``idx`` (copies)."""
+        return Strategy(
+            self.lo[idx], self.hi[idx], self.turn[idx], self.speed[idx],
+            self.mean[idx], self.var[idx], self.default[idx], self.age[idx], self.name,
+        )  # fmt: skip
+
+    def copy(self) -> Strategy:
+        return self.take(np.arange(len(self)))
+
+    @staticmethod
+    def concat(parts: list[Strategy], name: str = "") -> Strategy:
+        cat = lambda k: np.concatenate([getattr(p, k) for p in parts])  # noqa: E731
+        return Strategy(
+            cat("lo").reshape(-1, N_SENSORS), cat("hi").reshape(-1, N_SENSORS), cat("turn"), cat("speed"),
+            cat("mean"), cat("var"), cat("default"), cat("age"), name,
+        )  # fmt: skip
+
+    def contains(self, values: np.ndarray) -> np.ndarray:
+        """(R, 6, N) bool: does each rule's condition hold for each of N sensor vectors (6, N)?"""
+        v = values[None, :, :]
+        lo, hi = self.lo[:, :, None], self.hi[:, :, None]
+        return np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))
+
+
+def full_interval(k: int) -> tuple[int, int]:
+    return 0, int(SIZES[k]) - 1
+
+
+def is_any(lo: int, hi: int, k: int) -> bool:
+    s = SENSORS[k]
+    return (lo, hi) == full_interval(k) or (s.cyclic and (hi + 1) % s.size == lo)
+
+
+def to_dict(strategy: Strategy) -> dict[str, Any]:
+    """The human-readable form: conditions and actions in world units."""
+    rules = []
+    for j in range(len(strategy)):
+        cond = {}
+        for k, s in enumerate(SENSORS):
+            lo, hi = int(strategy.lo[j, k]), int(strategy.hi[j, k])
+            if not is_any(lo, hi, k):
+                cond[s.name] = [_num(s.value(lo)), _num(s.value(hi))]
+        rule: dict[str, Any] = {
+            "if": cond,
+            "then": {"turn": _num(TURNS_DEG[strategy.turn[j]]), "speed": _num(SPEEDS[strategy.speed[j]])},
+            "strength": round(float(strategy.mean[j]), 6),
+            "sd": round(math.sqrt(max(float(strategy.var[j]), 0.0)), 6),
+        }
+        if strategy.default[j]:
+            rule["default"] = True
+        rules.append(rule)
+    return {"name": strategy.name, "rules": rules}
+
+
+def _num(x: float) -> int | float:
+    return int(x) if float(x).is_integer() else float(x)
+
+
+def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
+    """Parse the YAML form, with errors that name the file, the key and what is allowed."""
+
+    def fail(key: str, msg: str) -> StrategyError:
+        return StrategyError(f"{source}: {key}: {msg}")
+
+    if not isinstance(data, dict) or not isinstance(data.get("rules"), list):
+        raise fail("rules", "expected a mapping with a list 'rules'")
+    unknown = set(data) - {"name", "rules"}
+    if unknown:
+        raise fail(sorted(unknown)[0], "unknown key; allowed: name, rules")
+    rules = data["rules"]
+    if not 1 <= len(rules) <= MAX_RULES:
+        raise fail("rules", f"expected 1 to {MAX_RULES} rules, got {len(rules)}")
+    n = len(rules)
+    lo = np.zeros((n, N_SENSORS), np.int64)
+    hi = np.tile(SIZES - 1, (n, 1))
+    turn, speed = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    mean, var, default = np.full(n, 0.5), np.zeros(n), np.zeros(n, bool)
+    for j, rule in enumerate(rules):
+        key = f"rules[{j}]"
+        if not isinstance(rule, dict):
+            raise fail(key, "expected a mapping with 'if' and 'then'")
+        extra = set(rule) - {"if", "then", "strength", "sd", "default"}
+        if extra:
+            raise fail(f"{key}.{sorted(extra)[0]}", "unknown key; allowed: if, then, strength, sd, default")
+        cond = rule.get("if") or {}
+        if not isinstance(cond, dict):
+            raise fail(f"{key}.if", "expected a mapping of sensor: [low, high]")
+        for name, iv in cond.items():
+            if name not in SENSOR_INDEX:
+                raise fail(f"{key}.if.{name}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
+            k = SENSOR_INDEX[name]
+            if not (isinstance(iv, list) and len(iv) == 2 and all(isinstance(x, (int, float)) for x in iv)):
+                raise fail(f"{key}.if.{name}", "expected [low, high] in world units")
+            try:
+                a, b = SENSORS[k].index(iv[0]), SENSORS[k].index(iv[1])
+            except ValueError as e:
+                raise fail(f"{key}.if.{name}", str(e)) from None
+            if a > b and not SENSORS[k].cyclic:
+                raise fail(f"{key}.if.{name}", "low > high is allowed only on cyclic sensors (bearing, heading)")
+            lo[j, k], hi[j, k] = a, b
+        then = rule.get("then")
+        if not isinstance(then, dict) or set(then) != {"turn", "speed"}:
+            raise fail(f"{key}.then", "expected {turn: deg, speed: units}")
+        if then["turn"] not in TURNS_DEG:
+            raise fail(f"{key}.then.turn", f"allowed: {[_num(t) for t in TURNS_DEG]}")
+        if then["speed"] not in SPEEDS:
+            raise fail(f"{key}.then.speed", f"allowed: {[_num(s) for s in SPEEDS]}")
+        turn[j], speed[j] = TURNS_DEG.index(then["turn"]), SPEEDS.index(then["speed"])
+        for k_, lim in (("strength", (-1.0, 2.0)), ("sd", (0.0, 2.0))):
+            x = rule.get(k_, mean[j] if k_ == "strength" else 0.0)
+            if not isinstance(x, (int, float)) or not lim[0] <= x <= lim[1]:
+                raise fail(f"{key}.{k_}", f"expected a number in [{lim[0]}, {lim[1]}]")
+        mean[j] = rule.get("strength", 0.5)
+        var[j] = float(rule.get("sd", 0.0)) ** 2
+        d = rule.get("default", False)
+        if not isinstance(d, bool):
+            raise fail(f"{key}.default", "expected true or false")
+        default[j] = d
+    name = data.get("name", "")
+    return Strategy(lo, hi, turn, speed, mean, var, default, None, str(name))
+
+
+def load(path: str | Path) -> Strategy:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as e:
+        raise StrategyError(f"{path}: cannot read: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "?"
+        raise StrategyError(f"{path}: {where}: not valid YAML") from None
+    return from_dict(data, str(path))
+
+
+def dump(strategy: Strategy) -> str:
+    return yaml.safe_dump(to_dict(strategy), sort_keys=False, default_flow_style=None)

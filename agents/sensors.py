@@ -1,0 +1,79 @@
+"""The tracker's coarse sensors: raw readings from the world, binned into small integer scales.
+
+A rule condition is an interval over one of these scales, in the scale's own steps; cyclic
+scales (bearing, heading) may wrap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from world.task import Readings
+
+TURNS_DEG = (-90.0, -45.0, -20.0, 0.0, 20.0, 45.0, 90.0)
+SPEEDS = (0.0, 150.0, 300.0, 450.0, 600.0)
+STRAIGHT = TURNS_DEG.index(0.0)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One coarse sensor: ``size`` values; value ``i`` means ``offset + i * step`` in world units."""
+
+    name: str
+    size: int
+    step: float
+    offset: float = 0.0
+    cyclic: bool = False
+    unit: str = ""
+    values: tuple[float, ...] | None = None  # for scales that are not evenly spaced
+
+    def value(self, i: int) -> float:
+        return self.values[i] if self.values else self.offset + i * self.step
+
+    def index(self, v: float) -> int:
+        """The bin of a world-unit value; raises ValueError for a value off the scale."""
+        if self.values:
+            if v not in self.values:
+                raise ValueError(f"allowed: {list(self.values)}")
+            return self.values.index(v)
+        x = (v - self.offset) / self.step
+        i = int(round(x))
+        if abs(x - i) > 1e-6:
+            raise ValueError(f"allowed: multiples of {self.step:g}")
+        if self.cyclic:
+            return i % self.size
+        if not 0 <= i < self.size:
+            raise ValueError(f"allowed: {self.value(0):g} to {self.value(self.size - 1):g}")
+        return i
+
+
+SENSORS: tuple[Sensor, ...] = (
+    Sensor("time", 20, 1.0, unit="step"),
+    Sensor("last_turn", len(TURNS_DEG), 1.0, values=TURNS_DEG, unit="deg of the last turn; positive = counter-clockwise (left)"),
+    Sensor("bearing", 8, 45.0, cyclic=True, unit="deg, counter-clockwise from ahead"),
+    Sensor("heading", 8, 45.0, cyclic=True, unit="deg, target heading relative to own"),
+    Sensor("speed", 21, 50.0, unit="target speed; top bin = 1000 and above"),
+    Sensor("range", 13, 250.0, unit="distance; top bin (3000) = out of range"),
+)
+SENSOR_INDEX = {s.name: k for k, s in enumerate(SENSORS)}
+N_SENSORS = len(SENSORS)
+
+
+def sector(angle: np.ndarray) -> np.ndarray:
+    """Eight 45-degree sectors centred on 0 (ahead), counter-clockwise."""
+    return (np.floor(angle / (np.pi / 4.0) + 0.5).astype(np.int64)) % 8
+
+
+def discretise(readings: Readings, last_turn: np.ndarray, steps: int) -> np.ndarray:
+    """The (6, N) integer sensor values the rules see."""
+    n = readings.range.shape[0]
+    out = np.empty((N_SENSORS, n), dtype=np.int64)
+    out[0] = readings.t * SENSORS[0].size // max(steps, SENSORS[0].size)
+    out[1] = last_turn
+    out[2] = sector(readings.bearing)
+    out[3] = sector(readings.heading)
+    out[4] = np.minimum(readings.speed / 50.0, SENSORS[4].size - 1)
+    out[5] = np.minimum(readings.range / 250.0, SENSORS[5].size - 1)  # inf -> out of range
+    return out

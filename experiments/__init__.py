@@ -1,0 +1,1 @@
+"""Scenarios, the anytime loop, studies, evaluation, recordings and the ``anytime`` command."""

@@ -1,0 +1,1 @@
+"""The execution system's monitor: observation, change tests, model fitting, gap diagnosis."""

@@ -1,0 +1,1 @@
+"""The two simulators of one task: the Pymunk physics world and the kinematic model."""

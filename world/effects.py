@@ -1,0 +1,122 @@
+"""The catalogue of effects that separate the physics world from the plain kinematic model.
+
+Each effect exists twice: as physics in the physics world (``world.physics``) and as a fit-able
+extension of the kinematic model (``world.model``). Both read the same parameter classes, so a
+fitted extension can be compared directly with the physics setting it approximates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Current:
+    """A uniform drift of both agents, in distance per step."""
+
+    velocity: tuple[float, float] = field(default=(0.0, 0.0), metadata={"doc": "[vx, vy] per step"})
+
+
+@dataclass(frozen=True)
+class Drag:
+    """The fraction of (water-relative) velocity lost per step; with bounded thrust, top speed falls."""
+
+    coefficient: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
+
+
+@dataclass(frozen=True)
+class ActuationDelay:
+    """The tracker's commands take effect ``steps`` decision steps late."""
+
+    steps: int = field(default=0, metadata={"min": 0, "max": 10})
+
+
+@dataclass(frozen=True)
+class LateralSlip:
+    """The fraction of sideways velocity kept per step (0 = the body never slides)."""
+
+    slip: float = field(default=0.0, metadata={"min": 0.0, "max": 0.99})
+
+
+@dataclass(frozen=True)
+class SensorBias:
+    """The range sensor reads the true range plus ``range``."""
+
+    range: float = field(default=0.0, metadata={"min": -1500.0, "max": 1500.0})
+
+
+@dataclass(frozen=True)
+class SpeedLag:
+    """Speed follows the command as a first-order lag (time constants in decision steps)."""
+
+    tracker: float = field(default=0.0, metadata={"min": 0.0, "max": 20.0})
+    target: float = field(default=0.0, metadata={"min": 0.0, "max": 20.0})
+
+
+@dataclass(frozen=True)
+class TurnRateLimit:
+    """The heading changes by at most this many degrees per decision step."""
+
+    tracker_deg: float = field(default=180.0, metadata={"min": 1.0, "max": 180.0})
+    target_deg: float = field(default=180.0, metadata={"min": 1.0, "max": 180.0})
+
+
+@dataclass(frozen=True)
+class Effects:
+    """Optional effects of the physics world (``world.physics.effects``); ``None`` = off."""
+
+    current: Current | None = None
+    drag: Drag | None = None
+    actuation_delay: ActuationDelay | None = None
+    lateral_slip: LateralSlip | None = None
+    sensor_bias: SensorBias | None = None
+
+    def active(self) -> list[str]:
+        return [f.name for f in fields(self) if getattr(self, f.name) is not None]
+
+
+@dataclass(frozen=True)
+class Extensions(Effects):
+    """Extensions of the kinematic model (``world.model.extensions``): the catalogue plus the
+    built-in inertia and turn-rate limits of the physics world."""
+
+    speed_lag: SpeedLag | None = None
+    turn_rate_limit: TurnRateLimit | None = None
+
+
+CATALOGUE: dict[str, type] = {
+    "speed_lag": SpeedLag,
+    "turn_rate_limit": TurnRateLimit,
+    "drag": Drag,
+    "current": Current,
+    "actuation_delay": ActuationDelay,
+    "lateral_slip": LateralSlip,
+    "sensor_bias": SensorBias,
+}
+
+
+def current_velocity(effects: Effects) -> np.ndarray:
+    """The drift velocity as a 2-vector (zero when the effect is off)."""
+    if effects.current is None:
+        return np.zeros(2)
+    return np.asarray(effects.current.velocity, dtype=float)
+
+
+def drag_keep(effects: Effects, dt: float) -> float:
+    """The fraction of velocity that drag leaves after ``dt`` steps."""
+    return 1.0 if effects.drag is None else (1.0 - effects.drag.coefficient) ** dt
+
+
+def slip_keep(effects: Effects, dt: float) -> float:
+    """The fraction of sideways velocity kept after ``dt`` steps."""
+    return 0.0 if effects.lateral_slip is None else effects.lateral_slip.slip**dt
+
+
+def delay_steps(effects: Effects) -> int:
+    return 0 if effects.actuation_delay is None else effects.actuation_delay.steps
+
+
+def range_bias(effects: Effects) -> float:
+    return 0.0 if effects.sensor_bias is None else effects.sensor_bias.range

@@ -1,0 +1,290 @@
+"""The task, defined once: placement, target behaviour, detection, flee, tracking, payoff, readings.
+
+Both simulators import these functions; neither re-implements them. All randomness of an
+episode is drawn up front into one row of uniforms (:class:`EpisodeNoise`), so episode ``i``
+sees the same placement, target moves, detection draws and sensor noise in either world, under
+any strategy and in any batch size: common random numbers by construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numba
+import numpy as np
+from scipy.special import ndtri
+
+TRACKER, TARGET = 0, 1
+
+
+@dataclass(frozen=True)
+class TargetSpeed:
+    """The monitored parameters: the target's speed is drawn from N(mean, sd), clipped at 0."""
+
+    mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
+    sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Noise of the tracker's raw readings, before the agent makes them coarse."""
+
+    range_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
+    speed_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
+    angle_sd_deg: float = field(default=3.0, metadata={"min": 0.0, "max": 90.0})
+    sector_error_p: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
+
+
+@dataclass(frozen=True)
+class TaskParams:
+    """Constants of the task (DESIGN.md section 3); the scenario YAML says why each value."""
+
+    steps: int = field(default=20, metadata={"min": 1, "max": 200})
+    tracking_distance: float = field(default=1500.0, metadata={"min": 1.0})
+    sensor_range: float = field(default=3000.0, metadata={"min": 1.0})
+    placement_min: float = field(default=500.0, metadata={"min": 0.0})
+    placement_max: float = field(default=1500.0, metadata={"min": 0.0})
+    detection_radius: float = field(default=1000.0, metadata={"min": 0.0})
+    detection_p0: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+    tracker_max_speed: float = field(default=600.0, metadata={"min": 1.0})
+    flee_speed: float = field(default=900.0, metadata={"min": 0.0})
+    target_change_p: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
+    target_max_turn_deg: float = field(default=90.0, metadata={"min": 0.0, "max": 180.0})
+    full_payoff_fraction: float = field(default=0.75, metadata={"min": 0.0, "max": 1.0})
+    sensors: SensorNoise = SensorNoise()
+
+
+# Column layout of one episode's row of uniforms.
+_PLACE = 5  # range, bearing, tracker heading, target heading, target speed
+_PER_STEP = 10
+(
+    _CHANGE,
+    _TURN,
+    _SPEED,
+    _DETECT,
+    _RANGE_N,
+    _BEAR_N,
+    _BEAR_E,
+    _HEAD_N,
+    _HEAD_E,
+    _TSPEED_N,
+) = range(_PER_STEP)
+
+
+_NORMAL = (_SPEED, _RANGE_N, _BEAR_N, _HEAD_N, _TSPEED_N)
+
+
+class EpisodeNoise:
+    """All random draws of a batch of episodes: ``u[i]`` is episode ``i``'s row of uniforms.
+
+    The per-step draws are also kept step-major and contiguous, with the Gaussian ones already
+    transformed, because the episode loop reads them once per step for the whole batch.
+    """
+
+    def __init__(self, u: np.ndarray) -> None:
+        self.u = u
+        n = u.shape[0]
+        per = u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0)  # (T, k, N)
+        self._steps = np.ascontiguousarray(per)
+        self._steps[:, _NORMAL, :] = ndtri(self._steps[:, _NORMAL, :])
+
+    @property
+    def n(self) -> int:
+        return self.u.shape[0]
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(T, k, N): draw ``k`` of step ``t`` for all episodes (standard normal where Gaussian)."""
+        return self._steps
+
+    def subset(self, idx: np.ndarray | slice) -> EpisodeNoise:
+        return EpisodeNoise(self.u[idx])
+
+    def repeat(self, groups: int) -> EpisodeNoise:
+        """The same episodes for each of ``groups`` strategies (group-major order)."""
+        return EpisodeNoise(np.tile(self.u, (groups, 1)))
+
+
+def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
+    """Draw ``n`` episodes' worth of randomness; row ``i`` does not depend on ``n``."""
+    u = rng.random((n, _PLACE + steps * _PER_STEP))
+    np.clip(u, 1e-12, 1.0 - 1e-12, out=u)
+    return EpisodeNoise(u)
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Map angles to [-pi, pi] (rounding is several times faster than a modulo)."""
+    return a - _TWO_PI * np.round(a * (1.0 / _TWO_PI))
+
+
+_TWO_PI = 2.0 * np.pi
+jit = numba.njit(cache=True, nogil=True, fastmath=False)
+
+
+@jit
+def wrap(a: float) -> float:
+    return a - _TWO_PI * np.round(a / _TWO_PI)
+
+
+@dataclass
+class Placement:
+    """Initial positions, headings and speeds of both agents, shape (2, N, ...)."""
+
+    pos: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+
+
+def place(task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise) -> Placement:
+    """Random placement: target at range U[min, max] on a random bearing, random headings."""
+    u = noise.u
+    n = noise.n
+    rng_ = task.placement_min + (task.placement_max - task.placement_min) * u[:, 0]
+    bearing = 2.0 * np.pi * u[:, 1]
+    pos = np.zeros((2, n, 2))
+    pos[TARGET, :, 0] = rng_ * np.cos(bearing)
+    pos[TARGET, :, 1] = rng_ * np.sin(bearing)
+    heading = np.stack([2.0 * np.pi * u[:, 2], 2.0 * np.pi * u[:, 3]]) - np.pi
+    v0 = np.maximum(speed.mean + speed.sd * ndtri(u[:, 4]), 0.0)
+    return Placement(pos=pos, heading=heading, speed=np.stack([np.zeros(n), v0]))
+
+
+# The task's constants as one float vector, for the compiled kernels.
+(
+    P_TRACK,
+    P_SENSOR,
+    P_RADIUS,
+    P_P0,
+    P_VMAX,
+    P_FLEE,
+    P_CHANGE,
+    P_MAXTURN,
+    P_FULL,
+    P_RANGE_SD,
+    P_SPEED_SD,
+    P_ANGLE_SD,
+    P_SECTOR,
+) = range(13)
+
+
+@lru_cache(maxsize=64)
+def constants(task: TaskParams) -> np.ndarray:
+    s = task.sensors
+    return np.array(
+        [
+            task.tracking_distance,
+            task.sensor_range,
+            task.detection_radius,
+            task.detection_p0,
+            task.tracker_max_speed,
+            task.flee_speed,
+            task.target_change_p,
+            np.deg2rad(task.target_max_turn_deg),
+            task.full_payoff_fraction,
+            s.range_rel_sd,
+            s.speed_rel_sd,
+            np.deg2rad(s.angle_sd_deg),
+            s.sector_error_p,
+        ]
+    )
+
+
+@jit
+def target_command(c, mean, sd, z, t, cmd_h, cmd_s, detected, pos, drawn):  # noqa: ANN001, ANN201
+    """The target's behaviour policy, in place: a random walk, or flight once detected.
+
+    With probability ``change_p`` a new heading (current +- up to ``max_turn``) and a new speed
+    from N(mean, sd), clipped at 0; ``drawn`` marks the episodes that drew a new speed.
+    """
+    for i in range(cmd_h.shape[1]):
+        if detected[i]:
+            cmd_h[TARGET, i] = np.arctan2(pos[TARGET, i, 1] - pos[TRACKER, i, 1], pos[TARGET, i, 0] - pos[TRACKER, i, 0])
+            cmd_s[TARGET, i] = c[P_FLEE]
+            drawn[i] = False
+        elif z[t, _CHANGE, i] < c[P_CHANGE]:
+            cmd_h[TARGET, i] = wrap(cmd_h[TARGET, i] + c[P_MAXTURN] * (2.0 * z[t, _TURN, i] - 1.0))
+            cmd_s[TARGET, i] = max(mean + sd * z[t, _SPEED, i], 0.0)
+            drawn[i] = True
+        else:
+            drawn[i] = False
+
+
+@jit
+def detect_and_track(c, z, t, pos, tracker_speed, detected, detected_at, tracked):  # noqa: ANN001, ANN201
+    """After the move: detection inside the radius with p = p0 (1 - d/R) (v / v_max); tracking."""
+    for i in range(pos.shape[1]):
+        dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
+        dy = pos[TARGET, i, 1] - pos[TRACKER, i, 1]
+        d = np.sqrt(dx * dx + dy * dy)
+        if not detected[i]:
+            close = min(max(1.0 - d / c[P_RADIUS], 0.0), 1.0)
+            p = c[P_P0] * close * min(max(tracker_speed[i] / c[P_VMAX], 0.0), 1.0)
+            if z[t, _DETECT, i] < p:
+                detected[i] = True
+                detected_at[i] = t
+        tracked[i, t] = d <= c[P_TRACK]
+
+
+def payoff(task: TaskParams, tracked: np.ndarray) -> np.ndarray:
+    """1 if tracked for at least the full-payoff fraction of steps, else the fraction tracked."""
+    frac = tracked.mean(axis=-1)
+    return np.where(frac >= task.full_payoff_fraction - 1e-9, 1.0, frac)
+
+
+R_RANGE, R_BEARING, R_HEADING, R_SPEED = range(4)
+
+
+@jit
+def _noisy_angle(c, z, t, kn, ke, i, base):  # noqa: ANN001, ANN202
+    a = base + c[P_ANGLE_SD] * z[t, kn, i]
+    e = z[t, ke, i]
+    if e < 0.5 * c[P_SECTOR]:
+        a -= np.pi / 4.0
+    elif e < c[P_SECTOR]:
+        a += np.pi / 4.0
+    return wrap(a)
+
+
+@jit
+def read_sensors(c, z, t, pos, heading, target_speed, bias, out):  # noqa: ANN001, ANN201
+    """Raw, noisy readings at the start of step ``t`` into ``out`` (4, N): range (inf beyond the
+    sensor range), bearing and relative heading (radians, counter-clockwise), target speed."""
+    for i in range(pos.shape[1]):
+        dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
+        dy = pos[TARGET, i, 1] - pos[TRACKER, i, 1]
+        d = np.sqrt(dx * dx + dy * dy)
+        if d >= c[P_SENSOR]:
+            out[R_RANGE, i] = np.inf
+        else:
+            out[R_RANGE, i] = max(d * (1.0 + c[P_RANGE_SD] * z[t, _RANGE_N, i]) + bias, 0.0)
+        out[R_BEARING, i] = _noisy_angle(c, z, t, _BEAR_N, _BEAR_E, i, np.arctan2(dy, dx) - heading[TRACKER, i])
+        out[R_HEADING, i] = _noisy_angle(c, z, t, _HEAD_N, _HEAD_E, i, heading[TARGET, i] - heading[TRACKER, i])
+        out[R_SPEED, i] = max(target_speed[i] * (1.0 + c[P_SPEED_SD] * z[t, _TSPEED_N, i]), 0.0)
+
+
+@dataclass
+class Readings:
+    """Raw, noisy readings of the tracker's sensors (continuous; the agent makes them coarse).
+
+    ``values`` is (4, N): range, bearing, relative heading, target speed (rows ``R_*``).
+    """
+
+    t: int
+    values: np.ndarray
+
+    @property
+    def range(self) -> np.ndarray:
+        return self.values[R_RANGE]
+
+    @property
+    def bearing(self) -> np.ndarray:
+        return self.values[R_BEARING]
+
+    @property
+    def heading(self) -> np.ndarray:
+        return self.values[R_HEADING]
+
+    @property
+    def speed(self) -> np.ndarray:
+        return self.values[R_SPEED]
