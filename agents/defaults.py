@@ -24,8 +24,12 @@ def _steer(bands: list[tuple[list[int], int]], name: str) -> Strategy:
 
 
 def default_strategies() -> list[Strategy]:
-    """Three naive hand-written strategies: turn toward the target at a fixed speed."""
-    return [_steer([([0, 3000], v)], name) for v, name in ((450, "pursue-fast"), (300, "pursue"), (150, "pursue-slow"))]
+    """Three naive hand-written strategies: turn toward the target, at a speed set by range only."""
+    return [
+        _steer([([0, 3000], 300)], "pursue"),
+        _steer([([0, 3000], 150)], "pursue-slow"),
+        _steer([([0, 1000], 300), ([1250, 3000], 450)], "close-in"),
+    ]
 
 
 def random_strategy(rng: np.random.Generator, n_rules: int = 16, any_p: float = 0.5, name: str = "random") -> Strategy:

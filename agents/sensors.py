@@ -51,7 +51,13 @@ class Sensor:
 
 SENSORS: tuple[Sensor, ...] = (
     Sensor("time", 20, 1.0, unit="step"),
-    Sensor("last_turn", len(TURNS_DEG), 1.0, values=TURNS_DEG, unit="deg of the last turn; positive = counter-clockwise (left)"),
+    Sensor(
+        "last_turn",
+        len(TURNS_DEG),
+        1.0,
+        values=TURNS_DEG,
+        unit="deg of the last turn; positive = counter-clockwise (left)",
+    ),
     Sensor("bearing", 8, 45.0, cyclic=True, unit="deg, counter-clockwise from ahead"),
     Sensor("heading", 8, 45.0, cyclic=True, unit="deg, target heading relative to own"),
     Sensor("speed", 21, 50.0, unit="target speed; top bin = 1000 and above"),

@@ -28,9 +28,7 @@ class KinematicModel:
         ext = params.extensions
         self.effects = ext
         self._current = current_velocity(ext)
-        continuous = any(
-            getattr(ext, k) is not None for k in ("speed_lag", "turn_rate_limit", "drag", "lateral_slip")
-        )
+        continuous = any(getattr(ext, k) is not None for k in ("speed_lag", "turn_rate_limit", "drag", "lateral_slip"))
         self._k = params.substeps if continuous else 1
         h = 1.0 / self._k
         lag = ext.speed_lag
@@ -41,6 +39,10 @@ class KinematicModel:
         self._max_turn = rates * h
         self._drag = drag_keep(ext, h)
         self._slip = slip_keep(ext, h)
+        # Lag with drag: dv/dt = (cmd - v) / tau - lam v, so v -> cmd / (1 + lam tau). Without a lag
+        # the command is met instantly and drag has nothing to act against.
+        lam = -np.log(drag_keep(ext, 1.0))
+        self._top = 1.0 / (1.0 + lam * taus)
 
     def reset(self, placement: T.Placement) -> None:
         self.pos = placement.pos.copy()
@@ -53,14 +55,14 @@ class KinematicModel:
         cx, cy = self._current
         _move(
             self.pos, self.heading, self.speed, self._vrel, cmd_heading, cmd_speed, self._k,
-            self._lag_keep, self._max_turn, self._drag, self._slip, cx, cy,
+            self._lag_keep, self._top, self._max_turn, self._drag, self._slip, cx, cy,
         )  # fmt: skip
 
 
 @T.jit
-def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, max_turn, drag, slip, cx, cy):  # noqa: ANN001, ANN202
-    """``k`` sub-steps of: turn (rate-limited), forward speed (lagged, dragged), sideways
-    velocity (slipping), then drift with the current. Plain (k = 1, no limits): instant."""
+def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, top, max_turn, drag, slip, cx, cy):  # noqa: ANN001, ANN202
+    """``k`` sub-steps of: turn (rate-limited), forward speed (lagged toward the command, less
+    drag), sideways velocity (slipping), then drift with the current. Plain (k = 1): instant."""
     h = 1.0 / k
     for a in range(2):
         for i in range(pos.shape[1]):
@@ -72,7 +74,8 @@ def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, max_turn, drag, 
                 c, s = np.cos(hd), np.sin(hd)
                 fwd = vx * c + vy * s
                 lat = -vx * s + vy * c
-                fwd = (cmd_s[a, i] + (fwd - cmd_s[a, i]) * lag_keep[a]) * drag
+                goal = cmd_s[a, i] * top[a]
+                fwd = goal + (fwd - goal) * lag_keep[a] * drag
                 lat = lat * slip * drag
                 vx, vy = fwd * c - lat * s, fwd * s + lat * c
                 px += (vx + cx) * h

@@ -1,0 +1,60 @@
+"""``anytime bench``: throughput of strategy evaluation, the learner's hot loop."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from agents.decision import RulePolicy, compile_strategies
+from agents.defaults import random_strategy
+from experiments.scenario import Scenario
+from experiments.seeding import generator
+from world.model import KinematicModel
+from world.physics import PhysicsWorld
+from world.rollout import rollout
+from world.task import draw_noise
+
+
+def _best_of(fn, repeats: int) -> float:  # noqa: ANN001
+    fn()  # warm-up (compiles the kernels, builds the space)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, float | int]:
+    sc = scenario or Scenario()
+    task, speed = sc.world.task, sc.world.target
+    rng = generator(0, "strategies")
+    population = [random_strategy(rng, 64) for _ in range(50)]
+    noise = draw_noise(generator(0, "episodes"), 20, task.steps).repeat(50)
+    group = np.repeat(np.arange(50), 20)
+    model = KinematicModel(sc.world.model)
+
+    def generation() -> None:
+        tables = compile_strategies(population)
+        rollout(model, RulePolicy(tables, group, task.steps), task, speed, noise)
+
+    model_s = _best_of(generation, repeats * 5)
+    physics = PhysicsWorld(sc.world.physics)
+    tables1 = compile_strategies(population[:1])
+    noise1 = draw_noise(generator(1, "episodes"), 1000, task.steps)
+
+    def physics_batch() -> None:
+        rollout(physics, RulePolicy(tables1, np.zeros(1000, np.int64), task.steps), task, speed, noise1)
+
+    physics_s = _best_of(physics_batch, repeats)
+    steps = 1000 * task.steps
+    return {
+        "cores": os.cpu_count() or 1,
+        "model_generation_eval_s": model_s,
+        "model_agent_steps_per_s": steps / model_s,
+        "physics_batch_s": physics_s,
+        "physics_agent_steps_per_s": steps / physics_s,
+        "physics_substeps": sc.world.physics.substeps,
+    }

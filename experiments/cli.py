@@ -1,0 +1,134 @@
+"""The ``anytime`` command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from agents import rules
+from agents.defaults import default_strategies, random_strategy
+from agents.rules import Strategy, StrategyError
+from experiments import evaluate as ev
+from experiments import scenario as sc
+from experiments.config import ConfigError
+from experiments.seeding import generator
+
+
+def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bool]:
+    """``default`` (all), ``default:NAME``, ``random`` (a fresh one per episode) or a YAML file."""
+    if spec == "random":
+        rng = generator(seed, "strategies")
+        return [random_strategy(rng) for _ in range(episodes)], True
+    if spec == "default" or spec.startswith("default:"):
+        ds = default_strategies()
+        if spec == "default":
+            return ds, False
+        name = spec.split(":", 1)[1]
+        chosen = [d for d in ds if d.name == name]
+        if not chosen:
+            raise ConfigError(
+                f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}"
+            )
+        return chosen, False
+    return [rules.load(spec)], False
+
+
+def cmd_evaluate(a: argparse.Namespace) -> int:
+    scenario = sc.load(a.scenario)
+    episodes = a.episodes or scenario.evaluation.episodes
+    seed = scenario.seed if a.seed is None else a.seed
+    strategies, one_each = _strategies(a.strategy, episodes, seed)
+    result = ev.evaluate(strategies, scenario, a.world, episodes, seed, one_per_episode=one_each)
+    if a.record:
+        ev.record(Path(a.record), strategies, scenario, a.world, min(a.record_episodes, episodes), seed, one_each)
+    per = [] if one_each else result.per_strategy()  # a random strategy per episode: only the mean
+    out = {
+        "scenario": str(sc.resolve(a.scenario)),
+        "world": a.world,
+        "strategy": a.strategy,
+        "episodes": episodes,
+        "seed": seed,
+        "mean_payoff": result.mean,
+        "stderr": result.stderr,
+        "strategies": [
+            {"name": s.name, "mean_payoff": m, "stderr": e} for s, (m, e) in zip(strategies, per, strict=False)
+        ],
+    }
+    if a.json:
+        print(json.dumps(out))
+    else:
+        print(f"{a.strategy} in the {a.world} world, {episodes} episodes, seed {seed}:")
+        for s in out["strategies"]:
+            print(f"  {s['name']:<14} {s['mean_payoff']:.3f} +- {s['stderr']:.3f}")
+        print(f"  {'mean':<14} {out['mean_payoff']:.3f} +- {out['stderr']:.3f}")
+        if a.record:
+            print(f"recording: {a.record}")
+    return 0
+
+
+def cmd_bench(a: argparse.Namespace) -> int:
+    from experiments.bench import bench  # noqa: PLC0415
+
+    scenario = sc.load(a.scenario) if a.scenario else None
+    out = bench(scenario)
+    if a.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="anytime", description="Anytime learning with SAMUEL in a Pymunk world.")
+    sub = p.add_subparsers(dest="command", required=True)
+    e = sub.add_parser("evaluate", help="score a strategy in the physics world or the model")
+    e.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
+    e.add_argument("--scenario", default="normal", help="scenario YAML (or the name of a shipped one)")
+    e.add_argument("--world", choices=ev.WORLDS, default="physics")
+    e.add_argument("--episodes", type=_positive, default=None)
+    e.add_argument("--seed", type=_nonneg, default=None)
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
+    e.add_argument("--record-episodes", type=_positive, default=10)
+    e.set_defaults(fn=cmd_evaluate)
+    b = sub.add_parser("bench", help="throughput of strategy evaluation")
+    b.add_argument("--scenario", default=None)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(fn=cmd_bench)
+    return p
+
+
+def _positive(s: str) -> int:
+    v = int(s)
+    if v < 1:
+        raise argparse.ArgumentTypeError("must be >= 1")
+    return v
+
+
+def _nonneg(s: str) -> int:
+    v = int(s)
+    if v < 0:
+        raise argparse.ArgumentTypeError("must be >= 0")
+    return v
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
+    try:
+        return a.fn(a)
+    except (ConfigError, StrategyError) as e:
+        print(f"anytime: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("anytime: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    sys.exit(main())

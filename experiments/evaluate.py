@@ -1,0 +1,114 @@
+"""Score strategies on common episodes, in either world, in batches."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from agents.decision import RulePolicy, compile_strategies
+from agents.rules import Strategy
+from experiments.scenario import Scenario
+from experiments.seeding import generator
+from world.model import KinematicModel
+from world.physics import PhysicsWorld
+from world.rollout import Mover, rollout
+from world.task import EpisodeNoise, draw_noise
+
+WORLDS = ("physics", "model")
+
+
+def make_world(scenario: Scenario, world: str) -> Mover:
+    if world == "physics":
+        return PhysicsWorld(scenario.world.physics)
+    if world == "model":
+        return KinematicModel(scenario.world.model)
+    raise ValueError(f"world: {world!r}; allowed: {', '.join(WORLDS)}")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    payoffs: np.ndarray  # (strategies, episodes)
+
+    @property
+    def mean(self) -> float:
+        return float(self.payoffs.mean())
+
+    @property
+    def stderr(self) -> float:
+        p = self.payoffs.ravel()
+        return float(p.std(ddof=1) / np.sqrt(len(p))) if len(p) > 1 else 0.0
+
+    def per_strategy(self) -> list[tuple[float, float]]:
+        n = self.payoffs.shape[1]
+        se = self.payoffs.std(axis=1, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(len(self.payoffs))
+        return [(float(m), float(s)) for m, s in zip(self.payoffs.mean(axis=1), se, strict=True)]
+
+
+def episode_noise(scenario: Scenario, episodes: int, seed: int) -> EpisodeNoise:
+    return draw_noise(generator(seed, "evaluation"), episodes, scenario.world.task.steps)
+
+
+def evaluate(
+    strategies: list[Strategy],
+    scenario: Scenario,
+    world: str,
+    episodes: int,
+    seed: int,
+    one_per_episode: bool = False,
+    noise: EpisodeNoise | None = None,
+) -> Evaluation:
+    """Every strategy on the same ``episodes`` episodes (common random numbers), or with
+    ``one_per_episode``, strategy ``i`` on episode ``i`` only. Results do not depend on the batch size."""
+    noise = noise if noise is not None else episode_noise(scenario, episodes, seed)
+    tables = compile_strategies(strategies)
+    if one_per_episode:
+        if len(strategies) != episodes:
+            raise ValueError("one_per_episode needs one strategy per episode")
+        group_of = np.arange(episodes)
+        row_of = np.arange(episodes)
+        shape = (1, episodes)
+    else:
+        group_of = np.repeat(np.arange(len(strategies)), episodes)
+        row_of = np.tile(np.arange(episodes), len(strategies))
+        shape = (len(strategies), episodes)
+    mover = make_world(scenario, world)
+    task, speed = scenario.world.task, scenario.world.target
+    out = np.empty(len(group_of))
+    b = scenario.evaluation.batch
+    for start in range(0, len(group_of), b):
+        sl = slice(start, start + b)
+        policy = RulePolicy(tables, group_of[sl], task.steps)
+        out[sl] = rollout(mover, policy, task, speed, noise.subset(row_of[sl])).payoff
+    return Evaluation(out.reshape(shape))
+
+
+def record(
+    path: Path,
+    strategies: list[Strategy],
+    scenario: Scenario,
+    world: str,
+    episodes: int,
+    seed: int,
+    one_per_episode: bool = False,
+) -> None:
+    """Re-run the first ``episodes`` episodes of the first strategy with a trace, into a recording.
+
+    Episodes are independent of the batch they run in, so these are the same episodes as scored.
+    """
+    from experiments.recording import Recording, episode_blueprint, log_episodes  # noqa: PLC0415
+
+    noise = episode_noise(scenario, episodes, seed)
+    tables = compile_strategies(strategies)
+    group = np.arange(episodes) if one_per_episode else np.zeros(episodes, np.int64)
+    policy = RulePolicy(tables, group, scenario.world.task.steps, record=True)
+    mover = make_world(scenario, world)
+    out = rollout(mover, policy, scenario.world.task, scenario.world.target, noise, trace=True)
+    rec = Recording(path, "anytime-evaluate", episode_blueprint())
+    task = scenario.world.task
+    log_episodes(
+        rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(episodes),
+        task.detection_radius, task.tracking_distance,
+    )  # fmt: skip
+    rec.close()

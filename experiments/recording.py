@@ -1,0 +1,125 @@
+"""Rerun recordings: an observer of runs, never part of the simulators.
+
+Everything is sent in columns (``send_columns``), one call per entity per episode, because a
+``log`` call per step costs far more than the simulation itself.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from agents.rules import Strategy, to_dict
+from agents.sensors import SENSORS
+from world.rollout import Trace
+
+_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 49)), np.sin(np.linspace(0, 2 * np.pi, 49))], axis=1)
+TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
+
+
+class Recording:
+    """A stream that writes to a temporary file and moves it into place on :meth:`close`,
+    so a crashed run leaves no complete-looking ``.rrd``."""
+
+    def __init__(self, path: Path, app: str, blueprint: rrb.Blueprint | None = None) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.with_name(f".{self.path.name}.tmp")
+        self.rec = rr.RecordingStream(app, recording_id=self.path.stem)
+        self.rec.set_log_time_enabled(False)
+        self.rec.save(str(self._tmp), default_blueprint=blueprint)
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()
+        self._tmp.replace(self.path)
+
+
+def episode_blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="world", name="world"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="sensors", name="sensor readings"),
+                rrb.TextLogView(origin="decision", name="rule fired"),
+            ),
+            column_shares=[2, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+def rule_text(strategy: Strategy, j: int) -> str:
+    if j < 0:
+        return "no rule"
+    r = to_dict(strategy.take(np.array([j])))["rules"][0]
+    cond = " AND ".join(f"{k} in {v}" for k, v in r["if"].items()) or "always"
+    return (
+        f"rule {j}: IF {cond} THEN turn {r['then']['turn']} speed {r['then']['speed']} (strength {r['strength']:.3f})"
+    )
+
+
+def log_episodes(
+    rec: rr.RecordingStream,
+    trace: Trace,
+    fired: np.ndarray,
+    sensed: list[np.ndarray],
+    strategies: list[Strategy],
+    group: np.ndarray,
+    episodes: np.ndarray,
+    detection_radius: float,
+    tracking_distance: float,
+    first_step: int = 0,
+) -> int:
+    """Log the chosen episodes of one traced batch on the ``episode`` and ``step`` timelines.
+
+    ``step`` runs on across episodes, so scrubbing it plays them one after another.
+    Returns the next free step index.
+    """
+    a = trace.arrays()
+    steps = a["cmd_speed"].shape[0]
+    values = np.stack(sensed) if sensed else None  # (T, 6, N)
+    step = first_step
+    for i in episodes:
+        t_idx = np.arange(step, step + steps + 1)
+        idx = [rr.TimeColumn("step", sequence=t_idx), rr.TimeColumn("episode", sequence=np.full(steps + 1, i))]
+        for agent, name, color in ((0, "tracker", TRACKER_COLOR), (1, "target", TARGET_COLOR)):
+            p = a["pos"][:, agent, i, :]
+            rec.send_columns(
+                f"world/{name}", indexes=idx,
+                columns=rr.Points2D.columns(positions=p, radii=np.full(len(p), 40.0), colors=[color] * len(p)),
+            )  # fmt: skip
+            rec.send_columns(
+                f"world/{name}_path", indexes=idx,
+                columns=rr.LineStrips2D.columns(strips=[p[: k + 1] for k in range(len(p))], colors=[color] * len(p)),
+            )  # fmt: skip
+        circles = [p + detection_radius * _CIRCLE for p in a["pos"][:, 1, i, :]]
+        rec.send_columns(
+            "world/detection_radius", indexes=idx,
+            columns=rr.LineStrips2D.columns(strips=circles, colors=[(255, 180, 0)] * len(circles)),
+        )  # fmt: skip
+        circles = [p + tracking_distance * _CIRCLE for p in a["pos"][:, 0, i, :]]
+        rec.send_columns(
+            "world/tracking_distance", indexes=idx,
+            columns=rr.LineStrips2D.columns(strips=circles, colors=[(90, 200, 120)] * len(circles)),
+        )  # fmt: skip
+        sidx = [rr.TimeColumn("step", sequence=t_idx[:-1]), rr.TimeColumn("episode", sequence=np.full(steps, i))]
+        raw = {"range": a["read_range"], "bearing_deg": np.rad2deg(a["read_bearing"]),
+               "heading_deg": np.rad2deg(a["read_heading"]), "speed": a["read_speed"]}  # fmt: skip
+        for k, v in raw.items():
+            col = np.where(np.isfinite(v[:, i]), v[:, i], np.nan)
+            rec.send_columns(f"sensors/raw/{k}", indexes=sidx, columns=rr.Scalars.columns(scalars=col))
+        if values is not None:
+            for k, s in enumerate(SENSORS):
+                rec.send_columns(
+                    f"sensors/coarse/{s.name}", indexes=sidx, columns=rr.Scalars.columns(scalars=values[:, k, i] * 1.0)
+                )
+        st = strategies[group[i]]
+        rec.send_columns(
+            "decision", indexes=sidx, columns=rr.TextLog.columns(text=[rule_text(st, j) for j in fired[i]])
+        )
+        step += steps + 1
+    return step

@@ -1,0 +1,30 @@
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from experiments.scenario import Scenario, load
+
+
+@pytest.fixture(scope="session")
+def normal() -> Scenario:
+    return load("normal")
+
+
+class Constant:
+    """A policy that always commands the same turn and speed (tests poke the worlds with it)."""
+
+    def __init__(self, turn: float = 0.0, speed: float = 300.0) -> None:
+        self.turn, self.speed = turn, speed
+
+    def reset(self, n: int) -> None:
+        self.n = n
+
+    def act(self, readings):  # noqa: ANN001, ANN201
+        return np.full(self.n, self.turn), np.full(self.n, self.speed)
+
+
+def replace(obj, **kw):  # noqa: ANN001, ANN201
+    return dataclasses.replace(obj, **kw)
