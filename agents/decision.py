@@ -46,36 +46,56 @@ class RuleTables:
 def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1) -> RuleTables:
     """Build the bitmask tables; call again whenever rules or strengths change."""
     g_n = len(strategies)
-    masks = np.zeros((g_n, int(SIZES.sum())), np.uint64)
-    valid = np.zeros(g_n, np.uint64)
-    default = np.zeros(g_n, np.uint64)
-    turn = np.full((g_n, MAX_RULES + 1), STRAIGHT, np.int64)
-    speed = np.zeros((g_n, MAX_RULES + 1), np.int64)
-    strength = np.full((g_n, MAX_RULES), -np.inf)
-    order = np.full((g_n, MAX_RULES + 1), -1, np.int64)
-    by_action = np.zeros((g_n, N_ACTIONS), np.uint64)
-    for g, st in enumerate(strategies):
-        r = len(st)
-        if r > MAX_RULES:
-            raise ValueError(f"strategy {st.name!r} has {r} rules; at most {MAX_RULES}")
-        if r == 0:
-            continue
-        s = st.strength(sd_weight)
-        idx = np.argsort(-s, kind="stable")
-        bits = _BITS[:r]
-        for k in range(N_SENSORS):
-            v = np.arange(SIZES[k])
-            lo, hi = st.lo[idx, k][:, None], st.hi[idx, k][:, None]
-            inside = np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))  # (r, size)
-            cols = slice(OFFSETS[k], OFFSETS[k] + SIZES[k])
-            masks[g, cols] = np.bitwise_or.reduce(np.where(inside, bits[:, None], np.uint64(0)), axis=0)
-        valid[g] = np.bitwise_or.reduce(bits)
-        default[g] = np.bitwise_or.reduce(np.where(st.default[idx], bits, np.uint64(0)))
-        turn[g, :r], speed[g, :r] = st.turn[idx], st.speed[idx]
-        strength[g, :r] = s[idx]
-        order[g, :r] = idx
-        np.bitwise_or.at(by_action[g], st.turn[idx] * len(SPEEDS) + st.speed[idx], bits)
-    return RuleTables(masks, valid, default, turn, speed, strength, order, by_action)
+    counts = np.array([len(st) for st in strategies], np.int64)
+    if counts.max(initial=0) > MAX_RULES:
+        big = strategies[int(np.argmax(counts))]
+        raise ValueError(f"strategy {big.name!r} has {len(big)} rules; at most {MAX_RULES}")
+    group = np.repeat(np.arange(g_n), counts)
+    cat = lambda k: np.concatenate([getattr(st, k) for st in strategies]) if g_n else np.zeros(0)  # noqa: E731
+    strength = np.concatenate([st.strength(sd_weight) for st in strategies]) if g_n else np.zeros(0)
+    order = np.lexsort((-strength, group))  # by strategy, strongest first, stable
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pos = np.arange(len(order)) - starts[group[order]]
+    tables = RuleTables(
+        masks=np.zeros((g_n, int(SIZES.sum())), np.uint64),
+        valid=np.zeros(g_n, np.uint64),
+        default=np.zeros(g_n, np.uint64),
+        turn=np.full((g_n, MAX_RULES + 1), STRAIGHT, np.int64),
+        speed=np.zeros((g_n, MAX_RULES + 1), np.int64),
+        strength=np.full((g_n, MAX_RULES), -np.inf),
+        order=np.full((g_n, MAX_RULES + 1), -1, np.int64),
+        by_action=np.zeros((g_n, N_ACTIONS), np.uint64),
+    )
+    if len(order):
+        local = np.arange(len(order)) - starts[group]  # index of each rule within its strategy
+        _fill(
+            group[order], pos, local[order], cat("lo").reshape(-1, N_SENSORS)[order],
+            cat("hi").reshape(-1, N_SENSORS)[order], cat("turn")[order], cat("speed")[order],
+            cat("default")[order], strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
+            tables.default, tables.turn, tables.speed, tables.strength, tables.order, tables.by_action,
+        )  # fmt: skip
+    return tables
+
+
+@jit
+def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offsets, n_speeds,  # noqa: ANN001, ANN202
+          masks, valid, default, turn_tab, speed_tab, strength_tab, order_tab, by_action):  # fmt: skip
+    for r in range(group.shape[0]):
+        g, p = group[r], pos[r]
+        bit = np.uint64(1) << np.uint64(p)
+        for k in range(sizes.shape[0]):
+            a, b = lo[r, k], hi[r, k]
+            for v in range(sizes[k]):
+                if (a <= v <= b) if a <= b else (v >= a or v <= b):
+                    masks[g, offsets[k] + v] |= bit
+        valid[g] |= bit
+        if deflt[r]:
+            default[g] |= bit
+        turn_tab[g, p] = turn[r]
+        speed_tab[g, p] = speed[r]
+        strength_tab[g, p] = strength[r]
+        order_tab[g, p] = local[r]
+        by_action[g, turn[r] * n_speeds + speed[r]] |= bit
 
 
 class RulePolicy:

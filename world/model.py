@@ -64,6 +64,15 @@ def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, top, max_turn, d
     """``k`` sub-steps of: turn (rate-limited), forward speed (lagged toward the command, less
     drag), sideways velocity (slipping), then drift with the current. Plain (k = 1): instant."""
     h = 1.0 / k
+    if k == 1 and np.isinf(max_turn[0]) and np.isinf(max_turn[1]) and slip == 0.0:
+        for a in range(2):  # the plain model: the command is met at once
+            for i in range(pos.shape[1]):
+                hd, v = cmd_h[a, i], cmd_s[a, i] * top[a]
+                vx, vy = v * np.cos(hd), v * np.sin(hd)
+                heading[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = hd, vx, vy, abs(v)
+                pos[a, i, 0] += vx + cx
+                pos[a, i, 1] += vy + cy
+        return
     for a in range(2):
         for i in range(pos.shape[1]):
             hd, vx, vy = heading[a, i], vrel[a, i, 0], vrel[a, i, 1]

@@ -124,7 +124,14 @@ jit = numba.njit(cache=True, nogil=True, fastmath=False)
 
 @jit
 def wrap(a: float) -> float:
-    return a - _TWO_PI * np.round(a / _TWO_PI)
+    """Scalar wrap to [-pi, pi]; angles here are rarely more than a turn off, so loop."""
+    if abs(a) > 64.0:
+        a -= _TWO_PI * np.round(a / _TWO_PI)
+    while a > np.pi:
+        a -= _TWO_PI
+    while a < -np.pi:
+        a += _TWO_PI
+    return a
 
 
 @dataclass
