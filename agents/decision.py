@@ -23,6 +23,7 @@ N_ACTIONS = len(TURNS_DEG) * len(SPEEDS)
 OFFSETS = np.concatenate([[0], np.cumsum(SIZES)[:-1]]).astype(np.int64)
 _BITS = np.left_shift(np.uint64(1), np.arange(MAX_RULES, dtype=np.uint64))
 _STEP = np.array([SENSORS[4].step, SENSORS[5].step])
+MATCH_NONE, MATCH_PARTIAL, MATCH_DEFAULT, MATCH_FULL = -1, 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -43,8 +44,11 @@ class RuleTables:
         return self.valid.shape[0]
 
 
-def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1) -> RuleTables:
-    """Build the bitmask tables; call again whenever rules or strengths change."""
+def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_strength: bool = True) -> RuleTables:
+    """Build the bitmask tables; call again whenever rules or strengths change.
+
+    ``by_strength=False`` ignores strengths: conflicts go to the rule listed first.
+    """
     g_n = len(strategies)
     counts = np.array([len(st) for st in strategies], np.int64)
     if counts.max(initial=0) > MAX_RULES:
@@ -53,6 +57,8 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1) -> Ru
     group = np.repeat(np.arange(g_n), counts)
     cat = lambda k: np.concatenate([getattr(st, k) for st in strategies]) if g_n else np.zeros(0)  # noqa: E731
     strength = np.concatenate([st.strength(sd_weight) for st in strategies]) if g_n else np.zeros(0)
+    if not by_strength:
+        strength = np.zeros_like(strength)
     order = np.lexsort((-strength, group))  # by strategy, strongest first, stable
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     pos = np.arange(len(order)) - starts[group[order]]
@@ -128,6 +134,7 @@ class RulePolicy:
             raise ValueError(f"policy built for {len(self.group)} episodes, world has {n}")
         self.last_turn = np.full(n, STRAIGHT, np.int64)
         self.fired = np.full((n, self.steps), -1, np.int64)
+        self.kind = np.full((n, self.steps), -1, np.int8)  # how the fired rule matched: see MATCH_*
         self.sensed: list[np.ndarray] = []
         self._turn = np.empty(n)
         self._speed = np.empty(n)
@@ -142,7 +149,7 @@ class RulePolicy:
             tb.masks, OFFSETS, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
             tb.by_action, self.group, readings.values, readings.t, t_value, self.last_turn,
             self.bid_bias, u, TURN_RAD, SPEED_VALUES, _STEP, self._turn, self._speed, self.fired,
-            self._values,
+            self.kind, self._values,
         )  # fmt: skip
         if self.record:
             self.sensed.append(self._values.copy())
@@ -167,7 +174,7 @@ def _sector(a):  # noqa: ANN001, ANN202
 @jit
 def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,  # noqa: ANN001, ANN202
          readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, step, out_turn,
-         out_speed, fired, values):  # fmt: skip
+         out_speed, fired, kind, values):  # fmt: skip
     zero = np.uint64(0)
     for i in range(group.shape[0]):
         g = group[i]
@@ -195,15 +202,19 @@ def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, b
         ok = valid[g]
         full &= ok
         sel = full & ~default[g]
+        kind[i, t] = MATCH_FULL
         if sel == zero:
             sel = full
+            kind[i, t] = MATCH_DEFAULT
         if sel == zero:  # best partial match: most conditions satisfied
+            kind[i, t] = MATCH_PARTIAL
             for lv in (b2 & (b1 | b0), b2, b2 | (b1 & b0), b2 | b1, b2 | b1 | b0, ok):
                 if lv & ok != zero:
                     sel = lv & ok
                     break
         if sel == zero:
             pos = 64
+            kind[i, t] = MATCH_NONE
         elif np.isinf(bid_bias):
             pos = _lowest_bit(sel)
         else:

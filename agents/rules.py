@@ -30,7 +30,7 @@ class Strategy:
     """A set of rules as parallel arrays; the learner's unit of selection.
 
     ``mean`` and ``var`` are each rule's payoff statistics (profit sharing); ``age`` counts the
-    generations a rule has lived and ``fired`` how often it fired in its last evaluation.
+    generations a rule has lived and ``activity`` is a running average of how often it fires.
     """
 
     lo: np.ndarray  # (R, 6) int
@@ -42,6 +42,7 @@ class Strategy:
     default: np.ndarray = field(default=None)  # type: ignore[assignment]
     age: np.ndarray = field(default=None)  # type: ignore[assignment]
     name: str = ""
+    activity: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         r = len(self.turn)
@@ -53,6 +54,7 @@ class Strategy:
         self.var = np.zeros(r) if self.var is None else np.asarray(self.var, dtype=float)
         self.default = np.zeros(r, bool) if self.default is None else np.asarray(self.default, bool)
         self.age = np.zeros(r, np.int64) if self.age is None else np.asarray(self.age, np.int64)
+        self.activity = np.ones(r) if self.activity is None else np.asarray(self.activity, dtype=float)
 
     def __len__(self) -> int:
         return len(self.turn)
@@ -65,7 +67,7 @@ class Strategy:
         """A new strategy made of the rules at ``idx`` (copies)."""
         return Strategy(
             self.lo[idx], self.hi[idx], self.turn[idx], self.speed[idx],
-            self.mean[idx], self.var[idx], self.default[idx], self.age[idx], self.name,
+            self.mean[idx], self.var[idx], self.default[idx], self.age[idx], self.name, self.activity[idx],
         )  # fmt: skip
 
     def copy(self) -> Strategy:
@@ -76,7 +78,7 @@ class Strategy:
         cat = lambda k: np.concatenate([getattr(p, k) for p in parts])  # noqa: E731
         return Strategy(
             cat("lo").reshape(-1, N_SENSORS), cat("hi").reshape(-1, N_SENSORS), cat("turn"), cat("speed"),
-            cat("mean"), cat("var"), cat("default"), cat("age"), name,
+            cat("mean"), cat("var"), cat("default"), cat("age"), name, cat("activity"),
         )  # fmt: skip
 
     def contains(self, values: np.ndarray) -> np.ndarray:

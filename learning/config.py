@@ -1,0 +1,72 @@
+"""SAMUEL's settings (``learning:`` in a scenario). Defaults follow the published SAMUEL where it
+gives a number (see the comments); the rest are ours, chosen for the 20-step cat-and-mouse task."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Shares:
+    """Where the strategies of a new population come from (fractions, normalised on use)."""
+
+    survivors: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+    default: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    random: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    cases: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+
+
+@dataclass(frozen=True)
+class RestartConfig:
+    """How the population is rebuilt after a restart notice."""
+
+    policy: str = field(default="paper", metadata={"choices": ("paper", "case")})
+    paper: Shares = Shares(survivors=0.5, default=0.25, random=0.25)
+    case: Shares = Shares(survivors=0.25, default=0.125, random=0.125, cases=0.5)
+    nearest_cases: int = field(default=5, metadata={"min": 1, "max": 100})
+
+
+@dataclass(frozen=True)
+class OperatorConfig:
+    """Genetic and Lamarckian operators; a rate of 0 switches an operator off."""
+
+    crossover: float = field(default=0.8, metadata={"min": 0.0, "max": 1.0, "doc": "per pair of parents"})
+    clustering: bool = True
+    mutation: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
+    creep: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
+    lamarckian: bool = True
+    specialize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "per strategy per generation"})
+    generalize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    avoid: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
+    merge: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0})
+    delete: bool = True
+    new_rules: int = field(default=2, metadata={"min": 0, "max": 64, "doc": "S97: 2 new rules per generation"})
+    incubation: int = field(default=5, metadata={"min": 0, "max": 1000, "doc": "S97: no DELETE in a rule's first 5"})
+    delete_activity: float = field(default=0.1, metadata={"min": 0.0, "max": 1.0, "doc": "S97: activity < 0.1"})
+    delete_strength: float = field(default=0.15, metadata={"min": -1.0, "max": 1.0})
+    high_payoff: float = field(default=0.9, metadata={"min": 0.0, "max": 1.0})
+    low_payoff: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    population: int = field(default=50, metadata={"min": 2, "max": 10_000, "doc": "the paper: 50"})
+    episodes: int = field(default=20, metadata={"min": 1, "max": 100_000, "doc": "the paper: 20 per generation"})
+    selection: str = field(default="sus", metadata={"choices": ("sus", "rank")})
+    rank_pressure: float = field(default=1.6, metadata={"min": 1.0, "max": 2.0, "doc": "linear ranking"})
+    elitism: int = field(default=1, metadata={"min": 0, "max": 10_000})
+    max_rules: int = field(default=64, metadata={"min": 1, "max": 64})
+    random_rules: int = field(default=16, metadata={"min": 1, "max": 64})
+    strength_rate: float = field(
+        default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "S97's psprate is 0.01; 0.05 adapts within a run"}
+    )
+    sd_weight: float = field(default=0.1, metadata={"min": 0.0, "max": 10.0, "doc": "S97: strength = m - 0.1 sd"})
+    bid_bias: float = field(default=float("inf"), metadata={"min": 0.0, "doc": "inf: the strongest wins [G91]"})
+    strength_conflict: bool = True
+    activity_rate: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    initial: Shares = Shares()
+    restart: RestartConfig = RestartConfig()
+    operators: OperatorConfig = OperatorConfig()
+    hypothesis_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "the paper: 10"})
+    hypothesis_top: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "the paper: top 20%"})
+    hypothesis_episodes: int = field(default=100, metadata={"min": 1, "max": 100_000, "doc": "the paper: 100"})

@@ -1,0 +1,300 @@
+"""SAMUEL's operators as small functions over rule arrays.
+
+Every operator takes what it needs and a ``numpy.random.Generator`` and returns new objects; none
+works in place. Lamarckian operators (SPECIALIZE, GENERALIZE, AVOID, MERGE) make a new rule from
+the experience of the last evaluation and keep the old one; DELETE returns the rules to keep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.decision import MATCH_PARTIAL
+from agents.rules import SIZES, Strategy
+from agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
+
+CYCLIC = np.array([s.cyclic for s in SENSORS])
+
+
+@dataclass(frozen=True)
+class Experience:
+    """One strategy's episodes of the last evaluation."""
+
+    payoff: np.ndarray  # (E,)
+    fired: np.ndarray  # (E, T) rule index, -1 = none
+    kind: np.ndarray  # (E, T) match kind
+    values: np.ndarray  # (E, T, 6) coarse sensor values
+
+
+# ---------------------------------------------------------------- intervals
+
+
+def _unwrap(lo: np.ndarray, hi: np.ndarray, v: np.ndarray | None = None):  # noqa: ANN202
+    """Cyclic intervals as plain ones on a doubled scale (hi >= lo; v moved into range)."""
+    hi = np.where(hi < lo, hi + SIZES, hi)
+    if v is None:
+        return lo, hi
+    v = np.where(CYCLIC & (v < lo), v + SIZES, v)
+    return lo, hi, v
+
+
+def _rewrap(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    full = (hi - lo) >= SIZES - 1
+    lo, hi = np.where(full, 0, lo % SIZES), np.where(full, SIZES - 1, hi % SIZES)
+    return lo, hi
+
+
+def inside(lo: np.ndarray, hi: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))
+
+
+def generality(st: Strategy) -> np.ndarray:
+    """Per rule, the mean share of each sensor's scale that its condition accepts."""
+    lo, hi = _unwrap(st.lo, st.hi)
+    return ((hi - lo + 1) / SIZES).mean(axis=1)
+
+
+def specialize_interval(lo: np.ndarray, hi: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Move each end half-way toward the reading (speed [100, 1500] at 500 -> [300, 1000])."""
+    lo, hi, v = _unwrap(lo, hi, v)
+    return _rewrap(lo + (v - lo) // 2, hi - (hi - v) // 2)
+
+
+def cover_interval(lo: np.ndarray, hi: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Widen each condition just enough to accept the reading (cyclic: at the nearer end)."""
+    ok = inside(lo, hi, v)
+    up = (v - hi) % SIZES
+    down = (lo - v) % SIZES
+    new_lo = np.where(CYCLIC, np.where(down < up, v, lo), np.minimum(lo, v))
+    new_hi = np.where(CYCLIC, np.where(down < up, hi, v), np.maximum(hi, v))
+    return np.where(ok, lo, new_lo), np.where(ok, hi, new_hi)
+
+
+def hull_interval(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest plain interval holding both (a wrapping cyclic one becomes "any")."""
+    wraps = (lo1 > hi1) | (lo2 > hi2)
+    lo, hi = np.minimum(lo1, lo2), np.maximum(hi1, hi2)
+    return np.where(wraps, 0, lo), np.where(wraps, SIZES - 1, hi)
+
+
+def overlaps(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> np.ndarray:
+    return inside(lo1, hi1, lo2) | inside(lo1, hi1, hi2) | inside(lo2, hi2, lo1) | inside(lo2, hi2, hi1)
+
+
+def subsumes(st: Strategy) -> np.ndarray:
+    """(R, R) bool: rule i's conditions contain rule j's and both recommend the same action."""
+    lo, hi = _unwrap(st.lo, st.hi)
+    a_lo, a_hi = lo[:, None, :], hi[:, None, :]
+    b_lo, b_hi = lo[None, :, :], hi[None, :, :]
+    # containment on the doubled scale (also try b shifted by one turn for cyclic sensors)
+    c0 = (a_lo <= b_lo) & (b_hi <= a_hi)
+    c1 = CYCLIC & (a_lo <= b_lo + SIZES) & (b_hi + SIZES <= a_hi)
+    same = (st.turn[:, None] == st.turn[None, :]) & (st.speed[:, None] == st.speed[None, :])
+    return np.all(c0 | c1, axis=2) & same
+
+
+# ---------------------------------------------------------------- rules from experience
+
+
+def _one(st: Strategy, j: int, lo: np.ndarray, hi: np.ndarray, turn: int | None = None,
+         speed: int | None = None, fresh: bool = False) -> Strategy:  # fmt: skip
+    r = st.take(np.array([j]))
+    r.lo, r.hi = lo[None, :].astype(np.int64), hi[None, :].astype(np.int64)
+    if turn is not None:
+        r.turn = np.array([turn])
+    if speed is not None:
+        r.speed = np.array([speed])
+    r.age = np.zeros(1, np.int64)
+    r.default = np.zeros(1, bool)
+    r.activity = np.ones(1)
+    if fresh:
+        r.mean, r.var = np.array([0.5]), np.zeros(1)
+    return r
+
+
+def _pick(rng: np.random.Generator, mask: np.ndarray) -> tuple[int, int] | None:
+    e, t = np.nonzero(mask)
+    if len(e) == 0:
+        return None
+    k = int(rng.integers(len(e)))
+    return int(e[k]), int(t[k])
+
+
+def specialize(st: Strategy, exp: Experience, rng: np.random.Generator, high: float) -> Strategy | None:
+    """A general rule that fired in a high-payoff episode, narrowed toward what it saw then."""
+    general = generality(st) > 0.5
+    ok = (exp.payoff[:, None] >= high) & (exp.fired >= 0)
+    ok &= general[np.maximum(exp.fired, 0)]
+    hit = _pick(rng, ok)
+    if hit is None:
+        return None
+    e, t = hit
+    j = int(exp.fired[e, t])
+    lo, hi = specialize_interval(st.lo[j], st.hi[j], exp.values[e, t])
+    if np.array_equal(lo, st.lo[j]) and np.array_equal(hi, st.hi[j]):
+        return None
+    return _one(st, j, lo, hi)
+
+
+def generalize(st: Strategy, exp: Experience, rng: np.random.Generator) -> Strategy | None:
+    """COVER: after a partial match, the fired rule widened to accept the reading."""
+    hit = _pick(rng, (exp.kind == MATCH_PARTIAL) & (exp.fired >= 0))
+    if hit is None:
+        return None
+    e, t = hit
+    j = int(exp.fired[e, t])
+    lo, hi = cover_interval(st.lo[j], st.hi[j], exp.values[e, t])
+    return _one(st, j, lo, hi)
+
+
+def avoid(st: Strategy, exp: Experience, rng: np.random.Generator, low: float) -> Strategy | None:
+    """After a low payoff: a rule that fired then, with a different action."""
+    hit = _pick(rng, (exp.payoff[:, None] <= low) & (exp.fired >= 0))
+    if hit is None:
+        return None
+    j = int(exp.fired[hit])
+    n_act = len(TURNS_DEG) * len(SPEEDS)
+    old = int(st.turn[j]) * len(SPEEDS) + int(st.speed[j])
+    new = (old + 1 + int(rng.integers(n_act - 1))) % n_act
+    return _one(st, j, st.lo[j], st.hi[j], turn=new // len(SPEEDS), speed=new % len(SPEEDS), fresh=True)
+
+
+def merge(st: Strategy, rng: np.random.Generator, sd_weight: float) -> Strategy | None:
+    """Two strong rules with the same action and overlapping conditions, joined."""
+    if len(st) < 2:
+        return None
+    s = st.strength(sd_weight)
+    strong = s >= np.median(s)
+    same = (st.turn[:, None] == st.turn[None, :]) & (st.speed[:, None] == st.speed[None, :])
+    ov = np.all(overlaps(st.lo[:, None], st.hi[:, None], st.lo[None], st.hi[None]), axis=2)
+    pair = same & ov & strong[:, None] & strong[None, :] & ~np.eye(len(st), dtype=bool)
+    pair &= ~subsumes(st) & ~subsumes(st).T  # nothing new from a rule and its own special case
+    hit = _pick(rng, np.triu(pair))
+    if hit is None:
+        return None
+    i, j = hit
+    lo, hi = hull_interval(st.lo[i], st.hi[i], st.lo[j], st.hi[j])
+    r = _one(st, i, lo, hi)
+    r.mean = np.array([(st.mean[i] + st.mean[j]) / 2])
+    r.var = np.array([(st.var[i] + st.var[j]) / 2])
+    return r
+
+
+def delete(st: Strategy, incubation: int, min_activity: float, min_strength: float, sd_weight: float) -> np.ndarray:
+    """Indices of the rules to keep: DELETE drops low-activity, low-strength and subsumed rules
+    past their incubation; at least one rule always stays."""
+    s = st.strength(sd_weight)
+    old = st.age >= incubation
+    sub = subsumes(st)
+    np.fill_diagonal(sub, False)
+    stronger = s[:, None] >= s[None, :]
+    # j is subsumed by a stronger (or equal, earlier) i
+    tie_first = np.triu(np.ones_like(sub), 1) | (s[:, None] > s[None, :])
+    subsumed = np.any(sub & stronger & tie_first, axis=0)
+    drop = old & ((st.activity < min_activity) | (s < min_strength) | subsumed)
+    keep = np.nonzero(~drop)[0]
+    return keep if len(keep) else np.array([int(np.argmax(s))])
+
+
+def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
+    """Keep the strongest ``max_rules`` rules (rules in incubation first)."""
+    if len(st) <= max_rules:
+        return st
+    s = st.strength(sd_weight)
+    young = st.age < 1
+    order = np.lexsort((-s, ~young))
+    return st.take(np.sort(order[:max_rules]))
+
+
+def dedupe(st: Strategy, sd_weight: float) -> Strategy:
+    """Identical rules (same conditions and action) kept once, the strongest."""
+    key = np.concatenate([st.lo, st.hi, st.turn[:, None], st.speed[:, None]], axis=1)
+    order = np.argsort(-st.strength(sd_weight), kind="stable")
+    _, first = np.unique(key[order], axis=0, return_index=True)
+    return st.take(np.sort(order[first]))
+
+
+# ---------------------------------------------------------------- genetic operators
+
+
+def clusters(n_rules: int, exp: Experience | None, high: float) -> np.ndarray:
+    """Cluster label per rule: rules that fired one after the other in a high-payoff episode share one."""
+    parent = np.arange(n_rules)
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    if exp is not None:
+        for e in np.nonzero(exp.payoff >= high)[0]:
+            seq = exp.fired[e][exp.fired[e] >= 0]
+            for a, b in zip(seq[:-1], seq[1:], strict=True):
+                if a != b and a < n_rules and b < n_rules:
+                    parent[root(int(a))] = root(int(b))
+    return np.array([root(a) for a in range(n_rules)])
+
+
+def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
+              rng: np.random.Generator) -> tuple[Strategy, Strategy]:  # fmt: skip
+    """Rule-level crossover: whole clusters of rules go to one child or the other."""
+    parts1, parts2 = [], []
+    for st, labels in ((a, la), (b, lb)):
+        ids = np.unique(labels)
+        to_first = rng.random(len(ids)) < 0.5
+        first = np.isin(labels, ids[to_first])
+        parts1.append(st.take(np.nonzero(first)[0]))
+        parts2.append(st.take(np.nonzero(~first)[0]))
+    c1, c2 = Strategy.concat(parts1, a.name), Strategy.concat(parts2, b.name)
+    if len(c1) == 0:
+        c1 = a.copy()
+    if len(c2) == 0:
+        c2 = b.copy()
+    return c1, c2
+
+
+def _random_interval(rng: np.random.Generator, k: int) -> tuple[int, int]:
+    size = int(SIZES[k])
+    if rng.random() < 0.3:
+        return 0, size - 1
+    x, y = int(rng.integers(size)), int(rng.integers(size))
+    return (x, y) if CYCLIC[k] else (min(x, y), max(x, y))
+
+
+def mutate(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
+    """MUTATION: each rule with probability ``p`` gets one condition or its action set at random."""
+    hit = np.nonzero(rng.random(len(st)) < p)[0]
+    if len(hit) == 0:
+        return st
+    st = st.copy()
+    for j in hit:
+        k = int(rng.integers(N_SENSORS + 2))
+        if k < N_SENSORS:
+            st.lo[j, k], st.hi[j, k] = _random_interval(rng, k)
+        elif k == N_SENSORS:
+            st.turn[j] = rng.integers(len(TURNS_DEG))
+        else:
+            st.speed[j] = rng.integers(len(SPEEDS))
+    return st
+
+
+def creep(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
+    """CREEP: each rule with probability ``p`` moves one end of one condition by one sensor step."""
+    hit = np.nonzero(rng.random(len(st)) < p)[0]
+    if len(hit) == 0:
+        return st
+    st = st.copy()
+    for j in hit:
+        k = int(rng.integers(N_SENSORS))
+        size = int(SIZES[k])
+        d = 1 if rng.random() < 0.5 else -1
+        if rng.random() < 0.5:
+            v = st.lo[j, k] + d
+            st.lo[j, k] = v % size if CYCLIC[k] else min(max(v, 0), st.hi[j, k])
+        else:
+            v = st.hi[j, k] + d
+            st.hi[j, k] = v % size if CYCLIC[k] else max(min(v, size - 1), st.lo[j, k])
+    return st

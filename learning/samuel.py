@@ -1,0 +1,234 @@
+"""The SAMUEL learner: a population of rule strategies evolving on the kinematic model.
+
+It never touches the physics world: it is given the task, the target's speed parameters and
+the model's parameters, and the execution system changes them through :meth:`Learner.restart`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agents.decision import RulePolicy, compile_strategies
+from agents.defaults import default_strategies, random_strategy
+from agents.rules import Strategy
+from learning import operators as op
+from learning.config import LearnerConfig, Shares
+from learning.selection import select
+from learning.strength import profit_share
+from world.model import KinematicModel, ModelParams
+from world.rollout import rollout
+from world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+
+
+@dataclass
+class Case:
+    """The best strategy of an earlier epoch, keyed by the model parameters it was learned for."""
+
+    key: np.ndarray
+    strategy: Strategy
+    score: float
+
+
+@dataclass
+class Hypothesis:
+    strategy: Strategy
+    score: float  # on the extraction episodes of the model
+    generation: int
+
+
+@dataclass
+class Learner:
+    """SAMUEL's state and generation cycle. ``step()`` runs one generation."""
+
+    config: LearnerConfig
+    task: TaskParams
+    target: TargetSpeed
+    model: ModelParams
+    rng: np.random.Generator
+    population: list[Strategy] = field(default_factory=list)
+    generation: int = 0
+    epoch: int = 0
+    cases: list[Case] = field(default_factory=list)
+    hypothesis: Hypothesis | None = None
+    history: list[dict] = field(default_factory=list)
+    fitness: np.ndarray | None = None  # of the last evaluated population
+
+    def __post_init__(self) -> None:
+        self._world = KinematicModel(self.model)
+        if not self.population:
+            self.population = self.new_population(self.config.initial)
+
+    # ------------------------------------------------------------ populations
+
+    def new_population(self, shares: Shares, survivors: list[Strategy] | None = None) -> list[Strategy]:
+        """Default, random, surviving and remembered strategies in the given shares."""
+        p = self.config.population
+        w = np.array([shares.cases if self.cases else 0.0, shares.survivors if survivors else 0.0,
+                      shares.default, shares.random])  # fmt: skip
+        if w.sum() <= 0:
+            w = np.array([0.0, 0.0, 0.0, 1.0])
+        counts = np.floor(w / w.sum() * p).astype(int)
+        counts[int(np.argmax(w))] += p - counts.sum()
+        n_case, n_surv, n_def, n_rand = counts
+        out: list[Strategy] = []
+        if n_case:
+            out += self._from_cases(n_case)
+        if n_surv:
+            out += [s.copy() for s in survivors[:n_surv]]  # type: ignore[index]
+            n_rand += n_surv - min(n_surv, len(survivors))  # type: ignore[arg-type]
+        defaults = default_strategies()
+        out += [defaults[i % len(defaults)].copy() for i in range(n_def)]
+        out += [random_strategy(self.rng, self.config.random_rules) for _ in range(n_rand)]
+        return out
+
+    def _from_cases(self, n: int) -> list[Strategy]:
+        key = self.key()
+        d = np.array([np.linalg.norm(c.key - key) for c in self.cases])
+        near = np.argsort(d, kind="stable")[: self.config.restart.nearest_cases]
+        return [self.cases[near[i % len(near)]].strategy.copy() for i in range(n)]
+
+    def key(self) -> np.ndarray:
+        """The model parameters that name an epoch (for the case memory)."""
+        return np.array([self.target.mean, self.target.sd])
+
+    def restart(self, target: TargetSpeed, model: ModelParams | None = None) -> None:
+        """A restart notice: remember this epoch's best, take the new parameters, rebuild the population."""
+        best = self.hypothesis or self.extract_hypothesis()
+        self.cases.append(Case(self.key(), best.strategy.copy(), best.score))
+        self.target = target
+        if model is not None:
+            self.model = model
+            self._world = KinematicModel(model)
+        policy = self.config.restart.policy
+        shares = self.config.restart.paper if policy == "paper" else self.config.restart.case
+        ranked = [self.population[i] for i in np.argsort(-self._last_fitness(), kind="stable")]
+        self.population = self.new_population(shares, survivors=ranked)
+        self.hypothesis = None
+        self.epoch += 1
+
+    def _last_fitness(self) -> np.ndarray:
+        f = self.fitness
+        return f if f is not None and len(f) == len(self.population) else np.zeros(len(self.population))
+
+    # ------------------------------------------------------------ evaluation
+
+    def evaluate(self, strategies: list[Strategy], episodes: int, record: bool = False):  # noqa: ANN201
+        """Every strategy on the same fresh model episodes; returns (payoff (S, E), policy)."""
+        noise = draw_noise(self.rng, episodes, self.task.steps)
+        return self._play(strategies, noise, record)
+
+    def _play(self, strategies: list[Strategy], noise: EpisodeNoise, record: bool):  # noqa: ANN202
+        c = self.config
+        n = noise.n
+        tables = compile_strategies(strategies, c.sd_weight, by_strength=c.strength_conflict)
+        group = np.repeat(np.arange(len(strategies)), n)
+        policy = RulePolicy(tables, group, self.task.steps, c.bid_bias, self.rng, record=record)
+        out = rollout(self._world, policy, self.task, self.target, noise.repeat(len(strategies)))
+        return out.payoff.reshape(len(strategies), n), policy
+
+    def extract_hypothesis(self) -> Hypothesis:
+        """The best of the top share of the population, re-tested on fresh common episodes."""
+        c = self.config
+        k = max(1, int(np.ceil(c.hypothesis_top * len(self.population))))
+        top = np.argsort(-self._last_fitness(), kind="stable")[:k]
+        pay, _ = self.evaluate([self.population[i] for i in top], c.hypothesis_episodes)
+        scores = pay.mean(axis=1)
+        b = int(np.argmax(scores))
+        self.hypothesis = Hypothesis(self.population[top[b]].copy(), float(scores[b]), self.generation)
+        return self.hypothesis
+
+    # ------------------------------------------------------------ one generation
+
+    def step(self) -> dict:
+        c, o = self.config, self.config.operators
+        pop = self.population
+        e_n = c.episodes
+        pay, policy = self.evaluate(pop, e_n, record=True)
+        fitness = pay.mean(axis=1)
+        self.fitness = fitness
+        flat = pay.ravel()
+        profit_share(pop, policy.fired, flat, e_n, c.strength_rate, c.activity_rate)
+        values = np.stack(policy.sensed).transpose(2, 0, 1)  # (rows, T, 6)
+        counts: Counter[str] = Counter()
+        labels = []
+        for g, st in enumerate(pop):
+            rows = slice(g * e_n, (g + 1) * e_n)
+            exp = op.Experience(flat[rows], policy.fired[rows], policy.kind[rows], values[rows])
+            lab = op.clusters(len(st), exp, o.high_payoff) if o.clustering else np.arange(len(st))
+            if o.lamarckian:
+                st, lab = self._lamarck(st, exp, lab, counts)
+            if o.delete and o.lamarckian:
+                keep = op.delete(st, o.incubation, o.delete_activity, o.delete_strength, c.sd_weight)
+                counts["delete"] += len(st) - len(keep)
+                st, lab = st.take(keep), lab[keep]
+            st.age = st.age + 1
+            pop[g] = st
+            labels.append(lab)
+        record = {
+            "generation": self.generation,
+            "epoch": self.epoch,
+            "best": float(fitness.max()),
+            "mean": float(fitness.mean()),
+            "rules": float(np.mean([len(s) for s in pop])),
+        }
+        if (self.generation + 1) % c.hypothesis_every == 0:
+            self.extract_hypothesis()
+        record["hypothesis"] = self.hypothesis.score if self.hypothesis else None
+        self.population = self._reproduce(pop, labels, fitness, counts)
+        record["operators"] = dict(sorted(counts.items()))
+        self.history.append(record)
+        self.generation += 1
+        return record
+
+    def _lamarck(self, st: Strategy, exp: op.Experience, lab: np.ndarray, counts: Counter) -> tuple:
+        c, o = self.config, self.config.operators
+        ops = [
+            ("specialize", o.specialize, lambda: op.specialize(st, exp, self.rng, o.high_payoff)),
+            ("generalize", o.generalize, lambda: op.generalize(st, exp, self.rng)),
+            ("avoid", o.avoid, lambda: op.avoid(st, exp, self.rng, o.low_payoff)),
+            ("merge", o.merge, lambda: op.merge(st, self.rng, c.sd_weight)),
+        ]
+        new = []
+        for i in self.rng.permutation(len(ops)):
+            name, rate, make = ops[i]
+            if len(new) >= o.new_rules or self.rng.random() >= rate:
+                continue
+            r = make()
+            if r is not None:
+                new.append(r)
+                counts[name] += 1
+        if not new:
+            return st, lab
+        base = lab.max(initial=-1) + 1
+        return Strategy.concat([st, *new], st.name), np.concatenate([lab, base + np.arange(len(new))])
+
+    def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter):  # noqa: ANN202
+        c, o = self.config, self.config.operators
+        p = len(pop)
+        ranked = np.argsort(-fitness, kind="stable")
+        out = [pop[i].copy() for i in ranked[: min(c.elitism, p)]]
+        parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure)
+        parents = parents[self.rng.permutation(len(parents))]
+        children: list[Strategy] = []
+        for k in range(0, len(parents), 2):
+            a = parents[k]
+            b = parents[k + 1] if k + 1 < len(parents) else parents[0]
+            if self.rng.random() < o.crossover:
+                ca, cb = op.crossover(pop[a], pop[b], labels[a], labels[b], self.rng)
+                counts["crossover"] += 1
+            else:
+                ca, cb = pop[a].copy(), pop[b].copy()
+            children += [ca, cb]
+        for ch in children[: p - len(out)]:
+            n = len(ch)
+            ch = op.mutate(ch, self.rng, o.mutation)
+            ch = op.creep(ch, self.rng, o.creep)
+            ch = op.dedupe(ch, c.sd_weight)
+            ch = op.cap(ch, c.max_rules, c.sd_weight)
+            counts["dropped"] += n - len(ch)
+            out.append(ch)
+        return out
+
