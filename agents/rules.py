@@ -109,8 +109,8 @@ def to_dict(strategy: Strategy) -> dict[str, Any]:
         rule: dict[str, Any] = {
             "if": cond,
             "then": {"turn": _num(TURNS_DEG[strategy.turn[j]]), "speed": _num(SPEEDS[strategy.speed[j]])},
-            "strength": round(float(strategy.mean[j]), 6),
-            "sd": round(math.sqrt(max(float(strategy.var[j]), 0.0)), 6),
+            "strength": float(strategy.mean[j]),
+            "sd": math.sqrt(max(float(strategy.var[j]), 0.0)),
         }
         if strategy.default[j]:
             rule["default"] = True

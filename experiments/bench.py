@@ -49,6 +49,16 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         rollout(physics, RulePolicy(tables1, np.zeros(1000, np.int64), task.steps), task, speed, noise1)
 
     physics_s = _best_of(physics_batch, repeats)
+
+    from learning.samuel import Learner  # noqa: PLC0415
+
+    learner = Learner(sc.learning, task, speed, sc.world.model, generator(0, "learner"))
+    for _ in range(5):
+        learner.step()  # warm-up
+    t0 = time.perf_counter()
+    for _ in range(100):
+        learner.step()
+    hundred = time.perf_counter() - t0
     steps = 1000 * task.steps
     return {
         "cores": os.cpu_count() or 1,
@@ -57,4 +67,6 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "physics_batch_s": physics_s,
         "physics_agent_steps_per_s": steps / physics_s,
         "physics_substeps": sc.world.physics.substeps,
+        "generation_s": hundred / 100,
+        "hundred_generations_s": hundred,
     }

@@ -70,6 +70,50 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_learn(a: argparse.Namespace) -> int:
+    from experiments.learn import learn  # noqa: PLC0415
+
+    scenario = sc.load(a.scenario)
+    seed = scenario.seed if a.seed is None else a.seed
+    out = Path(a.out) if a.out else None
+    r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
+              progress=not a.quiet)  # fmt: skip
+    h = r.learner.hypothesis
+    res = {
+        "generations": r.learner.generation,
+        "seed": seed,
+        "model_score": r.model_score,
+        "physics_score": r.physics_score,
+        "gap": r.model_score - r.physics_score,
+        "hypothesis_score": h.score if h else None,
+        "rules": len(h.strategy) if h else None,
+        "wall_s": r.wall_s,
+        "out": str(out) if out else None,
+    }
+    if a.json:
+        print(json.dumps(res))
+    else:
+        print(f"after {res['generations']} generations: model {r.model_score:.3f}, physics {r.physics_score:.3f} "
+              f"(1000 episodes each), {res['rules']} rules, {r.wall_s:.1f} s")  # fmt: skip
+    return 0
+
+
+def cmd_study_learning(a: argparse.Namespace) -> int:
+    from experiments import learning_study as ls  # noqa: PLC0415
+
+    scenario = sc.load(a.scenario)
+    gens = [int(g) for g in a.generations.split(",")]
+    if a.kind == "curve":
+        res = ls.curve_study(scenario, a.seeds, gens, a.workers)
+    elif a.kind == "ablation":
+        res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
+    else:
+        res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
+    ls.write(Path(a.out) if a.out else None, a.kind, res)
+    print(json.dumps(res, indent=1))
+    return 0
+
+
 def cmd_bench(a: argparse.Namespace) -> int:
     from experiments.bench import bench  # noqa: PLC0415
 
@@ -96,6 +140,24 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
     e.add_argument("--record-episodes", type=_positive, default=10)
     e.set_defaults(fn=cmd_evaluate)
+    n = sub.add_parser("learn", help="run SAMUEL on the kinematic model")
+    n.add_argument("--scenario", default="normal")
+    n.add_argument("--generations", type=_positive, default=100)
+    n.add_argument("--seed", type=_nonneg, default=None)
+    n.add_argument("--out", default=None, help="folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
+    n.add_argument("--resume", action="store_true", help="continue from OUT/state.npz if it exists")
+    n.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
+    n.add_argument("--json", action="store_true")
+    n.add_argument("--quiet", action="store_true", help="no progress lines")
+    n.set_defaults(fn=cmd_learn)
+    t = sub.add_parser("study-learning", help="learner studies over seeds: curve, ablation, specialisation")
+    t.add_argument("kind", choices=("curve", "ablation", "specialisation"))
+    t.add_argument("--scenario", default="normal")
+    t.add_argument("--seeds", type=_positive, default=5)
+    t.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
+    t.add_argument("--workers", type=_positive, default=2)
+    t.add_argument("--out", default=None)
+    t.set_defaults(fn=cmd_study_learning)
     b = sub.add_parser("bench", help="throughput of strategy evaluation")
     b.add_argument("--scenario", default=None)
     b.add_argument("--json", action="store_true")

@@ -8,6 +8,7 @@ from pathlib import Path
 import yaml
 
 from experiments.config import ConfigError, build, read_yaml, to_dict
+from learning.config import LearnerConfig
 from world.model import ModelParams
 from world.physics import PhysicsParams
 from world.task import TargetSpeed, TaskParams
@@ -35,6 +36,7 @@ class Scenario:
     seed: int = field(default=0, metadata={"min": 0})
     world: WorldConfig = WorldConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
+    learning: LearnerConfig = LearnerConfig()
 
 
 def resolve(name: str | Path) -> Path:

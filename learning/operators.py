@@ -14,6 +14,7 @@ import numpy as np
 from agents.decision import MATCH_PARTIAL
 from agents.rules import SIZES, Strategy
 from agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
+from world.task import jit
 
 CYCLIC = np.array([s.cyclic for s in SENSORS])
 
@@ -211,8 +212,12 @@ def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
 def dedupe(st: Strategy, sd_weight: float) -> Strategy:
     """Identical rules (same conditions and action) kept once, the strongest."""
     key = np.concatenate([st.lo, st.hi, st.turn[:, None], st.speed[:, None]], axis=1)
-    order = np.argsort(-st.strength(sd_weight), kind="stable")
-    _, first = np.unique(key[order], axis=0, return_index=True)
+    order = np.lexsort((-st.strength(sd_weight), *key.T[::-1]))  # by key, strongest first within a key
+    k = key[order]
+    first = np.ones(len(k), bool)
+    first[1:] = np.any(k[1:] != k[:-1], axis=1)
+    if first.all():
+        return st
     return st.take(np.sort(order[first]))
 
 
@@ -221,21 +226,37 @@ def dedupe(st: Strategy, sd_weight: float) -> Strategy:
 
 def clusters(n_rules: int, exp: Experience | None, high: float) -> np.ndarray:
     """Cluster label per rule: rules that fired one after the other in a high-payoff episode share one."""
+    if exp is None:
+        return np.arange(n_rules)
+    return _clusters(n_rules, exp.fired, exp.payoff >= high)
+
+
+@jit
+def _clusters(n_rules, fired, good):  # noqa: ANN001, ANN202
     parent = np.arange(n_rules)
-
-    def root(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    if exp is not None:
-        for e in np.nonzero(exp.payoff >= high)[0]:
-            seq = exp.fired[e][exp.fired[e] >= 0]
-            for a, b in zip(seq[:-1], seq[1:], strict=True):
-                if a != b and a < n_rules and b < n_rules:
-                    parent[root(int(a))] = root(int(b))
-    return np.array([root(a) for a in range(n_rules)])
+    for e in range(fired.shape[0]):
+        if not good[e]:
+            continue
+        prev = -1
+        for t in range(fired.shape[1]):
+            b = fired[e, t]
+            if b < 0 or b >= n_rules:
+                continue
+            if prev >= 0 and prev != b:
+                ra, rb = prev, b
+                while parent[ra] != ra:
+                    ra = parent[ra]
+                while parent[rb] != rb:
+                    rb = parent[rb]
+                parent[ra] = rb
+            prev = b
+    out = np.empty(n_rules, np.int64)
+    for a in range(n_rules):
+        r = a
+        while parent[r] != r:
+            r = parent[r]
+        out[a] = r
+    return out
 
 
 def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,

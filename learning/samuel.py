@@ -231,4 +231,3 @@ class Learner:
             counts["dropped"] += n - len(ch)
             out.append(ch)
         return out
-

@@ -82,12 +82,13 @@ class EpisodeNoise:
     transformed, because the episode loop reads them once per step for the whole batch.
     """
 
-    def __init__(self, u: np.ndarray) -> None:
+    def __init__(self, u: np.ndarray, steps: np.ndarray | None = None) -> None:
         self.u = u
-        n = u.shape[0]
-        per = u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0)  # (T, k, N)
-        self._steps = np.ascontiguousarray(per)
-        self._steps[:, _NORMAL, :] = ndtri(self._steps[:, _NORMAL, :])
+        if steps is None:
+            n = u.shape[0]
+            steps = np.ascontiguousarray(u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0))  # (T, k, N)
+            steps[:, _NORMAL, :] = ndtri(steps[:, _NORMAL, :])
+        self._steps = steps
 
     @property
     def n(self) -> int:
@@ -99,11 +100,11 @@ class EpisodeNoise:
         return self._steps
 
     def subset(self, idx: np.ndarray | slice) -> EpisodeNoise:
-        return EpisodeNoise(self.u[idx])
+        return EpisodeNoise(self.u[idx], np.ascontiguousarray(self._steps[:, :, idx]))
 
     def repeat(self, groups: int) -> EpisodeNoise:
         """The same episodes for each of ``groups`` strategies (group-major order)."""
-        return EpisodeNoise(np.tile(self.u, (groups, 1)))
+        return EpisodeNoise(np.tile(self.u, (groups, 1)), np.tile(self._steps, (1, 1, groups)))
 
 
 def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:

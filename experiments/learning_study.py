@@ -1,0 +1,118 @@
+"""Studies of the learner alone: learning curves over seeds, the ablation table and specialisation.
+
+``anytime study-learning KIND`` runs one over seeds in worker processes and writes a JSON summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from agents.defaults import default_strategies
+from experiments import evaluate as ev
+from experiments.scenario import Scenario
+from world.task import TargetSpeed
+
+ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
+ABLATIONS = {
+    "full": {},
+    "no_lamarckian": {"lamarckian": False},
+    "no_clustering": {"clustering": False},
+    "no_strength_conflict": {"strength_conflict": False},
+}
+
+
+def at(scenario: Scenario, mean: float, sd: float) -> Scenario:
+    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, target=TargetSpeed(mean, sd)))
+
+
+def ablated(scenario: Scenario, name: str) -> Scenario:
+    kw = dict(ABLATIONS[name])
+    lc = scenario.learning
+    if "strength_conflict" in kw:
+        lc = dataclasses.replace(lc, strength_conflict=kw.pop("strength_conflict"))
+    lc = dataclasses.replace(lc, operators=dataclasses.replace(lc.operators, **kw))
+    return dataclasses.replace(scenario, learning=lc)
+
+
+def _learn_one(args: tuple) -> dict:
+    from experiments.learn import learn  # noqa: PLC0415
+
+    scenario, generations, seed, checkpoints = args
+    marks: dict[int, float] = {}
+    r = None
+    for g in checkpoints:
+        r = learn(scenario, g, seed, score_episodes=1000) if r is None else _continue(r, scenario, g, seed)
+        marks[g] = r.model_score
+    return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
+            "strategy": r.learner.hypothesis.strategy}  # fmt: skip
+
+
+def _continue(prev, scenario: Scenario, generations: int, seed: int):  # noqa: ANN001, ANN202
+    from experiments.learn import LearnResult  # noqa: PLC0415
+
+    learner = prev.learner
+    while learner.generation < generations:
+        learner.step()
+    best = learner.extract_hypothesis().strategy
+    m = ev.evaluate([best], scenario, "model", 1000, seed).mean
+    p = ev.evaluate([best], scenario, "physics", 1000, seed).mean
+    return LearnResult(learner, m, p, 0.0)
+
+
+def run_many(jobs: list[tuple], workers: int) -> list[dict]:
+    if workers <= 1:
+        return [_learn_one(j) for j in jobs]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(_learn_one, jobs))
+
+
+def summary(vals: list[float]) -> dict:
+    a = np.asarray(vals, float)
+    return {"mean": float(a.mean()), "sd": float(a.std(ddof=1)) if len(a) > 1 else 0.0, "runs": a.tolist()}
+
+
+def curve_study(scenario: Scenario, seeds: int, generations: list[int], workers: int) -> dict:
+    res = run_many([(scenario, max(generations), s, sorted(generations)) for s in range(seeds)], workers)
+    defaults = ev.evaluate(default_strategies(), scenario, "model", 1000, 0).per_strategy()
+    return {
+        "defaults_model": {d.name: m for d, (m, _) in zip(default_strategies(), defaults, strict=True)},
+        "model_score": {str(g): summary([r["at"][g] for r in res]) for g in sorted(generations)},
+        "physics_score": summary([r["physics_score"] for r in res]),
+    }
+
+
+def ablation_study(scenario: Scenario, seeds: int, generations: int, workers: int) -> dict:
+    jobs = [(ablated(scenario, a), generations, s, [generations]) for a in ABLATIONS for s in range(seeds)]
+    res = run_many(jobs, workers)
+    out = {}
+    for k, a in enumerate(ABLATIONS):
+        rows = res[k * seeds : (k + 1) * seeds]
+        out[a] = {"model_score": summary([r["model_score"] for r in rows]),
+                  "physics_score": summary([r["physics_score"] for r in rows])}  # fmt: skip
+    return out
+
+
+def specialisation_study(scenario: Scenario, seeds: int, generations: int, workers: int) -> dict:
+    """Learn in each environment; score every learned strategy in every environment, in physics."""
+    jobs = [(at(scenario, *ENVIRONMENTS[e]), generations, s, [generations]) for e in ENVIRONMENTS for s in range(seeds)]
+    res = run_many(jobs, workers)
+    learned = {e: [r["strategy"] for r in res[k * seeds : (k + 1) * seeds]] for k, e in enumerate(ENVIRONMENTS)}
+    table: dict[str, dict] = {}
+    for play, (m, sd) in ENVIRONMENTS.items():
+        sc = at(scenario, m, sd)
+        table[play] = {}
+        for learnt, strategies in learned.items():
+            scores = ev.evaluate(strategies, sc, "physics", 1000, 99).per_strategy()
+            table[play][learnt] = summary([s for s, _ in scores])
+    return {"played_in": table}
+
+
+def write(out: Path | None, name: str, result: dict) -> None:
+    if out:
+        from experiments.io import write_json_atomic  # noqa: PLC0415
+
+        write_json_atomic(out / f"{name}.json", result)

@@ -1,0 +1,88 @@
+"""The learner: suspend/resume, isolation from the physics world, restart populations, the command."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from experiments.cli import main
+from experiments.learn import new_learner
+from learning import state
+from learning.config import Shares
+from world.task import TargetSpeed
+
+FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
+
+
+def same_population(a, b) -> bool:  # noqa: ANN001
+    return len(a) == len(b) and all(
+        np.array_equal(getattr(x, f), getattr(y, f)) for x, y in zip(a, b, strict=True) for f in FIELDS
+    )
+
+
+def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_path) -> None:
+    straight = new_learner(normal, seed=4)
+    for _ in range(100):
+        straight.step()
+    first = new_learner(normal, seed=4)
+    for _ in range(40):
+        first.step()
+    f = tmp_path / "state.npz"
+    f.write_bytes(state.dumps(first))
+    del first
+    resumed = state.load(f, normal.learning, normal.world.task, normal.world.model)
+    assert resumed.generation == 40
+    while resumed.generation < 100:
+        resumed.step()
+    assert same_population(straight.population, resumed.population)
+    assert straight.history == resumed.history
+    assert straight.rng.bit_generator.state == resumed.rng.bit_generator.state
+
+
+def test_the_learner_never_imports_pymunk() -> None:
+    code = (
+        "import sys, learning.samuel, learning.state, learning.operators;"
+        "assert 'pymunk' not in sys.modules, 'pymunk imported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_learning_improves_on_the_model(normal) -> None:
+    learner = new_learner(normal, seed=1)
+    for _ in range(30):
+        learner.step()
+    h = learner.extract_hypothesis()
+    first = np.mean([r["mean"] for r in learner.history[:3]])
+    assert h.score > first + 0.15, (h.score, first)
+
+
+def test_restart_builds_the_configured_shares_and_remembers_the_epoch(normal) -> None:
+    learner = new_learner(normal, seed=2)
+    for _ in range(3):
+        learner.step()
+    old = [s.copy() for s in learner.population]
+    learner.restart(TargetSpeed(450.0, 10.0))
+    assert learner.epoch == 1 and len(learner.cases) == 1
+    np.testing.assert_array_equal(learner.cases[0].key, [250.0, 33.3])
+    assert learner.target.mean == 450.0
+    best = np.argsort(-learner.fitness, kind="stable")[:25]
+    assert same_population([old[i] for i in best], learner.population[:25])  # half survive, best first
+    case = learner.new_population(Shares(survivors=0.25, default=0.125, random=0.125, cases=0.5), old)
+    assert same_population([learner.cases[0].strategy] * 25, case[:25])
+
+
+def test_learn_command_writes_its_outputs(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    assert main(["learn", "--generations", "12", "--out", str(out), "--json", "--quiet"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["generations"] == 12 and 0 <= res["model_score"] <= 1 and 0 <= res["physics_score"] <= 1
+    for f in ("best.yaml", "curve.csv", "learn.json", "learn.rrd", "config.yaml", "state.npz"):
+        assert (out / f).exists(), f
+    assert main(["evaluate", "--strategy", str(out / "best.yaml"), "--episodes", "1000", "--world", "model",
+                 "--json"]) == 0  # fmt: skip
+    assert json.loads(capsys.readouterr().out)["mean_payoff"] == res["model_score"]
+    assert len((out / "curve.csv").read_text().splitlines()) == 13
+    # resuming a finished run to a later generation continues from the saved state
+    assert main(["learn", "--generations", "15", "--out", str(out), "--resume", "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["generations"] == 15
