@@ -46,15 +46,15 @@ class Strategy:
 
     def __post_init__(self) -> None:
         r = len(self.turn)
-        self.lo = np.asarray(self.lo, dtype=np.int64).reshape(r, N_SENSORS)
-        self.hi = np.asarray(self.hi, dtype=np.int64).reshape(r, N_SENSORS)
-        self.turn = np.asarray(self.turn, dtype=np.int64)
-        self.speed = np.asarray(self.speed, dtype=np.int64)
-        self.mean = np.full(r, 0.5) if self.mean is None else np.asarray(self.mean, dtype=float)
-        self.var = np.zeros(r) if self.var is None else np.asarray(self.var, dtype=float)
-        self.default = np.zeros(r, bool) if self.default is None else np.asarray(self.default, bool)
-        self.age = np.zeros(r, np.int64) if self.age is None else np.asarray(self.age, np.int64)
-        self.activity = np.ones(r) if self.activity is None else np.asarray(self.activity, dtype=float)
+        self.lo = _as(self.lo, np.int64).reshape(r, N_SENSORS)
+        self.hi = _as(self.hi, np.int64).reshape(r, N_SENSORS)
+        self.turn = _as(self.turn, np.int64)
+        self.speed = _as(self.speed, np.int64)
+        self.mean = np.full(r, 0.5) if self.mean is None else _as(self.mean, np.float64)
+        self.var = np.zeros(r) if self.var is None else _as(self.var, np.float64)
+        self.default = np.zeros(r, bool) if self.default is None else _as(self.default, np.bool_)
+        self.age = np.zeros(r, np.int64) if self.age is None else _as(self.age, np.int64)
+        self.activity = np.ones(r) if self.activity is None else _as(self.activity, np.float64)
 
     def __len__(self) -> int:
         return len(self.turn)
@@ -75,10 +75,12 @@ class Strategy:
 
     @staticmethod
     def concat(parts: list[Strategy], name: str = "") -> Strategy:
-        cat = lambda k: np.concatenate([getattr(p, k) for p in parts])  # noqa: E731
         return Strategy(
-            cat("lo").reshape(-1, N_SENSORS), cat("hi").reshape(-1, N_SENSORS), cat("turn"), cat("speed"),
-            cat("mean"), cat("var"), cat("default"), cat("age"), name, cat("activity"),
+            np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts]),
+            np.concatenate([p.turn for p in parts]), np.concatenate([p.speed for p in parts]),
+            np.concatenate([p.mean for p in parts]), np.concatenate([p.var for p in parts]),
+            np.concatenate([p.default for p in parts]), np.concatenate([p.age for p in parts]), name,
+            np.concatenate([p.activity for p in parts]),
         )  # fmt: skip
 
     def contains(self, values: np.ndarray) -> np.ndarray:
@@ -86,6 +88,12 @@ class Strategy:
         v = values[None, :, :]
         lo, hi = self.lo[:, :, None], self.hi[:, :, None]
         return np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))
+
+
+def _as(x: object, dtype: type) -> np.ndarray:
+    if isinstance(x, np.ndarray) and x.dtype == dtype:
+        return x
+    return np.asarray(x, dtype=dtype)
 
 
 def full_interval(k: int) -> tuple[int, int]:

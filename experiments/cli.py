@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -114,6 +115,24 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(a: argparse.Namespace) -> int:
+    from experiments.study import quick, run_study  # noqa: PLC0415
+
+    scenario = sc.load(a.scenario)
+    if a.quick:
+        scenario = quick(scenario)
+    if a.no_record:
+        scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(scenario.anytime, record=False))
+    out = Path(a.out)
+    res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
+    blocks = res["blocks"]
+    sig = sum(1 for b in blocks if b["p_value"] < 0.05)
+    better = sum(1 for b in blocks if b["anytime"]["mean"] > b["baseline"]["mean"])
+    print(f"{len(blocks)} blocks: anytime ahead in {better}, p < 0.05 in {sig}; "
+          f"wall {res['wall_s']:.1f} s; results in {out}")  # fmt: skip
+    return 0
+
+
 def cmd_bench(a: argparse.Namespace) -> int:
     from experiments.bench import bench  # noqa: PLC0415
 
@@ -140,6 +159,16 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
     e.add_argument("--record-episodes", type=_positive, default=10)
     e.set_defaults(fn=cmd_evaluate)
+    r = sub.add_parser("run", help="the lesion study: anytime vs baseline (default: table1.yaml)")
+    r.add_argument("scenario", nargs="?", default="table1")
+    r.add_argument("--out", default="out/table1")
+    r.add_argument("--seeds", type=_positive, default=None, help="default: the scenario's anytime.seeds")
+    r.add_argument("--workers", type=_positive, default=2)
+    r.add_argument("--executor", choices=("local", "dask"), default="local")
+    r.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
+    r.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
+    r.add_argument("--no-record", action="store_true", help="no Rerun recordings")
+    r.set_defaults(fn=cmd_run)
     n = sub.add_parser("learn", help="run SAMUEL on the kinematic model")
     n.add_argument("--scenario", default="normal")
     n.add_argument("--generations", type=_positive, default=100)

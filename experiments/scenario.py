@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from experiments.anytime_config import AnytimeConfig, MonitorConfig
 from experiments.config import ConfigError, build, read_yaml, to_dict
 from learning.config import LearnerConfig
 from world.model import ModelParams
@@ -37,6 +38,8 @@ class Scenario:
     world: WorldConfig = WorldConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
     learning: LearnerConfig = LearnerConfig()
+    monitor: MonitorConfig = MonitorConfig()
+    anytime: AnytimeConfig = AnytimeConfig()
 
 
 def resolve(name: str | Path) -> Path:
@@ -55,6 +58,9 @@ def load(path: str | Path) -> Scenario:
     t = scenario.world.task
     if t.placement_min > t.placement_max:
         raise ConfigError(f"{path}: world.task.placement_min: must not exceed placement_max ({t.placement_max})")
+    why = scenario.anytime.check()
+    if why:
+        raise ConfigError(f"{path}: anytime.schedule: {why}")
     return scenario
 
 

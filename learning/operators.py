@@ -86,14 +86,32 @@ def overlaps(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray)
 
 def subsumes(st: Strategy) -> np.ndarray:
     """(R, R) bool: rule i's conditions contain rule j's and both recommend the same action."""
-    lo, hi = _unwrap(st.lo, st.hi)
-    a_lo, a_hi = lo[:, None, :], hi[:, None, :]
-    b_lo, b_hi = lo[None, :, :], hi[None, :, :]
-    # containment on the doubled scale (also try b shifted by one turn for cyclic sensors)
-    c0 = (a_lo <= b_lo) & (b_hi <= a_hi)
-    c1 = CYCLIC & (a_lo <= b_lo + SIZES) & (b_hi + SIZES <= a_hi)
-    same = (st.turn[:, None] == st.turn[None, :]) & (st.speed[:, None] == st.speed[None, :])
-    return np.all(c0 | c1, axis=2) & same
+    return _subsumes(st.lo, st.hi, st.turn, st.speed, SIZES, CYCLIC)
+
+
+@jit
+def _subsumes(lo, hi, turn, speed, sizes, cyclic):  # noqa: ANN001, ANN202
+    r = lo.shape[0]
+    out = np.zeros((r, r), np.bool_)
+    for i in range(r):
+        for j in range(r):
+            if turn[i] != turn[j] or speed[i] != speed[j]:
+                continue
+            ok = True
+            for k in range(lo.shape[1]):
+                a_lo, a_hi, b_lo, b_hi = lo[i, k], hi[i, k], lo[j, k], hi[j, k]
+                if a_hi < a_lo:
+                    a_hi += sizes[k]
+                if b_hi < b_lo:
+                    b_hi += sizes[k]
+                inner = a_lo <= b_lo and b_hi <= a_hi
+                if not inner and cyclic[k]:
+                    inner = a_lo <= b_lo + sizes[k] and b_hi + sizes[k] <= a_hi
+                if not inner:
+                    ok = False
+                    break
+            out[i, j] = ok
+    return out
 
 
 # ---------------------------------------------------------------- rules from experience
@@ -264,9 +282,8 @@ def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
     parts1, parts2 = [], []
     for st, labels in ((a, la), (b, lb)):
-        ids = np.unique(labels)
-        to_first = rng.random(len(ids)) < 0.5
-        first = np.isin(labels, ids[to_first])
+        ids, which = np.unique(labels, return_inverse=True)
+        first = (rng.random(len(ids)) < 0.5)[which]
         parts1.append(st.take(np.nonzero(first)[0]))
         parts2.append(st.take(np.nonzero(~first)[0]))
     c1, c2 = Strategy.concat(parts1, a.name), Strategy.concat(parts2, b.name)

@@ -92,13 +92,15 @@ class Learner:
 
     def key(self) -> np.ndarray:
         """The model parameters that name an epoch (for the case memory)."""
-        return np.array([self.target.mean, self.target.sd])
+        return np.array([self.target.mean, self.target.sd, self.task.target_max_turn_deg])
 
-    def restart(self, target: TargetSpeed, model: ModelParams | None = None) -> None:
+    def restart(self, target: TargetSpeed, model: ModelParams | None = None, task: TaskParams | None = None) -> None:
         """A restart notice: remember this epoch's best, take the new parameters, rebuild the population."""
         best = self.hypothesis or self.extract_hypothesis()
         self.cases.append(Case(self.key(), best.strategy.copy(), best.score))
         self.target = target
+        if task is not None:
+            self.task = task
         if model is not None:
             self.model = model
             self._world = KinematicModel(model)
@@ -118,9 +120,10 @@ class Learner:
     def evaluate(self, strategies: list[Strategy], episodes: int, record: bool = False):  # noqa: ANN201
         """Every strategy on the same fresh model episodes; returns (payoff (S, E), policy)."""
         noise = draw_noise(self.rng, episodes, self.task.steps)
-        return self._play(strategies, noise, record)
+        return self.play(strategies, noise, record)
 
-    def _play(self, strategies: list[Strategy], noise: EpisodeNoise, record: bool):  # noqa: ANN202
+    def play(self, strategies: list[Strategy], noise: EpisodeNoise, record: bool = False):  # noqa: ANN201
+        """Every strategy on the given episodes of the current model: (payoff (S, E), policy)."""
         c = self.config
         n = noise.n
         tables = compile_strategies(strategies, c.sd_weight, by_strength=c.strength_conflict)

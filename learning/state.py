@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +47,7 @@ def dumps(learner: Learner) -> bytes:
     arrays: dict[str, np.ndarray] = {}
     _pack("pop_", learner.population, arrays)
     _pack("case_", [c.strategy for c in learner.cases], arrays)
-    arrays["case_keys"] = np.array([c.key for c in learner.cases]).reshape(len(learner.cases), 2)
+    arrays["case_keys"] = np.array([c.key for c in learner.cases]).reshape(len(learner.cases), 3)
     arrays["case_scores"] = np.array([c.score for c in learner.cases])
     h = learner.hypothesis
     _pack("hyp_", [h.strategy] if h else [], arrays)
@@ -57,6 +58,7 @@ def dumps(learner: Learner) -> bytes:
         "generation": learner.generation,
         "epoch": learner.epoch,
         "target": [learner.target.mean, learner.target.sd],
+        "target_max_turn_deg": learner.task.target_max_turn_deg,
         "rng": learner.rng.bit_generator.state,
         "hypothesis": {"score": h.score, "generation": h.generation} if h else None,
         "history": learner.history,
@@ -77,6 +79,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     rng = np.random.Generator(np.random.PCG64())
     rng.bit_generator.state = meta["rng"]
     hyp = _unpack("hyp_", z)
+    task = replace(task, target_max_turn_deg=meta["target_max_turn_deg"])
     learner = Learner(
         config=config,
         task=task,

@@ -64,7 +64,7 @@ def test_restart_builds_the_configured_shares_and_remembers_the_epoch(normal) ->
     old = [s.copy() for s in learner.population]
     learner.restart(TargetSpeed(450.0, 10.0))
     assert learner.epoch == 1 and len(learner.cases) == 1
-    np.testing.assert_array_equal(learner.cases[0].key, [250.0, 33.3])
+    np.testing.assert_array_equal(learner.cases[0].key, [250.0, 33.3, 90.0])
     assert learner.target.mean == 450.0
     best = np.argsort(-learner.fitness, kind="stable")[:25]
     assert same_population([old[i] for i in best], learner.population[:25])  # half survive, best first

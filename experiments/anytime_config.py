@@ -1,0 +1,70 @@
+"""Configuration of the anytime loop and its monitor (``anytime:`` and ``monitor:`` in a scenario)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Executed episodes ``first``..``last`` (1-based, inclusive) see target speed N(mean, sd)."""
+
+    first: int = field(default=1, metadata={"min": 1})
+    last: int = field(default=1, metadata={"min": 1})
+    mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
+    sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
+
+
+TABLE1 = (
+    Segment(1, 50, 250.0, 33.3),
+    Segment(51, 250, 400.0, 10.0),
+    Segment(251, 450, 450.0, 10.0),
+    Segment(451, 650, 50.0, 16.6),
+    Segment(651, 700, 250.0, 33.3),
+)
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    window: int = field(default=50, metadata={"min": 2, "max": 100_000, "doc": "the paper: 50 samples"})
+    alpha: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
+    test_every: int = field(default=25, metadata={"min": 1, "max": 100_000, "doc": "samples between tests"})
+    speed: bool = True
+    turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
+
+
+@dataclass(frozen=True)
+class AnytimeConfig:
+    episodes: int = field(default=700, metadata={"min": 1, "max": 1_000_000})
+    block: int = field(default=10, metadata={"min": 1, "max": 1_000_000})
+    learning_episodes_per_executed: int = field(
+        default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"}
+    )
+    schedule: list[Segment] = field(default=TABLE1)  # type: ignore[assignment]
+    block_eval_episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
+    adopt_episodes: int = field(default=100, metadata={"min": 1, "max": 1_000_000})
+    initial_strategy: str = field(default="pursue", metadata={"choices": ("pursue", "pursue-slow", "close-in")})
+    seeds: int = field(default=5, metadata={"min": 1, "max": 10_000})
+    record: bool = True
+    record_every: int = field(default=1, metadata={"min": 1, "max": 1_000_000, "doc": "episodes drawn in Rerun"})
+
+    def segment(self, episode: int) -> Segment:
+        for s in self.schedule:
+            if s.first <= episode <= s.last:
+                return s
+        raise ValueError(f"episode {episode} is outside the schedule")
+
+    def check(self) -> str | None:
+        """Why the schedule is inconsistent, or None."""
+        if not self.schedule:
+            return "empty schedule"
+        expect = 1
+        for k, s in enumerate(self.schedule):
+            if s.first != expect:
+                return f"schedule[{k}].first is {s.first}, expected {expect} (segments must be contiguous from 1)"
+            if s.last < s.first:
+                return f"schedule[{k}].last {s.last} is before first {s.first}"
+            expect = s.last + 1
+        if expect - 1 != self.episodes:
+            return f"the schedule ends at episode {expect - 1}, but episodes is {self.episodes}"
+        return None

@@ -1,0 +1,48 @@
+"""Figure 4 of the paper: block scores of anytime learning vs the baseline."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from experiments.io import write_bytes_atomic
+from experiments.scenario import Scenario
+
+
+def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    blocks = summary["blocks"]
+    x = np.array([b["block"] + 1 for b in blocks])
+    fig, ax = plt.subplots(figsize=(11, 4.5), dpi=120)
+    for c, color in (("anytime", "tab:blue"), ("baseline", "tab:red")):
+        runs = np.array([b[c]["runs"] for b in blocks])
+        m = runs.mean(axis=1)
+        sd = runs.std(axis=1, ddof=1) if runs.shape[1] > 1 else np.zeros_like(m)
+        ax.plot(x, m, color=color, label=f"{c} (mean of {runs.shape[1]} runs)")
+        ax.fill_between(x, m - sd, m + sd, color=color, alpha=0.15, lw=0)
+    sig = [b["block"] + 1 for b in blocks if b["p_value"] == b["p_value"] and b["p_value"] < 0.05]
+    if sig:
+        ax.scatter(sig, np.full(len(sig), 1.03), marker="v", color="k", s=14, label="p < 0.05 (Welch)")
+    ac = scenario.anytime
+    for s in ac.schedule:
+        b0 = (s.first - 1) / ac.block + 0.5
+        if s.first > 1:
+            ax.axvline(b0, color="gray", ls="--", lw=0.8)
+        ax.text(b0 + 0.3, 0.02, f"({s.mean:g}, {s.sd:g})", color="gray", fontsize=8)
+    ax.set_xlim(0.5, len(blocks) + 0.5)
+    ax.set_ylim(0.0, 1.07)
+    ax.set_xlabel(f"block of {ac.block} executed episodes")
+    ax.set_ylabel(f"score of the block's strategy ({ac.block_eval_episodes} physics episodes)")
+    ax.set_title("Anytime learning vs baseline (monitor off) under the Table 1 schedule")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    write_bytes_atomic(path, buf.getvalue())

@@ -1,0 +1,75 @@
+# The paper's experiment (Table 1): the target's speed distribution changes four times in 700 episodes. Units: distance units and decision steps.
+name: table1
+seed: 0
+
+world:
+  task:
+    steps: 20                 # decision steps per episode (the paper's 20)
+    tracking_distance: 1500   # the target counts as tracked within this range
+    sensor_range: 3000        # beyond it the range sensor reads "out of range"
+    placement_min: 500        # initial range ~ U[500, 1500], random bearing and headings
+    placement_max: 1500
+    detection_radius: 1000    # calibrated up from 800: at 800 naive pursuit was never caught, defaults scored > 0.6
+    detection_p0: 1.0         # p = p0 (1 - d/R) (v/v_max) per step inside the radius; 1.0 makes speed near the target costly
+    tracker_max_speed: 600    # v_max in the detection formula (the top speed command)
+    flee_speed: 900           # once detected the target flees at this speed, away from the tracker
+    target_change_p: 0.3      # per step, chance of a new random-walk heading and speed
+    target_max_turn_deg: 90   # a new heading is the current one +- up to this
+    full_payoff_fraction: 0.75  # tracked >= 75% of the steps pays 1, else the fraction tracked
+    sensors:
+      range_rel_sd: 0.03      # "a few %" noise on numbers
+      speed_rel_sd: 0.03
+      angle_sd_deg: 3.0       # small angular noise on bearing and heading ...
+      sector_error_p: 0.05    # ... plus occasional neighbour-sector errors
+  target:
+    mean: 250.0               # the monitored parameters of the target's speed distribution
+    sd: 33.3
+  physics:
+    substeps: 8               # Pymunk steps per decision step (45 deg/step turns in 5.6 deg sub-steps)
+    tracker:
+      mass: 1.0
+      moment: 1.0
+      max_thrust: 400.0       # accel limit 400/step^2: 0 -> 600 takes >= 1.5 steps
+      max_torque: 60.0        # angular accel limit; the turn-rate limit binds first
+      speed_time_constant: 1.0  # speed follows the command as a first-order lag of 1 step
+      max_turn_rate_deg: 45.0   # turn-rate limit per decision step (a 90 deg command takes 2 steps)
+    target:
+      mass: 1.0
+      moment: 1.0
+      max_thrust: 600.0       # enough to reach the flee speed within ~2 steps
+      max_torque: 60.0
+      speed_time_constant: 0.5
+      max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late
+    effects: {}               # none of the catalogue (current, drag, actuation_delay, lateral_slip, sensor_bias)
+  model:
+    substeps: 4               # used only when the model has continuous extensions
+    extensions: {}            # the plain kinematic model: instant turns and speed changes
+
+evaluation:
+  episodes: 1000
+  batch: 1000                 # episodes stepped together in one space / one numpy batch
+
+monitor:
+  window: 50          # the 50 most recent samples of the target's speed (the paper)
+  alpha: 0.01         # two tests every 25 samples over ~4000 samples per run: at 0.05 a stationary stream
+                      # gives ~10 false restarts per run (measured), at 0.01 about 2
+  test_every: 25
+  speed: true
+  turn: false         # the Table 1 schedule changes only the speed
+
+anytime:
+  episodes: 700
+  block: 10
+  learning_episodes_per_executed: 1000   # 50 strategies x 20 episodes: one generation per executed episode
+  schedule:
+    - {first: 1, last: 50, mean: 250.0, sd: 33.3}
+    - {first: 51, last: 250, mean: 400.0, sd: 10.0}
+    - {first: 251, last: 450, mean: 450.0, sd: 10.0}
+    - {first: 451, last: 650, mean: 50.0, sd: 16.6}
+    - {first: 651, last: 700, mean: 250.0, sd: 33.3}
+  block_eval_episodes: 1000
+  adopt_episodes: 100        # hypothesis vs current strategy, same 100 model episodes
+  initial_strategy: pursue
+  seeds: 5
+  record: true
+  record_every: 1

@@ -1,0 +1,173 @@
+"""The lesion study: anytime vs baseline over paired seeds, in worker processes or on Dask.
+
+Each finished run is written at once (its JSON atomically, its recording by rename), so a study
+that is killed and started again with the same ``--out`` keeps those runs and redoes the rest;
+runs are deterministic, so the results are the same as those of an uninterrupted study.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import sys
+import time
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from experiments.anytime import CONDITIONS, run
+from experiments.anytime_config import Segment
+from experiments.io import write_json_atomic, write_text_atomic
+from experiments.scenario import Scenario, dump
+
+EXECUTORS = ("local", "dask")
+
+
+def quick(scenario: Scenario) -> Scenario:
+    """A small preset for smoke tests: the Table 1 schedule at a fifth of its length, 2 seeds."""
+    sched = []
+    for s in scenario.anytime.schedule:
+        first = (s.first - 1) // 5 + 1
+        sched.append(Segment(first, s.last // 5, s.mean, s.sd))
+    ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
+                             block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
+    return dataclasses.replace(scenario, anytime=ac)
+
+
+def config_hash(scenario: Scenario) -> str:
+    return hashlib.sha256(dump(scenario).encode()).hexdigest()[:16]
+
+
+def _job(scenario: Scenario, condition: str, seed: int, out: str, progress: bool) -> dict:
+    runs = Path(out) / "runs"
+    record = runs / f"{condition}-seed{seed}.rrd" if scenario.anytime.record else None
+    return run(scenario, condition, seed, record=record, progress=progress)
+
+
+def _executor(kind: str, workers: int, scheduler: str | None, tmp: Path):  # noqa: ANN202
+    if kind == "local":
+        return ProcessPoolExecutor(workers), None
+    import dask  # noqa: PLC0415
+    from distributed import Client, LocalCluster  # noqa: PLC0415
+
+    dask.config.set({"temporary-directory": str(tmp)})
+    if scheduler:
+        client = Client(scheduler)
+        return client.get_executor(), client
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           host="127.0.0.1")  # fmt: skip
+    client = Client(cluster)
+    return client.get_executor(), (client, cluster)
+
+
+def run_study(
+    scenario: Scenario,
+    out: Path,
+    seeds: int | None = None,
+    workers: int = 2,
+    executor: str = "local",
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> dict:
+    t0 = time.perf_counter()
+    seeds = seeds or scenario.anytime.seeds
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "runs").mkdir(exist_ok=True)
+    write_text_atomic(out / "config.yaml", dump(scenario))
+    h = config_hash(scenario)
+    jobs = [(c, s) for s in range(seeds) for c in CONDITIONS]
+    results: dict[tuple[str, int], dict] = {}
+    todo = []
+    for c, s in jobs:
+        f = out / "runs" / f"{c}-seed{s}.json"
+        if f.exists():
+            try:
+                r = json.loads(f.read_text())
+            except json.JSONDecodeError:
+                r = None
+            if r is not None and r.get("config_hash") == h:
+                results[(c, s)] = r
+                continue
+        todo.append((c, s))
+    if progress:
+        print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {workers} workers)",
+              file=sys.stderr, flush=True)  # fmt: skip
+    if todo:
+        pool, handle = _executor(executor, workers, scheduler, out / "runs")
+        try:
+            futures = {pool.submit(_job, scenario, c, s, str(out), progress): (c, s) for c, s in todo}
+            for fut in as_completed(futures):
+                c, s = futures[fut]
+                r = fut.result()
+                r["config_hash"] = h
+                write_json_atomic(out / "runs" / f"{c}-seed{s}.json", r)
+                results[(c, s)] = r
+                if progress:
+                    print(f"[{len(results)}/{len(jobs)}] {c}-seed{s}: mean block score {np.mean(r['blocks']):.3f}, "
+                          f"{len(r['restarts'])} restarts, {len(r['adoptions'])} adoptions, {r['wall_s']:.1f} s",
+                          file=sys.stderr, flush=True)  # fmt: skip
+        finally:
+            _close(pool, handle)
+    summary = aggregate(scenario, results, seeds)
+    summary["wall_s"] = time.perf_counter() - t0
+    summary["runs_wall_s"] = {f"{c}-seed{s}": results[(c, s)]["wall_s"] for c, s in jobs}
+    write_json_atomic(out / "results.json", summary)
+    write_text_atomic(out / "blocks.csv", blocks_csv(summary))
+    from experiments.figure import figure4  # noqa: PLC0415
+
+    figure4(summary, scenario, out / "figure4.png")
+    return summary
+
+
+def _close(pool: Executor, handle) -> None:  # noqa: ANN001
+    pool.shutdown(wait=True) if handle is None else None
+    if handle is not None:
+        client, cluster = handle if isinstance(handle, tuple) else (handle, None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
+    ac = scenario.anytime
+    n_blocks = len(results[("anytime", 0)]["blocks"])
+    blocks = []
+    for b in range(n_blocks):
+        first = b * ac.block + 1
+        seg = ac.segment(first)
+        entry = {"block": b, "first_episode": first, "last_episode": min((b + 1) * ac.block, ac.episodes),
+                 "env": {"mean": seg.mean, "sd": seg.sd}}  # fmt: skip
+        for c in CONDITIONS:
+            runs = [results[(c, s)]["blocks"][b] for s in range(seeds)]
+            entry[c] = {"mean": float(np.mean(runs)), "runs": runs}
+        a, z = entry["anytime"]["runs"], entry["baseline"]["runs"]
+        if seeds > 1 and (np.var(a) > 0 or np.var(z) > 0):
+            p = float(stats.ttest_ind(a, z, equal_var=False).pvalue)
+        else:
+            p = float("nan")
+        entry["p_value"] = p
+        blocks.append(entry)
+    return {
+        "blocks": blocks,
+        "restarts": {f"{c}-seed{s}": results[(c, s)]["restarts"] for c in CONDITIONS for s in range(seeds)},
+        "adoptions": {f"{c}-seed{s}": results[(c, s)]["adoptions"] for c in CONDITIONS for s in range(seeds)},
+        "seeds": seeds,
+    }
+
+
+def blocks_csv(summary: dict) -> str:
+    seeds = summary["seeds"]
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["block", "first_episode", "last_episode", "env_mean", "env_sd", "anytime_mean", "baseline_mean",
+                "p_value", *[f"anytime_seed{s}" for s in range(seeds)], *[f"baseline_seed{s}" for s in range(seeds)]])
+    for b in summary["blocks"]:
+        w.writerow([b["block"], b["first_episode"], b["last_episode"], b["env"]["mean"], b["env"]["sd"],
+                    b["anytime"]["mean"], b["baseline"]["mean"], b["p_value"], *b["anytime"]["runs"],
+                    *b["baseline"]["runs"]])  # fmt: skip
+    return buf.getvalue()
