@@ -65,17 +65,25 @@ class Strategy:
 
     def take(self, idx: np.ndarray) -> Strategy:
         """A new strategy made of the rules at ``idx`` (copies)."""
-        return Strategy(
+        return Strategy._raw(
             self.lo[idx], self.hi[idx], self.turn[idx], self.speed[idx],
             self.mean[idx], self.var[idx], self.default[idx], self.age[idx], self.name, self.activity[idx],
         )  # fmt: skip
+
+    @classmethod
+    def _raw(cls, lo, hi, turn, speed, mean, var, default, age, name, activity) -> Strategy:  # noqa: ANN001
+        """Construct from arrays already of the right dtypes and shapes (the hot path of the GA)."""
+        st = object.__new__(cls)
+        st.__dict__.update(lo=lo, hi=hi, turn=turn, speed=speed, mean=mean, var=var, default=default, age=age,
+                           name=name, activity=activity)  # fmt: skip
+        return st
 
     def copy(self) -> Strategy:
         return self.take(np.arange(len(self)))
 
     @staticmethod
     def concat(parts: list[Strategy], name: str = "") -> Strategy:
-        return Strategy(
+        return Strategy._raw(
             np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts]),
             np.concatenate([p.turn for p in parts]), np.concatenate([p.speed for p in parts]),
             np.concatenate([p.mean for p in parts]), np.concatenate([p.var for p in parts]),

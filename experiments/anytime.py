@@ -132,13 +132,14 @@ def run(
                   f"{len(log.restarts)} restarts, {len(log.adoptions)} adoptions", file=sys.stderr, flush=True)  # fmt: skip
     learn_s = time.perf_counter() - t0
     block_scores, block_env = [], []
+    block_world = PhysicsWorld(scenario.world.physics)
     for b, sid in enumerate(blocks):
         first = b * ac.block + 1
         seg = ac.segment(first)
         sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd)))
         noise = draw_noise(generator(seed, "evaluation", b), ac.block_eval_episodes, task.steps)
         block_scores.append(ev.evaluate([strategies[sid]], sc, "physics", ac.block_eval_episodes, seed,
-                                        noise=noise).mean)  # fmt: skip
+                                        noise=noise, mover=block_world).mean)  # fmt: skip
         block_env.append((seg.mean, seg.sd))
     wall = time.perf_counter() - t0
     result = {

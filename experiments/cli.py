@@ -126,7 +126,7 @@ def cmd_run(a: argparse.Namespace) -> int:
     out = Path(a.out)
     res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
     blocks = res["blocks"]
-    sig = sum(1 for b in blocks if b["p_value"] < 0.05)
+    sig = sum(1 for b in blocks if b["p_value"] is not None and b["p_value"] < 0.05)
     better = sum(1 for b in blocks if b["anytime"]["mean"] > b["baseline"]["mean"])
     print(f"{len(blocks)} blocks: anytime ahead in {better}, p < 0.05 in {sig}; "
           f"wall {res['wall_s']:.1f} s; results in {out}")  # fmt: skip

@@ -58,9 +58,11 @@ def evaluate(
     seed: int,
     one_per_episode: bool = False,
     noise: EpisodeNoise | None = None,
+    mover: Mover | None = None,
 ) -> Evaluation:
     """Every strategy on the same ``episodes`` episodes (common random numbers), or with
-    ``one_per_episode``, strategy ``i`` on episode ``i`` only. Results do not depend on the batch size."""
+    ``one_per_episode``, strategy ``i`` on episode ``i`` only. Results do not depend on the batch size.
+    ``mover`` reuses a world built for this scenario (a physics world keeps its space)."""
     noise = noise if noise is not None else episode_noise(scenario, episodes, seed)
     tables = compile_strategies(strategies)
     if one_per_episode:
@@ -73,7 +75,7 @@ def evaluate(
         group_of = np.repeat(np.arange(len(strategies)), episodes)
         row_of = np.tile(np.arange(episodes), len(strategies))
         shape = (len(strategies), episodes)
-    mover = make_world(scenario, world)
+    mover = mover if mover is not None else make_world(scenario, world)
     task, speed = scenario.world.task, scenario.world.target
     out = np.empty(len(group_of))
     b = scenario.evaluation.batch

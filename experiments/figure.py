@@ -26,7 +26,7 @@ def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
         sd = runs.std(axis=1, ddof=1) if runs.shape[1] > 1 else np.zeros_like(m)
         ax.plot(x, m, color=color, label=f"{c} (mean of {runs.shape[1]} runs)")
         ax.fill_between(x, m - sd, m + sd, color=color, alpha=0.15, lw=0)
-    sig = [b["block"] + 1 for b in blocks if b["p_value"] == b["p_value"] and b["p_value"] < 0.05]
+    sig = [b["block"] + 1 for b in blocks if b["p_value"] is not None and b["p_value"] < 0.05]
     if sig:
         ax.scatter(sig, np.full(len(sig), 1.03), marker="v", color="k", s=14, label="p < 0.05 (Welch)")
     ac = scenario.anytime

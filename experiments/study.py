@@ -149,7 +149,7 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
         if seeds > 1 and (np.var(a) > 0 or np.var(z) > 0):
             p = float(stats.ttest_ind(a, z, equal_var=False).pvalue)
         else:
-            p = float("nan")
+            p = None  # one seed, or no variance: no test
         entry["p_value"] = p
         blocks.append(entry)
     return {

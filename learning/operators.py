@@ -185,12 +185,10 @@ def merge(st: Strategy, rng: np.random.Generator, sd_weight: float) -> Strategy 
     if len(st) < 2:
         return None
     s = st.strength(sd_weight)
-    strong = s >= np.median(s)
-    same = (st.turn[:, None] == st.turn[None, :]) & (st.speed[:, None] == st.speed[None, :])
-    ov = np.all(overlaps(st.lo[:, None], st.hi[:, None], st.lo[None], st.hi[None]), axis=2)
-    pair = same & ov & strong[:, None] & strong[None, :] & ~np.eye(len(st), dtype=bool)
-    pair &= ~subsumes(st) & ~subsumes(st).T  # nothing new from a rule and its own special case
-    hit = _pick(rng, np.triu(pair))
+    pair = _merge_pairs(st.lo, st.hi, st.turn, st.speed, s >= np.median(s))
+    sub = subsumes(st)
+    pair &= ~sub & ~sub.T  # nothing new from a rule and its own special case
+    hit = _pick(rng, pair)
     if hit is None:
         return None
     i, j = hit
@@ -201,20 +199,60 @@ def merge(st: Strategy, rng: np.random.Generator, sd_weight: float) -> Strategy 
     return r
 
 
+@jit
+def _merge_pairs(lo, hi, turn, speed, strong):  # noqa: ANN001, ANN202
+    """(R, R) upper triangle: strong rules with the same action whose conditions all overlap."""
+    r = lo.shape[0]
+    out = np.zeros((r, r), np.bool_)
+    for i in range(r):
+        if not strong[i]:
+            continue
+        for j in range(i + 1, r):
+            if not strong[j] or turn[i] != turn[j] or speed[i] != speed[j]:
+                continue
+            ok = True
+            for k in range(lo.shape[1]):
+                a, b, c, d = lo[i, k], hi[i, k], lo[j, k], hi[j, k]
+                if not (_in(a, b, c) or _in(a, b, d) or _in(c, d, a) or _in(c, d, b)):
+                    ok = False
+                    break
+            out[i, j] = ok
+    return out
+
+
+@jit
+def _in(lo, hi, v):  # noqa: ANN001, ANN202
+    return (lo <= v <= hi) if lo <= hi else (v >= lo or v <= hi)
+
+
 def delete(st: Strategy, incubation: int, min_activity: float, min_strength: float, sd_weight: float) -> np.ndarray:
     """Indices of the rules to keep: DELETE drops low-activity, low-strength and subsumed rules
     past their incubation; at least one rule always stays."""
     s = st.strength(sd_weight)
-    old = st.age >= incubation
-    sub = subsumes(st)
-    np.fill_diagonal(sub, False)
-    stronger = s[:, None] >= s[None, :]
-    # j is subsumed by a stronger (or equal, earlier) i
-    tie_first = np.triu(np.ones_like(sub), 1) | (s[:, None] > s[None, :])
-    subsumed = np.any(sub & stronger & tie_first, axis=0)
-    drop = old & ((st.activity < min_activity) | (s < min_strength) | subsumed)
+    drop = _delete_mask(st.lo, st.hi, st.turn, st.speed, s, st.age, st.activity, incubation, min_activity,
+                        min_strength, SIZES, CYCLIC)  # fmt: skip
+    if not drop.any():
+        return np.arange(len(st))
     keep = np.nonzero(~drop)[0]
     return keep if len(keep) else np.array([int(np.argmax(s))])
+
+
+@jit
+def _delete_mask(lo, hi, turn, speed, s, age, activity, incubation, min_activity, min_strength, sizes, cyclic):  # noqa: ANN001, ANN202
+    r = lo.shape[0]
+    drop = np.zeros(r, np.bool_)
+    sub = _subsumes(lo, hi, turn, speed, sizes, cyclic)
+    for j in range(r):
+        if age[j] < incubation:
+            continue
+        if activity[j] < min_activity or s[j] < min_strength:
+            drop[j] = True
+            continue
+        for i in range(r):  # j is subsumed by a stronger rule (an equal one listed earlier)
+            if i != j and sub[i, j] and (s[i] > s[j] or (s[i] == s[j] and i < j)):
+                drop[j] = True
+                break
+    return drop
 
 
 def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
@@ -227,9 +265,15 @@ def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
     return st.take(np.sort(order[:max_rules]))
 
 
+_HASH = np.random.default_rng(12345).integers(1, 2**62, size=2 * N_SENSORS + 2)
+
+
 def dedupe(st: Strategy, sd_weight: float) -> Strategy:
     """Identical rules (same conditions and action) kept once, the strongest."""
     key = np.concatenate([st.lo, st.hi, st.turn[:, None], st.speed[:, None]], axis=1)
+    h = key @ _HASH  # wraps around: a fast screen; equal rules always hash equal
+    if len(np.unique(h)) == len(h):
+        return st
     order = np.lexsort((-st.strength(sd_weight), *key.T[::-1]))  # by key, strongest first within a key
     k = key[order]
     first = np.ones(len(k), bool)

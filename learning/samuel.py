@@ -165,8 +165,9 @@ class Learner:
                 st, lab = self._lamarck(st, exp, lab, counts)
             if o.delete and o.lamarckian:
                 keep = op.delete(st, o.incubation, o.delete_activity, o.delete_strength, c.sd_weight)
-                counts["delete"] += len(st) - len(keep)
-                st, lab = st.take(keep), lab[keep]
+                if len(keep) < len(st):
+                    counts["delete"] += len(st) - len(keep)
+                    st, lab = st.take(keep), lab[keep]
             st.age = st.age + 1
             pop[g] = st
             labels.append(lab)

@@ -83,11 +83,13 @@ class GaussianMonitor:
             self._p_mean = float(2.0 * stats.t.sf(abs(self._t), df))
         else:
             self._t, self._p_mean = 0.0, 1.0 if obs_mean == self._mean else 0.0
-        df2 = (m_n - 1) if m_n else 1e9
         if model_var > 0:
             self._f = obs_var / model_var
-            tail = stats.f.sf(self._f, n - 1, df2) if self._f >= 1 else stats.f.cdf(self._f, n - 1, df2)
-            self._p_var = float(min(1.0, 2.0 * tail))
+            if m_n:
+                lo, hi = stats.f.cdf(self._f, n - 1, m_n - 1), stats.f.sf(self._f, n - 1, m_n - 1)
+            else:  # known variance: F(n-1, inf), i.e. chi-square
+                lo, hi = stats.chi2.cdf(self._f * (n - 1), n - 1), stats.chi2.sf(self._f * (n - 1), n - 1)
+            self._p_var = float(min(1.0, 2.0 * min(lo, hi)))
         else:
             self._f, self._p_var = float("inf"), 0.0 if obs_var > 0 else 1.0
         if self._p_mean < self.alpha or self._p_var < self.alpha:

@@ -1,0 +1,78 @@
+"""The monitor: golden values on a seeded stream, the river-style API, and the sampling of the world."""
+
+import numpy as np
+import pytest
+
+from monitor.drift import GaussianMonitor
+
+
+def stream(seed: int = 7) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.concatenate([rng.normal(250.0, 33.3, 100), rng.normal(450.0, 10.0, 100)])
+
+
+def test_golden_values_on_a_seeded_stream() -> None:
+    m = GaussianMonitor(mean=250.0, sd=33.3, window=50, alpha=0.05, test_every=25)
+    changes = []
+    for i, x in enumerate(stream()):
+        assert m.update(x) is m
+        if m.change_detected:
+            changes.append((i, round(m.mean, 3), round(m.sd, 3)))
+    assert changes == GOLDEN
+    assert m.tests == 4 and m.changes == 3
+
+
+# computed once from the stream above; any change to the tests' arithmetic shows here
+GOLDEN = [(49, 240.255, 29.771), (124, 347.92, 103.582), (174, 447.921, 9.094)]
+
+
+def test_p_values_match_scipy_for_known_parameters() -> None:
+    from scipy import stats
+
+    x = np.random.default_rng(3).normal(260.0, 30.0, 50)
+    m = GaussianMonitor(mean=250.0, sd=33.3, window=50, alpha=1e-9, test_every=50)
+    for v in x:
+        m.update(v)
+    assert m.p_mean == pytest.approx(stats.ttest_1samp(x, 250.0).pvalue)
+    f = x.var(ddof=1) / 33.3**2
+    want = 2 * min(stats.chi2.cdf(f * 49, 49), stats.chi2.sf(f * 49, 49))
+    assert m.p_var == pytest.approx(want, rel=1e-4)
+    assert not m.change_detected and m.mean == 250.0
+
+
+def test_no_test_before_the_window_fills_and_results_are_read_only() -> None:
+    m = GaussianMonitor(mean=0.0, sd=1.0, window=10)
+    for _ in range(9):
+        m.update(100.0)
+    assert np.isnan(m.p_mean) and m.changes == 0
+    with pytest.raises(AttributeError):
+        m.mean = 3.0  # type: ignore[misc]
+
+
+def test_stationary_false_alarm_rate_is_near_the_level() -> None:
+    rng = np.random.default_rng(11)
+    alarms = tests = 0
+    for _ in range(40):
+        m = GaussianMonitor(mean=250.0, sd=33.3, window=50, alpha=0.05, test_every=50)
+        for x in rng.normal(250.0, 33.3, 1000):
+            m.update(x)
+        alarms += m.changes
+        tests += m.tests
+    rate = alarms / tests  # two tests at 5% each: about 1 - 0.95^2 = 0.0975
+    assert 0.05 < rate < 0.15, rate
+
+
+def test_samples_come_from_course_changes_before_detection(normal) -> None:
+    from experiments.evaluate import make_world
+    from monitor.observe import target_samples
+    from tests.conftest import Constant, replace
+    from world.rollout import rollout
+    from world.task import TargetSpeed, draw_noise
+
+    task = replace(normal.world.task, detection_p0=0.0)
+    noise = draw_noise(np.random.default_rng(0), 40, task.steps)
+    out = rollout(make_world(normal, "physics"), Constant(speed=0.0), task, TargetSpeed(400.0, 10.0), noise, trace=True)
+    a = out.trace.arrays()
+    speeds = np.concatenate([target_samples(a, e)[0] for e in range(40)])
+    assert len(speeds) > 100
+    assert abs(speeds.mean() - 400.0) < 10.0 and 5.0 < speeds.std() < 25.0

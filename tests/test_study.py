@@ -1,0 +1,109 @@
+"""The lesion study at --quick size: outputs, recordings, restart-safety, and the Dask executor."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rerun as rr
+
+from experiments.scenario import load
+from experiments.study import quick, run_study
+
+KEYS = ("blocks", "restarts", "adoptions")
+
+
+def comparable(res: dict) -> dict:
+    return {k: res[k] for k in KEYS}
+
+
+def anytime(*args: str, env: dict | None = None) -> subprocess.Popen:
+    exe = os.path.join(os.path.dirname(sys.executable), "anytime")
+    return subprocess.Popen([exe, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env=env)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("study") / "full"
+    p = anytime("run", "--quick", "--out", str(out))
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_quick_study_writes_every_output(uninterrupted) -> None:
+    out, res = uninterrupted
+    for f in ("results.json", "blocks.csv", "figure4.png", "config.yaml"):
+        assert (out / f).stat().st_size > 0, f
+    b = res["blocks"][3]
+    assert set(b) >= {"block", "first_episode", "last_episode", "env", "anytime", "baseline", "p_value"}
+    assert len(b["anytime"]["runs"]) == 2 and b["env"] == {"mean": 400.0, "sd": 10.0}
+    assert res["wall_s"] > 0 and set(res["restarts"]) == {"anytime-seed0", "anytime-seed1", "baseline-seed0",
+                                                         "baseline-seed1"}  # fmt: skip
+    assert all(not r for k, r in res["restarts"].items() if k.startswith("baseline"))
+    assert any(r for k, r in res["restarts"].items() if k.startswith("anytime"))
+    assert len((out / "blocks.csv").read_text().splitlines()) == len(res["blocks"]) + 1
+
+
+def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> None:
+    out, res = uninterrupted
+    f = out / "runs" / "anytime-seed0.rrd"
+    rows: dict[str, int] = {}
+    text: list[str] = []
+    for chunk in rr.chunk.RrdReader(str(f)).stream().collect().stream():
+        e = str(chunk.entity_path)
+        batch = chunk.to_record_batch()
+        rows[e] = rows.get(e, 0) + batch.num_rows
+        if e == "/events":
+            col = batch.column(batch.schema.names.index("TextLog:text"))
+            text += [str(v[0]) for v in col.to_pylist()]
+    episodes = load("table1").anytime.episodes // 5
+    assert rows["/world/tracker"] == episodes * 21 and rows["/world/target_path"] == episodes
+    for e in ("/execution/payoff", "/monitor/p_mean", "/model/model_mean", "/model/environment_mean"):
+        assert rows[e] == episodes, e
+    assert rows["/blocks/score"] == len(res["blocks"])
+    assert rows["/learning/score/best"] == episodes  # one generation per executed episode
+    assert sum("restart" in t for t in text) == len(res["restarts"]["anytime-seed0"])
+    assert sum("adopted" in t for t in text) == len(res["adoptions"]["anytime-seed0"])
+    env = {**os.environ, "HOME": str(tmp_path)}
+    r = subprocess.run([os.path.join(os.path.dirname(sys.executable), "rerun"), "rrd", "verify", str(f)],
+                       capture_output=True, text=True, env=env)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+
+
+def test_killed_study_resumes_to_identical_results(uninterrupted, tmp_path) -> None:
+    _, want = uninterrupted
+    out = tmp_path / "killed"
+    p = anytime("run", "--quick", "--out", str(out))
+    deadline = time.time() + 300
+    while time.time() < deadline and p.poll() is None:
+        if len(list((out / "runs").glob("*.json"))) >= 1:
+            break
+        time.sleep(0.05)
+    assert p.poll() is None, "the study finished before it could be killed"
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    done = len(list((out / "runs").glob("*.json")))
+    assert 1 <= done < 4 and not (out / "results.json").exists()
+    q = anytime("run", "--quick", "--out", str(out))
+    _, err = q.communicate(timeout=300)
+    assert q.returncode == 0, err
+    assert f"{done} done before, {4 - done} to run" in err
+    assert comparable(json.loads((out / "results.json").read_text())) == comparable(want)
+
+
+def test_dask_local_cluster_gives_the_same_runs(tmp_path) -> None:
+    pytest.importorskip("distributed")
+    sc = quick(load("table1"))
+    import dataclasses
+
+    sc = dataclasses.replace(sc, anytime=dataclasses.replace(sc.anytime, record=False, block_eval_episodes=50))
+    a = run_study(sc, tmp_path / "local", seeds=1, workers=2, executor="local", progress=False)
+    b = run_study(sc, tmp_path / "dask", seeds=1, workers=2, executor="dask", progress=False)
+    assert comparable(a) == comparable(b)
+    assert a["blocks"][0]["p_value"] is None  # one seed: no test
