@@ -133,6 +133,37 @@ def cmd_run(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_diagnose(a: argparse.Namespace) -> int:
+    from experiments.diagnose import load_model, run_diagnosis, write_outputs  # noqa: PLC0415
+    from monitor.diagnosis import CANDIDATES  # noqa: PLC0415
+
+    scenario = sc.load(a.scenario)
+    model = load_model(a.model)
+    cands = tuple(c.strip() for c in a.candidates.split(",")) if a.candidates else CANDIDATES
+    bad = [c for c in cands if c not in CANDIDATES]
+    if bad:
+        raise ConfigError(f"--candidates: {bad[0]!r} is not an effect; allowed: {', '.join(CANDIDATES)}")
+    seed = scenario.seed if a.seed is None else a.seed
+    extra = [rules.load(f) for f in a.strategy]
+    result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands, extra)
+    if a.out:
+        write_outputs(Path(a.out), result, log, scenario, model)
+    v = result["verdict"]
+    if a.json:
+        print(json.dumps({"verdict": v, "where": result["where"][:10], "candidates": result["candidates"],
+                          "wall_s": result["wall_s"]}))  # fmt: skip
+    else:
+        if v["explained"]:
+            what = f"explained by {', '.join(v['effects'])}"
+        else:
+            what = "not explained by any candidate" if v["significant_gap"] else "not significant (nothing to explain)"
+        top = result["where"][0]
+        print(f"gap {what}: held-out closure {v['closure']:.0%}, one-step RMS {v['one_step_rms_before']:.1f} -> "
+              f"{v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}; "
+              f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%}); {result['wall_s']:.1f} s")  # fmt: skip
+    return 0
+
+
 def cmd_bench(a: argparse.Namespace) -> int:
     from experiments.bench import bench  # noqa: PLC0415
 
@@ -187,6 +218,16 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--workers", type=_positive, default=2)
     t.add_argument("--out", default=None)
     t.set_defaults(fn=cmd_study_learning)
+    d = sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks")
+    d.add_argument("scenario", help="its world.physics configures the physics world that is logged")
+    d.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")
+    d.add_argument("--candidates", default=None, help="comma-separated effects (default: the whole catalogue)")
+    d.add_argument("--episodes", type=_positive, default=400)
+    d.add_argument("--seed", type=_nonneg, default=None)
+    d.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
+    d.add_argument("--out", default=None)
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(fn=cmd_diagnose)
     b = sub.add_parser("bench", help="throughput of strategy evaluation")
     b.add_argument("--scenario", default=None)
     b.add_argument("--json", action="store_true")

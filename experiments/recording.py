@@ -195,7 +195,9 @@ def record_run(path: Path, scenario, result: dict, log, history: list[dict], blo
     if len(flat):
         rec.send_columns("monitor/speed_samples", indexes=[rr.TimeColumn("executed_episode", sequence=np.repeat(
             np.arange(1, n + 1), counts))], columns=rr.Scalars.columns(scalars=flat))  # fmt: skip
-    events = [(e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts]
+    events = [
+        (e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts
+    ]
     events += [(a["episode"], f"adopted strategy {a['strategy']} (generation {a['generation']}): "
                 f"{a['hypothesis']:.3f} vs {a['current']:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
     events.sort(key=lambda e: e[0])

@@ -164,8 +164,20 @@ def blocks_csv(summary: dict) -> str:
     seeds = summary["seeds"]
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["block", "first_episode", "last_episode", "env_mean", "env_sd", "anytime_mean", "baseline_mean",
-                "p_value", *[f"anytime_seed{s}" for s in range(seeds)], *[f"baseline_seed{s}" for s in range(seeds)]])
+    w.writerow(
+        [
+            "block",
+            "first_episode",
+            "last_episode",
+            "env_mean",
+            "env_sd",
+            "anytime_mean",
+            "baseline_mean",
+            "p_value",
+            *[f"anytime_seed{s}" for s in range(seeds)],
+            *[f"baseline_seed{s}" for s in range(seeds)],
+        ]
+    )
     for b in summary["blocks"]:
         w.writerow([b["block"], b["first_episode"], b["last_episode"], b["env"]["mean"], b["env"]["sd"],
                     b["anytime"]["mean"], b["baseline"]["mean"], b["p_value"], *b["anytime"]["runs"],

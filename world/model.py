@@ -51,6 +51,18 @@ class KinematicModel:
         d = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=-1)
         self._vrel = d * self.speed[..., None]
 
+    @property
+    def vel(self) -> np.ndarray:
+        """Ground velocity (water-relative velocity plus the current)."""
+        return self._vrel + self._current
+
+    def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray) -> None:
+        """Put the model in a given (e.g. observed) state: for replaying logged transitions."""
+        self.pos = np.array(pos, dtype=float)
+        self.heading = np.array(heading, dtype=float)
+        self._vrel = np.array(vel, dtype=float) - self._current
+        self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
+
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         cx, cy = self._current
         _move(

@@ -27,7 +27,7 @@ class BodyParams:
 
     mass: float = field(default=1.0, metadata={"min": 1e-6})
     moment: float = field(default=1.0, metadata={"min": 1e-6})
-    max_thrust: float = field(default=400.0, metadata={"min": 0.0, "doc": "force; accel = thrust / mass"})
+    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "doc": "force; accel = thrust / mass"})
     max_torque: float = field(default=60.0, metadata={"min": 0.0, "doc": "rad/step^2 times moment"})
     speed_time_constant: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
     max_turn_rate_deg: float = field(default=45.0, metadata={"min": 1.0, "max": 3600.0})
@@ -124,18 +124,19 @@ def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, la
     """Forces and torques for one sub-step, from the bodies' state (2, N, 6).
 
     Chipmunk moves positions with the velocity from before the sub-step, so the forces are
-    computed in the frame of the heading that the new velocity will act in. Speed is driven
+    computed in the frame of the heading at the middle of the sub-step the new velocity acts in. Speed is driven
     toward the command as a first-order lag, sideways velocity is removed by a grip force (less
     of it with lateral slip), drag acts on the water-relative velocity; all within the limits.
     """
     for a in range(2):
         for i in range(st.shape[1]):
             ang, vx, vy, om = st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5]
-            ahead = ang + om * dt
+            ahead = ang + om * dt  # the angle after this sub-step
             err = T.wrap(cmd_h[a, i] - ahead)
             mag = min(rate[a], abs(err) / dt, np.sqrt(2.0 * alpha[a] * abs(err)))
             tq = min(max(moment[a] * (np.copysign(mag, err) - om) / dt, -torque[a]), torque[a])
-            c, s = np.cos(ahead), np.sin(ahead)
+            mid = ahead + 0.5 * (om + tq / moment[a] * dt) * dt  # mid-way through the next sub-step
+            c, s = np.cos(mid), np.sin(mid)
             fwd = vx * c + vy * s
             lat = vy * c - vx * s
             f = min(max(mass[a] * (1.0 - lag_keep[a]) * (cmd_s[a, i] - fwd) / dt, -thrust[a]), thrust[a])

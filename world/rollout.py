@@ -30,6 +30,7 @@ class Mover(Protocol):
     pos: np.ndarray  # (2, N, 2)
     heading: np.ndarray  # (2, N)
     speed: np.ndarray  # (2, N) water-relative speed
+    vel: np.ndarray  # (2, N, 2) ground velocity
 
     def reset(self, placement: T.Placement) -> None: ...
 
@@ -43,6 +44,9 @@ class Trace:
     pos: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N, 2)
     heading: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N)
     speed: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N)
+    vel: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N, 2) ground velocity
+    act_turn: list[np.ndarray] = field(default_factory=list)  # T x (N,) the policy's turn, before any delay
+    act_speed: list[np.ndarray] = field(default_factory=list)  # T x (N,)
     cmd_heading: list[np.ndarray] = field(default_factory=list)  # T x (2, N)
     cmd_speed: list[np.ndarray] = field(default_factory=list)  # T x (2, N)
     readings: list[T.Readings] = field(default_factory=list)
@@ -52,7 +56,18 @@ class Trace:
     def arrays(self) -> dict[str, np.ndarray]:
         out = {
             k: np.stack(getattr(self, k))
-            for k in ("pos", "heading", "speed", "cmd_heading", "cmd_speed", "detected", "speed_drawn")
+            for k in (
+                "pos",
+                "heading",
+                "speed",
+                "vel",
+                "act_turn",
+                "act_speed",
+                "cmd_heading",
+                "cmd_speed",
+                "detected",
+                "speed_drawn",
+            )
         }
         for k in ("range", "bearing", "heading", "speed"):
             out[f"read_{k}"] = np.stack([getattr(r, k) for r in self.readings])
@@ -99,10 +114,14 @@ def rollout(
             tr.pos.append(mover.pos.copy())
             tr.heading.append(mover.heading.copy())
             tr.speed.append(mover.speed.copy())
+            tr.vel.append(mover.vel.copy())
         values = np.empty((4, n))
         T.read_sensors(c, z, t, mover.pos, mover.heading, mover.speed[T.TARGET], bias, values)
         readings = T.Readings(t, values)
         turn, spd = policy.act(readings)
+        if tr is not None:
+            tr.act_turn.append(turn.copy())
+            tr.act_speed.append(spd.copy())
         if delay:
             queue.append((turn, spd))
             if len(queue) > delay:
@@ -124,4 +143,5 @@ def rollout(
         tr.pos.append(mover.pos.copy())
         tr.heading.append(mover.heading.copy())
         tr.speed.append(mover.speed.copy())
+        tr.vel.append(mover.vel.copy())
     return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at, trace=tr)

@@ -29,14 +29,14 @@ world:
     tracker:
       mass: 1.0
       moment: 1.0
-      max_thrust: 400.0       # accel limit 400/step^2: 0 -> 600 takes >= 1.5 steps
+      max_thrust: 700.0       # accel limit 700/step^2: above what the 1-step lag asks (<= 600), so the lag shapes speed
       max_torque: 60.0        # angular accel limit; the turn-rate limit binds first
       speed_time_constant: 1.0  # speed follows the command as a first-order lag of 1 step
       max_turn_rate_deg: 45.0   # turn-rate limit per decision step (a 90 deg command takes 2 steps)
     target:
       mass: 1.0
       moment: 1.0
-      max_thrust: 600.0       # enough to reach the flee speed within ~2 steps
+      max_thrust: 1400.0      # above what the 0.5-step lag asks when fleeing (~1300/step^2)
       max_torque: 60.0
       speed_time_constant: 0.5
       max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late

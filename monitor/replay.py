@@ -1,0 +1,161 @@
+"""Replay of logged physics episodes through a kinematic model, one step or k steps ahead.
+
+The diagnosis sees only an :class:`EpisodeLog` (true states, observations and actions of both
+agents) and the task's definition; never the physics world's configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from world.effects import delay_steps, range_bias
+from world.model import KinematicModel, ModelParams
+from world.task import TARGET, TRACKER, TaskParams, wrap_angle
+
+AGENTS = ("tracker", "target")
+MOTION = ("along_track", "cross_track", "heading", "speed")
+VARIABLES = tuple(f"{a}.{v}" for a in AGENTS for v in MOTION) + ("tracker.range_reading",)
+
+
+@dataclass(frozen=True)
+class EpisodeLog:
+    """Logged episodes; time-major arrays as in ``Trace.arrays()`` plus per-episode labels."""
+
+    pos: np.ndarray  # (T+1, 2, N, 2)
+    heading: np.ndarray  # (T+1, 2, N)
+    vel: np.ndarray  # (T+1, 2, N, 2)
+    act_turn: np.ndarray  # (T, N) the tracker's policy output
+    act_speed: np.ndarray  # (T, N)
+    cmd_heading: np.ndarray  # (T, 2, N) the target's row is its own (task-defined) command
+    cmd_speed: np.ndarray  # (T, 2, N)
+    detected: np.ndarray  # (T, N) after step t
+    read_range: np.ndarray  # (T, N) range reading at the start of step t
+    payoff: np.ndarray  # (N,)
+    strategy: np.ndarray  # (N,) index of the strategy that played
+    noise_u: np.ndarray  # (N, K) the episode's uniforms (to replay whole episodes in the model)
+
+    @property
+    def steps(self) -> int:
+        return self.act_turn.shape[0]
+
+    @property
+    def n(self) -> int:
+        return self.act_turn.shape[1]
+
+    def subset(self, idx: np.ndarray) -> EpisodeLog:
+        return EpisodeLog(
+            self.pos[:, :, idx], self.heading[:, :, idx], self.vel[:, :, idx], self.act_turn[:, idx],
+            self.act_speed[:, idx], self.cmd_heading[:, :, idx], self.cmd_speed[:, :, idx], self.detected[:, idx],
+            self.read_range[:, idx], self.payoff[idx], self.strategy[idx], self.noise_u[idx],
+        )  # fmt: skip
+
+
+def applied_commands(log: EpisodeLog, delay: int) -> tuple[np.ndarray, np.ndarray]:
+    """Commanded (heading, speed) of both agents per step (T, 2, N), as a model with ``delay`` applies them."""
+    turn, spd = log.act_turn, log.act_speed
+    speed_now = np.hypot(log.vel[:-1, TRACKER, :, 0], log.vel[:-1, TRACKER, :, 1])
+    if delay:
+        turn = np.concatenate([np.zeros((delay, log.n)), turn[:-delay]])
+        spd = np.concatenate([speed_now[:delay], spd[:-delay]])
+    h = log.cmd_heading.copy()
+    s = log.cmd_speed.copy()
+    h[:, TRACKER] = wrap_angle(log.heading[:-1, TRACKER] + turn)
+    s[:, TRACKER] = spd
+    return h, s
+
+
+def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
+    """Every logged transition pushed through the model from the true state with the true action.
+
+    Returns predicted positions (T, 2, N, 2), headings and ground speeds (T, 2, N).
+    """
+    t_n, n = log.steps, log.n
+    world = KinematicModel(model)
+    # (T, 2, N, ...) -> (2, T*N, ...)
+    state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])  # noqa: E731
+    h, s = applied_commands(log, delay_steps(model.extensions))
+    world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]))
+    world.move(state(h), state(s))
+    back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)  # noqa: E731
+    v = world.vel
+    return {"pos": back(world.pos), "heading": back(world.heading), "speed": back(np.hypot(v[..., 0], v[..., 1]))}
+
+
+def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
+    """(variables, T, N) one-step residuals in distance units (NaN where undefined).
+
+    Position errors are split along and across the agent's true heading; the heading error is
+    weighted by the true speed (the sideways distance it would cost in one step); the range
+    reading's residual is the reading minus the true range plus the model's bias.
+    """
+    p = one_step(log, model)
+    true_pos = log.pos[1:]
+    err = p["pos"] - true_pos  # (T, 2, N, 2)
+    hd = log.heading[:-1]
+    c, s = np.cos(hd), np.sin(hd)
+    along = err[..., 0] * c + err[..., 1] * s
+    cross = -err[..., 0] * s + err[..., 1] * c
+    v1 = np.hypot(log.vel[1:, ..., 0], log.vel[1:, ..., 1])
+    head = wrap_angle(p["heading"] - log.heading[1:]) * v1
+    spd = p["speed"] - v1
+    d = log.pos[:-1, TARGET] - log.pos[:-1, TRACKER]
+    dist = np.hypot(d[..., 0], d[..., 1])
+    rr = np.where(np.isfinite(log.read_range), log.read_range - (dist + range_bias(model.extensions)), np.nan)
+    rows = [x[:, a] for a in range(2) for x in (along, cross, head, spd)]
+    return np.stack([*rows, rr])
+
+
+def k_step(log: EpisodeLog, model: ModelParams, k: int) -> np.ndarray:
+    """(2, starts, N) position divergence after ``k`` open-loop steps from each true start state."""
+    t_n, n = log.steps, log.n
+    starts = np.arange(0, t_n - k + 1)
+    h_all, s_all = applied_commands(log, delay_steps(model.extensions))
+    world = KinematicModel(model)
+    m = len(starts) * n
+    st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])  # noqa: E731
+    world.set_state(st(log.pos), st(log.heading), st(log.vel))
+    for j in range(k):
+        idx = starts + j
+        h = np.swapaxes(h_all[idx], 0, 1).reshape(2, m)
+        turn = h[TRACKER] - np.swapaxes(log.heading[idx], 0, 1).reshape(2, m)[TRACKER]
+        h[TRACKER] = wrap_angle(world.heading[TRACKER] + turn)  # open loop: the logged turn, from the model's heading
+        s = np.swapaxes(s_all[idx], 0, 1).reshape(2, m)
+        world.move(h, s)
+    true = np.swapaxes(log.pos[starts + k], 0, 1).reshape(2, m, 2)
+    e = world.pos - true
+    return np.hypot(e[..., 0], e[..., 1]).reshape(2, len(starts), n)
+
+
+def situations(log: EpisodeLog, task: TaskParams) -> dict[str, np.ndarray]:
+    """Per (agent, T, N): the level of each situation factor, as small integer codes."""
+    h_cmd = log.cmd_heading.copy()
+    h_cmd[:, TRACKER] = wrap_angle(log.heading[:-1, TRACKER] + log.act_turn)
+    turn = np.abs(np.rad2deg(wrap_angle(h_cmd - log.heading[:-1])))  # (T, 2, N)
+    v0 = np.hypot(log.vel[:-1, ..., 0], log.vel[:-1, ..., 1])
+    s_cmd = log.cmd_speed.copy()
+    s_cmd[:, TRACKER] = log.act_speed
+    dv = np.abs(s_cmd - v0)
+    d = log.pos[:-1, TARGET] - log.pos[:-1, TRACKER]
+    dist = np.broadcast_to(np.hypot(d[..., 0], d[..., 1])[:, None], turn.shape)
+    fleeing = np.zeros_like(log.detected)
+    fleeing[1:] = log.detected[:-1]
+    fleeing = np.broadcast_to(fleeing[:, None], turn.shape)
+    t = np.broadcast_to(np.arange(log.steps)[:, None, None], turn.shape)
+    return {
+        "turn": np.digitize(turn, [10.0, 30.0, 60.0]),
+        "speed_change": np.digitize(dv, [50.0, 200.0]),
+        "speed_level": np.digitize(v0, [200.0, 450.0]),
+        "proximity": np.where(fleeing, 2, np.where(dist < task.detection_radius, 1, 0)),
+        "time": np.digitize(t, [5, 15]),
+    }
+
+
+LEVELS = {
+    "turn": ("straight", "soft", "medium", "hard"),
+    "speed_change": ("steady", "change", "big_change"),
+    "speed_level": ("slow", "medium", "fast"),
+    "proximity": ("far", "near_detection", "fleeing"),
+    "time": ("early", "mid", "late"),
+}
