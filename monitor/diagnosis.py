@@ -117,7 +117,7 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
                 lo.append(p.lo)
                 hi.append(p.hi)
 
-        def unpack(x: np.ndarray) -> dict[str, np.ndarray]:
+        def unpack(x: np.ndarray, extra: dict = extra) -> dict[str, np.ndarray]:
             out, i = dict(fixed), 0
             out.update(extra)
             for nm in names:

@@ -72,5 +72,6 @@ def test_calibration_in_the_physics_world(normal) -> None:
     rng = np.random.default_rng(123)
     rand = evaluate([random_strategy(rng) for _ in range(n)], normal, "physics", n, seed=1, one_per_episode=True)
     assert rand.mean <= 0.25 + 2 * rand.stderr, rand.mean
-    for name, (m, _) in zip(["d"] * 3, evaluate(default_strategies(), normal, "physics", n, seed=1).per_strategy()):
-        assert 0.4 <= m <= 0.6, (name, m)
+    scores = evaluate(default_strategies(), normal, "physics", n, seed=1).per_strategy()
+    for strategy, (m, _) in zip(default_strategies(), scores, strict=True):
+        assert 0.4 <= m <= 0.6, (strategy.name, m)
