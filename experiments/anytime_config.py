@@ -37,9 +37,7 @@ class MonitorConfig:
 class AnytimeConfig:
     episodes: int = field(default=700, metadata={"min": 1, "max": 1_000_000})
     block: int = field(default=10, metadata={"min": 1, "max": 1_000_000})
-    learning_episodes_per_executed: int = field(
-        default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"}
-    )
+    learning_episodes_per_executed: int = field(default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"})
     schedule: list[Segment] = field(default=TABLE1)  # type: ignore[assignment]
     block_eval_episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
     adopt_episodes: int = field(default=100, metadata={"min": 1, "max": 1_000_000})

@@ -31,9 +31,7 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
         name = spec.split(":", 1)[1]
         chosen = [d for d in ds if d.name == name]
         if not chosen:
-            raise ConfigError(
-                f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}"
-            )
+            raise ConfigError(f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}")
         return chosen, False
     return [rules.load(spec)], False
 
@@ -55,9 +53,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
         "seed": seed,
         "mean_payoff": result.mean,
         "stderr": result.stderr,
-        "strategies": [
-            {"name": s.name, "mean_payoff": m, "stderr": e} for s, (m, e) in zip(strategies, per, strict=False)
-        ],
+        "strategies": [{"name": s.name, "mean_payoff": m, "stderr": e} for s, (m, e) in zip(strategies, per, strict=False)],
     }
     if a.json:
         print(json.dumps(out))

@@ -127,9 +127,7 @@ def log_curves(rec, history: list[dict], prefix: str = "learning") -> None:  # n
     gen = np.array([r["generation"] for r in history])
     idx = [rr.TimeColumn("generation", sequence=gen)]
     for k in ("best", "mean"):
-        rec.send_columns(
-            f"{prefix}/score/{k}", indexes=idx, columns=rr.Scalars.columns(scalars=[r[k] for r in history])
-        )
+        rec.send_columns(f"{prefix}/score/{k}", indexes=idx, columns=rr.Scalars.columns(scalars=[r[k] for r in history]))
     hyp = np.array([np.nan if r["hypothesis"] is None else r["hypothesis"] for r in history])
     rec.send_columns(f"{prefix}/score/hypothesis", indexes=idx, columns=rr.Scalars.columns(scalars=hyp))
     rec.send_columns(f"{prefix}/rules", indexes=idx, columns=rr.Scalars.columns(scalars=[r["rules"] for r in history]))

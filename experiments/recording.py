@@ -57,9 +57,7 @@ def rule_text(strategy: Strategy, j: int) -> str:
         return "no rule"
     r = to_dict(strategy.take(np.array([j])))["rules"][0]
     cond = " AND ".join(f"{k} in {v}" for k, v in r["if"].items()) or "always"
-    return (
-        f"rule {j}: IF {cond} THEN turn {r['then']['turn']} speed {r['then']['speed']} (strength {r['strength']:.3f})"
-    )
+    return f"rule {j}: IF {cond} THEN turn {r['then']['turn']} speed {r['then']['speed']} (strength {r['strength']:.3f})"
 
 
 def log_episodes(
@@ -118,9 +116,7 @@ def log_episodes(
                     f"sensors/coarse/{s.name}", indexes=sidx, columns=rr.Scalars.columns(scalars=values[:, k, i] * 1.0)
                 )
         st = strategies[group[i]]
-        rec.send_columns(
-            "decision", indexes=sidx, columns=rr.TextLog.columns(text=[rule_text(st, j) for j in fired[i]])
-        )
+        rec.send_columns("decision", indexes=sidx, columns=rr.TextLog.columns(text=[rule_text(st, j) for j in fired[i]]))
         step += steps + 1
     return step
 
@@ -195,9 +191,7 @@ def record_run(path: Path, scenario, result: dict, log, history: list[dict], blo
     if len(flat):
         rec.send_columns("monitor/speed_samples", indexes=[rr.TimeColumn("executed_episode", sequence=np.repeat(
             np.arange(1, n + 1), counts))], columns=rr.Scalars.columns(scalars=flat))  # fmt: skip
-    events = [
-        (e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts
-    ]
+    events = [(e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts]
     events += [(a["episode"], f"adopted strategy {a['strategy']} (generation {a['generation']}): "
                 f"{a['hypothesis']:.3f} vs {a['current']:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
     events.sort(key=lambda e: e[0])

@@ -90,8 +90,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         generation=meta["generation"],
         epoch=meta["epoch"],
         cases=[
-            Case(k, s, float(sc))
-            for k, s, sc in zip(z["case_keys"], _unpack("case_", z), z["case_scores"], strict=True)
+            Case(k, s, float(sc)) for k, s, sc in zip(z["case_keys"], _unpack("case_", z), z["case_scores"], strict=True)
         ],  # fmt: skip
         hypothesis=Hypothesis(hyp[0], meta["hypothesis"]["score"], meta["hypothesis"]["generation"]) if hyp else None,
         history=meta["history"],

@@ -215,9 +215,7 @@ def by_variable(res: np.ndarray) -> dict[str, float]:
     return {name: (x / total if total else 0.0) for name, x in zip(VARIABLES, g, strict=True)}
 
 
-def task_gap(
-    log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams
-) -> dict:
+def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams) -> dict:
     """Payoff in the model vs the physics world, per strategy, on the same episodes."""
     noise = EpisodeNoise(log.noise_u)
     tables = compile_strategies(strategies)

@@ -27,9 +27,7 @@ def test_evaluate_strategy_file_and_random(tmp_path, capsys) -> None:
     f.write_text(dump(default_strategies()[1]))
     assert main(["evaluate", "--strategy", str(f), "--episodes", "40", "--world", "model", "--json"]) == 0
     a = json.loads(capsys.readouterr().out)
-    assert (
-        main(["evaluate", "--strategy", "default:pursue-slow", "--episodes", "40", "--world", "model", "--json"]) == 0
-    )
+    assert main(["evaluate", "--strategy", "default:pursue-slow", "--episodes", "40", "--world", "model", "--json"]) == 0
     b = json.loads(capsys.readouterr().out)
     assert a["mean_payoff"] == b["mean_payoff"]
     assert main(["evaluate", "--strategy", "random", "--episodes", "40", "--json"]) == 0

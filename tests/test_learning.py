@@ -16,9 +16,7 @@ FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activit
 
 
 def same_population(a, b) -> bool:  # noqa: ANN001
-    return len(a) == len(b) and all(
-        np.array_equal(getattr(x, f), getattr(y, f)) for x, y in zip(a, b, strict=True) for f in FIELDS
-    )
+    return len(a) == len(b) and all(np.array_equal(getattr(x, f), getattr(y, f)) for x, y in zip(a, b, strict=True) for f in FIELDS)
 
 
 def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_path) -> None:
@@ -41,10 +39,7 @@ def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_pa
 
 
 def test_the_learner_never_imports_pymunk() -> None:
-    code = (
-        "import sys, learning.samuel, learning.state, learning.operators;"
-        "assert 'pymunk' not in sys.modules, 'pymunk imported'"
-    )
+    code = "import sys, learning.samuel, learning.state, learning.operators;assert 'pymunk' not in sys.modules, 'pymunk imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

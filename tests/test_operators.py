@@ -49,9 +49,7 @@ def test_generalize_covers_the_reading_after_a_partial_match() -> None:
 
 def test_avoid_changes_the_action_of_a_rule_from_a_bad_episode() -> None:
     st = rules(({5: (0, 3)}, 3, 2, 0.9))
-    new = op.avoid(
-        st, exp_of([0.1], [[0]], [[MATCH_FULL]], np.zeros((1, 1, 6), np.int64)), np.random.default_rng(1), 0.3
-    )
+    new = op.avoid(st, exp_of([0.1], [[0]], [[MATCH_FULL]], np.zeros((1, 1, 6), np.int64)), np.random.default_rng(1), 0.3)
     assert (new.turn[0], new.speed[0]) != (3, 2)
     np.testing.assert_array_equal(new.lo, st.lo)
 
@@ -63,9 +61,7 @@ def test_merge_joins_two_strong_rules_with_one_action() -> None:
 
 
 def test_delete_drops_subsumed_weak_and_idle_rules_after_incubation() -> None:
-    st = rules(
-        ({5: (0, 6)}, 3, 2, 0.9), ({5: (2, 4)}, 3, 2, 0.5), ({5: (8, 9)}, 1, 1, 0.05), ({5: (10, 11)}, 1, 2, 0.6)
-    )
+    st = rules(({5: (0, 6)}, 3, 2, 0.9), ({5: (2, 4)}, 3, 2, 0.5), ({5: (8, 9)}, 1, 1, 0.05), ({5: (10, 11)}, 1, 2, 0.6))
     st.activity[:] = [1.0, 1.0, 1.0, 0.01]
     st.age[:] = 10
     assert op.delete(st, 5, 0.1, 0.15, 0.1).tolist() == [0]

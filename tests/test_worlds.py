@@ -36,9 +36,7 @@ def test_physics_with_unlimited_actuators_agrees_with_the_model(normal) -> None:
     model = evaluate(strategies, normal, "model", n, seed=3)
     physics = evaluate(strategies, _unlimited(normal, 40), "physics", n, seed=3)
     built_in = evaluate(strategies, normal, "physics", n, seed=3)
-    for (m, se_m), (p, se_p), (b, _) in zip(
-        model.per_strategy(), physics.per_strategy(), built_in.per_strategy(), strict=True
-    ):
+    for (m, se_m), (p, se_p), (b, _) in zip(model.per_strategy(), physics.per_strategy(), built_in.per_strategy(), strict=True):
         se = np.hypot(se_m, se_p)
         assert abs(m - p) < 2 * se, (m, p, se)
         assert abs(m - b) > 2 * se or abs(m - p) < abs(m - b)  # the limits are what separates them

@@ -207,9 +207,7 @@ def target_command(c, mean, sd, z, t, cmd_h, cmd_s, detected, pos, drawn):  # no
     """
     for i in range(cmd_h.shape[1]):
         if detected[i]:
-            cmd_h[TARGET, i] = np.arctan2(
-                pos[TARGET, i, 1] - pos[TRACKER, i, 1], pos[TARGET, i, 0] - pos[TRACKER, i, 0]
-            )
+            cmd_h[TARGET, i] = np.arctan2(pos[TARGET, i, 1] - pos[TRACKER, i, 1], pos[TARGET, i, 0] - pos[TRACKER, i, 0])
             cmd_s[TARGET, i] = c[P_FLEE]
             drawn[i] = False
         elif z[t, _CHANGE, i] < c[P_CHANGE]:
