@@ -17,14 +17,15 @@ from world.rollout import rollout
 from world.task import draw_noise
 
 
-def _best_of(fn, repeats: int) -> float:  # noqa: ANN001
+def _timed(fn, repeats: int) -> tuple[float, float]:  # noqa: ANN001
+    """(median, best) wall time of ``fn`` over ``repeats`` calls, after a warm-up call."""
     fn()  # warm-up (compiles the kernels, builds the space)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(np.median(times)), float(np.min(times))
 
 
 def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, float | int]:
@@ -40,7 +41,7 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         tables = compile_strategies(population)
         rollout(model, RulePolicy(tables, group, task.steps), task, speed, noise)
 
-    model_s = _best_of(generation, repeats * 5)
+    model_s, model_best = _timed(generation, repeats * 5)
     physics = PhysicsWorld(sc.world.physics)
     tables1 = compile_strategies(population[:1])
     noise1 = draw_noise(generator(1, "episodes"), 1000, task.steps)
@@ -48,7 +49,7 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
     def physics_batch() -> None:
         rollout(physics, RulePolicy(tables1, np.zeros(1000, np.int64), task.steps), task, speed, noise1)
 
-    physics_s = _best_of(physics_batch, repeats)
+    physics_s, physics_best = _timed(physics_batch, repeats)
 
     from learning.samuel import Learner  # noqa: PLC0415
 
@@ -64,8 +65,10 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "cores": os.cpu_count() or 1,
         "model_generation_eval_s": model_s,
         "model_agent_steps_per_s": steps / model_s,
+        "model_agent_steps_per_s_best": steps / model_best,
         "physics_batch_s": physics_s,
         "physics_agent_steps_per_s": steps / physics_s,
+        "physics_agent_steps_per_s_best": steps / physics_best,
         "physics_substeps": sc.world.physics.substeps,
         "generation_s": hundred / 100,
         "hundred_generations_s": hundred,

@@ -326,8 +326,7 @@ def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
     parts1, parts2 = [], []
     for st, labels in ((a, la), (b, lb)):
-        ids, which = np.unique(labels, return_inverse=True)
-        first = (rng.random(len(ids)) < 0.5)[which]
+        first = (rng.random(int(labels.max(initial=-1)) + 1) < 0.5)[labels]  # labels are small ints
         parts1.append(st.take(np.nonzero(first)[0]))
         parts2.append(st.take(np.nonzero(~first)[0]))
     c1, c2 = Strategy.concat(parts1, a.name), Strategy.concat(parts2, b.name)

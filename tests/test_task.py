@@ -16,6 +16,9 @@ def test_episode_rows_do_not_depend_on_batch_size() -> None:
     b = T.draw_noise(np.random.default_rng(3), 100, 20)
     np.testing.assert_array_equal(a.u, b.u[:10])
     np.testing.assert_array_equal(a.steps, b.steps[:, :, :10])
+    r = b.subset(np.arange(10)).repeat(3)  # shared draws, indexed
+    np.testing.assert_array_equal(r.u, np.tile(a.u, (3, 1)))
+    np.testing.assert_array_equal(r.steps[:, :, r.rows], np.tile(a.steps, (1, 1, 3)))
 
 
 def test_detection_needs_closeness_and_speed() -> None:
@@ -28,7 +31,7 @@ def test_detection_needs_closeness_and_speed() -> None:
     det = np.zeros(4, bool)
     at = np.full(4, -1)
     tracked = np.zeros((4, 1), bool)
-    T.detect_and_track(c, z, 0, pos, speed, det, at, tracked)
+    T.detect_and_track(c, z, np.arange(4), 0, pos, speed, det, at, tracked)
     assert det.tolist() == [True, False, False, True]
     assert tracked[:, 0].all()
 
@@ -40,5 +43,5 @@ def test_target_flees_away_from_tracker_once_detected() -> None:
     pos = np.zeros((2, 1, 2))
     pos[T.TARGET, 0] = [0.0, 100.0]  # target north of the tracker
     drawn = np.zeros(1, bool)
-    T.target_command(T.constants(task), 250.0, 10.0, z, 0, cmd_h, cmd_s, np.array([True]), pos, drawn)
+    T.target_command(T.constants(task), 250.0, 10.0, z, np.arange(1), 0, cmd_h, cmd_s, np.array([True]), pos, drawn)
     assert np.isclose(cmd_h[T.TARGET, 0], np.pi / 2) and cmd_s[T.TARGET, 0] == task.flee_speed

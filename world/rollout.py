@@ -95,7 +95,7 @@ def rollout(
     if noise.steps.shape[0] < steps:
         raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")
     c = T.constants(task)
-    z = noise.steps
+    z, rows = noise.steps, noise.rows
     placement = T.place(task, speed, noise)
     mover.reset(placement)
     policy.reset(n)
@@ -116,7 +116,7 @@ def rollout(
             tr.speed.append(mover.speed.copy())
             tr.vel.append(mover.vel.copy())
         values = np.empty((4, n))
-        T.read_sensors(c, z, t, mover.pos, mover.heading, mover.speed[T.TARGET], bias, values)
+        T.read_sensors(c, z, rows, t, mover.pos, mover.heading, mover.speed[T.TARGET], bias, values)
         readings = T.Readings(t, values)
         turn, spd = policy.act(readings)
         if tr is not None:
@@ -130,9 +130,9 @@ def rollout(
                 turn, spd = np.zeros(n), mover.speed[T.TRACKER].copy()
         cmd_h[T.TRACKER] = T.wrap_angle(mover.heading[T.TRACKER] + turn)
         cmd_s[T.TRACKER] = spd
-        T.target_command(c, speed.mean, speed.sd, z, t, cmd_h, cmd_s, detected, mover.pos, drawn)
+        T.target_command(c, speed.mean, speed.sd, z, rows, t, cmd_h, cmd_s, detected, mover.pos, drawn)
         mover.move(cmd_h, cmd_s)
-        T.detect_and_track(c, z, t, mover.pos, mover.speed[T.TRACKER], detected, detected_at, tracked)
+        T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], detected, detected_at, tracked)
         if tr is not None:
             tr.cmd_heading.append(cmd_h.copy())
             tr.cmd_speed.append(cmd_s.copy())

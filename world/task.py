@@ -76,35 +76,42 @@ _NORMAL = (_SPEED, _RANGE_N, _BEAR_N, _HEAD_N, _TSPEED_N)
 
 
 class EpisodeNoise:
-    """All random draws of a batch of episodes: ``u[i]`` is episode ``i``'s row of uniforms.
+    """All random draws of a batch of episodes: row ``i`` of ``u`` is episode ``i``'s uniforms.
 
-    The per-step draws are also kept step-major and contiguous, with the Gaussian ones already
-    transformed, because the episode loop reads them once per step for the whole batch.
+    The per-step draws are kept step-major and contiguous, with the Gaussian ones already
+    transformed, because the episode loop reads them once per step for the whole batch. A batch
+    that plays the same episodes several times (one group per strategy) shares one copy of the
+    draws and indexes it through ``rows``.
     """
 
-    def __init__(self, u: np.ndarray, steps: np.ndarray | None = None) -> None:
-        self.u = u
+    def __init__(self, u: np.ndarray, steps: np.ndarray | None = None, rows: np.ndarray | None = None) -> None:
+        self._u = u
         if steps is None:
             n = u.shape[0]
             steps = np.ascontiguousarray(u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0))  # (T, k, N)
             steps[:, _NORMAL, :] = ndtri(steps[:, _NORMAL, :])
         self._steps = steps
+        self.rows = np.arange(u.shape[0]) if rows is None else np.asarray(rows, np.int64)
 
     @property
     def n(self) -> int:
-        return self.u.shape[0]
+        return len(self.rows)
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._u[self.rows]
 
     @property
     def steps(self) -> np.ndarray:
-        """(T, k, N): draw ``k`` of step ``t`` for all episodes (standard normal where Gaussian)."""
+        """(T, k, episodes drawn): draw ``k`` of step ``t`` (standard normal where Gaussian); index with ``rows``."""
         return self._steps
 
     def subset(self, idx: np.ndarray | slice) -> EpisodeNoise:
-        return EpisodeNoise(self.u[idx], np.ascontiguousarray(self._steps[:, :, idx]))
+        return EpisodeNoise(self._u, self._steps, self.rows[idx])
 
     def repeat(self, groups: int) -> EpisodeNoise:
         """The same episodes for each of ``groups`` strategies (group-major order)."""
-        return EpisodeNoise(np.tile(self.u, (groups, 1)), np.tile(self._steps, (1, 1, groups)))
+        return EpisodeNoise(self._u, self._steps, np.tile(self.rows, groups))
 
 
 def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
@@ -146,7 +153,7 @@ class Placement:
 
 def place(task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise) -> Placement:
     """Random placement: target at range U[min, max] on a random bearing, random headings."""
-    u = noise.u
+    u = noise._u[noise.rows, :_PLACE]
     n = noise.n
     rng_ = task.placement_min + (task.placement_max - task.placement_min) * u[:, 0]
     bearing = 2.0 * np.pi * u[:, 1]
@@ -199,7 +206,7 @@ def constants(task: TaskParams) -> np.ndarray:
 
 
 @jit
-def target_command(c, mean, sd, z, t, cmd_h, cmd_s, detected, pos, drawn):  # noqa: ANN001, ANN201
+def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):  # noqa: ANN001, ANN201
     """The target's behaviour policy, in place: a random walk, or flight once detected.
 
     With probability ``change_p`` a new heading (current +- up to ``max_turn``) and a new speed
@@ -210,16 +217,16 @@ def target_command(c, mean, sd, z, t, cmd_h, cmd_s, detected, pos, drawn):  # no
             cmd_h[TARGET, i] = np.arctan2(pos[TARGET, i, 1] - pos[TRACKER, i, 1], pos[TARGET, i, 0] - pos[TRACKER, i, 0])
             cmd_s[TARGET, i] = c[P_FLEE]
             drawn[i] = False
-        elif z[t, _CHANGE, i] < c[P_CHANGE]:
-            cmd_h[TARGET, i] = wrap(cmd_h[TARGET, i] + c[P_MAXTURN] * (2.0 * z[t, _TURN, i] - 1.0))
-            cmd_s[TARGET, i] = max(mean + sd * z[t, _SPEED, i], 0.0)
+        elif z[t, _CHANGE, rows[i]] < c[P_CHANGE]:
+            cmd_h[TARGET, i] = wrap(cmd_h[TARGET, i] + c[P_MAXTURN] * (2.0 * z[t, _TURN, rows[i]] - 1.0))
+            cmd_s[TARGET, i] = max(mean + sd * z[t, _SPEED, rows[i]], 0.0)
             drawn[i] = True
         else:
             drawn[i] = False
 
 
 @jit
-def detect_and_track(c, z, t, pos, tracker_speed, detected, detected_at, tracked):  # noqa: ANN001, ANN201
+def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, tracked):  # noqa: ANN001, ANN201
     """After the move: detection inside the radius with p = p0 (1 - d/R) (v / v_max); tracking."""
     for i in range(pos.shape[1]):
         dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
@@ -228,7 +235,7 @@ def detect_and_track(c, z, t, pos, tracker_speed, detected, detected_at, tracked
         if not detected[i]:
             close = min(max(1.0 - d / c[P_RADIUS], 0.0), 1.0)
             p = c[P_P0] * close * min(max(tracker_speed[i] / c[P_VMAX], 0.0), 1.0)
-            if z[t, _DETECT, i] < p:
+            if z[t, _DETECT, rows[i]] < p:
                 detected[i] = True
                 detected_at[i] = t
         tracked[i, t] = d <= c[P_TRACK]
@@ -255,7 +262,7 @@ def _noisy_angle(c, z, t, kn, ke, i, base):  # noqa: ANN001, ANN202
 
 
 @jit
-def read_sensors(c, z, t, pos, heading, target_speed, bias, out):  # noqa: ANN001, ANN201
+def read_sensors(c, z, rows, t, pos, heading, target_speed, bias, out):  # noqa: ANN001, ANN201
     """Raw, noisy readings at the start of step ``t`` into ``out`` (4, N): range (inf beyond the
     sensor range), bearing and relative heading (radians, counter-clockwise), target speed."""
     for i in range(pos.shape[1]):
@@ -265,10 +272,11 @@ def read_sensors(c, z, t, pos, heading, target_speed, bias, out):  # noqa: ANN00
         if d >= c[P_SENSOR]:
             out[R_RANGE, i] = np.inf
         else:
-            out[R_RANGE, i] = max(d * (1.0 + c[P_RANGE_SD] * z[t, _RANGE_N, i]) + bias, 0.0)
-        out[R_BEARING, i] = _noisy_angle(c, z, t, _BEAR_N, _BEAR_E, i, np.arctan2(dy, dx) - heading[TRACKER, i])
-        out[R_HEADING, i] = _noisy_angle(c, z, t, _HEAD_N, _HEAD_E, i, heading[TARGET, i] - heading[TRACKER, i])
-        out[R_SPEED, i] = max(target_speed[i] * (1.0 + c[P_SPEED_SD] * z[t, _TSPEED_N, i]), 0.0)
+            out[R_RANGE, i] = max(d * (1.0 + c[P_RANGE_SD] * z[t, _RANGE_N, rows[i]]) + bias, 0.0)
+        r = rows[i]
+        out[R_BEARING, i] = _noisy_angle(c, z, t, _BEAR_N, _BEAR_E, r, np.arctan2(dy, dx) - heading[TRACKER, i])
+        out[R_HEADING, i] = _noisy_angle(c, z, t, _HEAD_N, _HEAD_E, r, heading[TARGET, i] - heading[TRACKER, i])
+        out[R_SPEED, i] = max(target_speed[i] * (1.0 + c[P_SPEED_SD] * z[t, _TSPEED_N, rows[i]]), 0.0)
 
 
 @dataclass
