@@ -34,7 +34,7 @@ def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
         b0 = (s.first - 1) / ac.block + 0.5
         if s.first > 1:
             ax.axvline(b0, color="gray", ls="--", lw=0.8)
-        ax.text(b0 + 0.3, 0.02, f"({s.mean:g}, {s.sd:g})", color="gray", fontsize=8)
+        ax.text(min(b0 + 0.3, len(summary["blocks"]) - 3.5), 0.02, f"({s.mean:g}, {s.sd:g})", color="gray", fontsize=8)
     ax.set_xlim(0.5, len(blocks) + 0.5)
     ax.set_ylim(0.0, 1.07)
     ax.set_xlabel(f"block of {ac.block} executed episodes")

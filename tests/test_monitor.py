@@ -76,3 +76,23 @@ def test_samples_come_from_course_changes_before_detection(normal) -> None:
     speeds = np.concatenate([target_samples(a, e)[0] for e in range(40)])
     assert len(speeds) > 100
     assert abs(speeds.mean() - 400.0) < 10.0 and 5.0 < speeds.std() < 25.0
+
+
+def test_turn_samples_follow_the_random_walk(normal) -> None:
+    from experiments.evaluate import make_world
+    from monitor.observe import target_samples
+    from tests.conftest import Constant, replace
+    from world.rollout import rollout
+    from world.task import TargetSpeed, draw_noise
+
+    task = replace(normal.world.task, detection_p0=0.0)
+    noise = draw_noise(np.random.default_rng(1), 60, task.steps)
+    out = rollout(make_world(normal, "physics"), Constant(speed=0.0), task, TargetSpeed(250.0, 33.3), noise, trace=True)
+    a = out.trace.arrays()
+    turns = np.concatenate([target_samples(a, e)[1] for e in range(60)])
+    # new headings are the old +- U(0, 90) deg: mean 0, sd 90 / sqrt(3) = 52 deg
+    assert len(turns) > 150 and abs(turns.mean()) < 8.0 and 42.0 < turns.std() < 60.0
+    m = GaussianMonitor(mean=0.0, sd=90.0 / np.sqrt(3.0), window=50, alpha=0.01, test_every=25)
+    for x in turns:
+        m.update(x)
+    assert m.tests > 3

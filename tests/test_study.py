@@ -107,3 +107,19 @@ def test_dask_local_cluster_gives_the_same_runs(tmp_path) -> None:
     b = run_study(sc, tmp_path / "dask", seeds=1, workers=2, executor="dask", progress=False)
     assert comparable(a) == comparable(b)
     assert a["blocks"][0]["p_value"] is None  # one seed: no test
+
+
+def test_turn_monitor_and_case_based_restarts_run(tmp_path) -> None:
+    import dataclasses
+
+    from experiments.anytime import run
+
+    sc = quick(load("table1"))
+    lc = dataclasses.replace(sc.learning, restart=dataclasses.replace(sc.learning.restart, policy="case"))
+    sc = dataclasses.replace(sc, learning=lc, monitor=dataclasses.replace(sc.monitor, turn=True),
+                             anytime=dataclasses.replace(sc.anytime, episodes=60, schedule=sc.anytime.schedule[:2]
+                                                         + (dataclasses.replace(sc.anytime.schedule[2], last=60),),
+                                                         block_eval_episodes=20, record=False))  # fmt: skip
+    r = run(sc, "anytime", 0)
+    assert r["restarts"] and all(0 < e["max_turn_deg"] <= 180 for e in r["restarts"])
+    assert len(r["blocks"]) == 6
