@@ -38,7 +38,7 @@ def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_pa
     assert straight.rng.bit_generator.state == resumed.rng.bit_generator.state
 
 
-def test_the_learner_never_imports_pymunk() -> None:
+def test_the_learner_and_the_diagnosis_never_import_pymunk() -> None:
     code = "import sys, learning.samuel, learning.state, learning.operators;assert 'pymunk' not in sys.modules, 'pymunk imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
 
