@@ -60,6 +60,36 @@ def rule_text(strategy: Strategy, j: int) -> str:
     return f"rule {j}: IF {cond} THEN turn {r['then']['turn']} speed {r['then']['speed']} (strength {r['strength']:.3f})"
 
 
+def log_world(
+    rec: rr.RecordingStream,
+    pos: np.ndarray,
+    ids: np.ndarray,
+    starts: np.ndarray,
+    timeline: str,
+    detection_radius: float,
+    tracking_distance: float,
+) -> None:
+    """Both agents' positions and paths, the detection radius (around the target) and the tracking
+    distance (around the tracker) for episodes ``ids``; ``pos`` is (E, T+1, agent, xy) and episode
+    ``e``'s steps start at ``starts[e]`` on the ``step`` timeline. One call per entity for all episodes."""
+    e_n, t1 = pos.shape[:2]
+    rows = e_n * t1
+    t_idx = (starts[:, None] + np.arange(t1)[None, :]).ravel()
+    idx = [rr.TimeColumn("step", sequence=t_idx), rr.TimeColumn(timeline, sequence=np.repeat(ids, t1))]
+    first = [rr.TimeColumn("step", sequence=starts), rr.TimeColumn(timeline, sequence=ids)]
+    for agent, name, color in ((0, "tracker", TRACKER_COLOR), (1, "target", TARGET_COLOR)):
+        p = pos[:, :, agent].reshape(rows, 2)
+        rec.send_columns(f"world/{name}", indexes=idx,
+                         columns=rr.Points2D.columns(positions=p, radii=np.full(rows, 40.0), colors=[color] * rows))  # fmt: skip
+        rec.send_columns(f"world/{name}_path", indexes=first,  # the whole path, from the episode's start
+                         columns=rr.LineStrips2D.columns(strips=list(pos[:, :, agent]), colors=[color] * e_n))  # fmt: skip
+    for name, agent, radius, color in (("detection_radius", 1, detection_radius, (255, 180, 0)),
+                                       ("tracking_distance", 0, tracking_distance, (90, 200, 120))):  # fmt: skip
+        centres = pos[:, :, agent].reshape(rows, 2)
+        rec.send_columns(f"world/{name}", indexes=idx, columns=rr.LineStrips2D.columns(
+            strips=list(centres[:, None, :] + radius * _CIRCLE[None]), colors=[color] * rows))  # fmt: skip
+
+
 def log_episodes(
     rec: rr.RecordingStream,
     trace: Trace,
@@ -81,29 +111,11 @@ def log_episodes(
     steps = a["cmd_speed"].shape[0]
     values = np.stack(sensed) if sensed else None  # (T, 6, N)
     step = first_step
+    pos = np.moveaxis(a["pos"][:, :, episodes, :], 2, 0)  # (E, T+1, agent, xy)
+    starts = step + np.arange(len(episodes)) * (steps + 1)
+    log_world(rec, pos, np.asarray(episodes), starts, "episode", detection_radius, tracking_distance)
     for i in episodes:
         t_idx = np.arange(step, step + steps + 1)
-        idx = [rr.TimeColumn("step", sequence=t_idx), rr.TimeColumn("episode", sequence=np.full(steps + 1, i))]
-        for agent, name, color in ((0, "tracker", TRACKER_COLOR), (1, "target", TARGET_COLOR)):
-            p = a["pos"][:, agent, i, :]
-            rec.send_columns(
-                f"world/{name}", indexes=idx,
-                columns=rr.Points2D.columns(positions=p, radii=np.full(len(p), 40.0), colors=[color] * len(p)),
-            )  # fmt: skip
-            rec.send_columns(
-                f"world/{name}_path", indexes=idx,
-                columns=rr.LineStrips2D.columns(strips=[p[: k + 1] for k in range(len(p))], colors=[color] * len(p)),
-            )  # fmt: skip
-        circles = [p + detection_radius * _CIRCLE for p in a["pos"][:, 1, i, :]]
-        rec.send_columns(
-            "world/detection_radius", indexes=idx,
-            columns=rr.LineStrips2D.columns(strips=circles, colors=[(255, 180, 0)] * len(circles)),
-        )  # fmt: skip
-        circles = [p + tracking_distance * _CIRCLE for p in a["pos"][:, 0, i, :]]
-        rec.send_columns(
-            "world/tracking_distance", indexes=idx,
-            columns=rr.LineStrips2D.columns(strips=circles, colors=[(90, 200, 120)] * len(circles)),
-        )  # fmt: skip
         sidx = [rr.TimeColumn("step", sequence=t_idx[:-1]), rr.TimeColumn("episode", sequence=np.full(steps, i))]
         raw = {"range": a["read_range"], "bearing_deg": np.rad2deg(a["read_bearing"]),
                "heading_deg": np.rad2deg(a["read_heading"]), "speed": a["read_speed"]}  # fmt: skip
@@ -153,23 +165,8 @@ def record_run(path: Path, scenario, result: dict, log, history: list[dict], blo
     if log.traces:
         ks = np.array([k for k, _ in log.traces])
         pos = np.stack([p for _, p in log.traces])  # (E, T+1, agent, xy)
-        e_n, t1 = pos.shape[:2]
-        t_idx = ((ks[:, None] - 1) * t1 + np.arange(t1)[None, :]).ravel()
-        idx = [rr.TimeColumn("step", sequence=t_idx), rr.TimeColumn("executed_episode", sequence=np.repeat(ks, t1))]
-        rows = e_n * t1
-        for agent, name, color in ((0, "tracker", TRACKER_COLOR), (1, "target", TARGET_COLOR)):
-            p = pos[:, :, agent].reshape(rows, 2)
-            rec.send_columns(f"world/{name}", indexes=idx,
-                             columns=rr.Points2D.columns(positions=p, radii=np.full(rows, 40.0),
-                                                         colors=[color] * rows))  # fmt: skip
-            first = [rr.TimeColumn("step", sequence=t_idx[::t1]), rr.TimeColumn("executed_episode", sequence=ks)]
-            rec.send_columns(f"world/{name}_path", indexes=first,  # the whole path, from the episode's start
-                             columns=rr.LineStrips2D.columns(strips=list(pos[:, :, agent]), colors=[color] * e_n))  # fmt: skip
-        for name, agent, radius, color in (("detection_radius", 1, task.detection_radius, (255, 180, 0)),
-                                           ("tracking_distance", 0, task.tracking_distance, (90, 200, 120))):  # fmt: skip
-            centres = pos[:, :, agent].reshape(rows, 2)
-            rec.send_columns(f"world/{name}", indexes=idx, columns=rr.LineStrips2D.columns(
-                strips=list(centres[:, None, :] + radius * _CIRCLE[None]), colors=[color] * rows))  # fmt: skip
+        starts = (ks - 1) * pos.shape[1]
+        log_world(rec, pos, ks, starts, "executed_episode", task.detection_radius, task.tracking_distance)
     n = len(log.payoff)
     ep = [rr.TimeColumn("executed_episode", sequence=np.arange(1, n + 1))]
 
