@@ -47,7 +47,7 @@ class RunLog:
     p_var: list[float] = field(default_factory=list)
     restarts: list[dict] = field(default_factory=list)
     adoptions: list[dict] = field(default_factory=list)
-    traces: list[tuple[int, dict]] = field(default_factory=list)
+    traces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (episode, positions (T+1, agent, xy))
 
 
 def run(

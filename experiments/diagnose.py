@@ -15,11 +15,12 @@ from experiments.io import write_json_atomic, write_text_atomic
 from experiments.scenario import Scenario
 from experiments.seeding import generator
 from monitor.diagnosis import CANDIDATES, DiagnosisConfig, diagnose
-from monitor.replay import EpisodeLog
-from world.model import ModelParams
+from monitor.replay import EpisodeLog, applied_commands
+from world.effects import delay_steps
+from world.model import KinematicModel, ModelParams
 from world.physics import PhysicsWorld
 from world.rollout import rollout
-from world.task import draw_noise
+from world.task import TRACKER, draw_noise, wrap_angle
 
 
 def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, seed: int) -> EpisodeLog:
@@ -177,14 +178,6 @@ def _final_values(r: dict, model: ModelParams) -> dict:
 
 def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     """Whole episodes in the model from the true initial state with the logged actions: (T+1, 2, N, 2)."""
-    from monitor.replay import (
-        applied_commands,  # noqa: PLC0415
-        k_step,  # noqa: F401, PLC0415
-    )
-    from world.effects import delay_steps  # noqa: PLC0415
-    from world.model import KinematicModel  # noqa: PLC0415
-    from world.task import TRACKER, wrap_angle  # noqa: PLC0415
-
     w = KinematicModel(model)
     w.set_state(log.pos[0], log.heading[0], log.vel[0])
     h_all, s_all = applied_commands(log, delay_steps(model.extensions))

@@ -95,22 +95,26 @@ def record(
     seed: int,
     one_per_episode: bool = False,
 ) -> None:
-    """Re-run the first ``episodes`` episodes of the first strategy with a trace, into a recording.
-
-    Episodes are independent of the batch they run in, so these are the same episodes as scored.
-    """
+    """Re-run the first ``episodes`` episodes of every strategy (or, with ``one_per_episode``, the first
+    ``episodes`` episodes) with a trace, into a recording. Episodes are independent of the batch they
+    run in, so these are the same episodes as scored."""
     from experiments.recording import Recording, episode_blueprint, log_episodes  # noqa: PLC0415
 
     noise = episode_noise(scenario, episodes, seed)
+    if one_per_episode:
+        strategies = strategies[:episodes]
+        group = np.arange(episodes)
+    else:
+        group = np.repeat(np.arange(len(strategies)), episodes)
+        noise = noise.repeat(len(strategies))
     tables = compile_strategies(strategies)
-    group = np.arange(episodes) if one_per_episode else np.zeros(episodes, np.int64)
     policy = RulePolicy(tables, group, scenario.world.task.steps, record=True)
     mover = make_world(scenario, world)
     out = rollout(mover, policy, scenario.world.task, scenario.world.target, noise, trace=True)
     rec = Recording(path, "anytime-evaluate", episode_blueprint())
     task = scenario.world.task
     log_episodes(
-        rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(episodes),
+        rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(len(group)),
         task.detection_radius, task.tracking_distance,
     )  # fmt: skip
     rec.close()

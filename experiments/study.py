@@ -125,12 +125,14 @@ def run_study(
 
 
 def _close(pool: Executor, handle) -> None:  # noqa: ANN001
-    pool.shutdown(wait=True) if handle is None else None
-    if handle is not None:
-        client, cluster = handle if isinstance(handle, tuple) else (handle, None)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    """Shut the process pool down, or close the Dask client (and the local cluster we started)."""
+    if handle is None:
+        pool.shutdown(wait=True)
+        return
+    client, cluster = handle if isinstance(handle, tuple) else (handle, None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
 
 
 def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:

@@ -51,7 +51,8 @@ def test_record_contains_the_episode(tmp_path) -> None:
     for e in ("/world/tracker", "/world/target", "/world/tracker_path", "/world/detection_radius",
               "/world/tracking_distance", "/sensors/raw/range", "/sensors/coarse/bearing", "/decision"):  # fmt: skip
         assert e in rows, e
-    assert rows["/world/tracker"] == 3 * 21 and rows["/decision"] == 3 * 20
+    # the first 3 episodes of each of the 3 default strategies
+    assert rows["/world/tracker"] == 3 * 3 * 21 and rows["/decision"] == 3 * 3 * 20
     assert not list(tmp_path.glob(".*.tmp"))
 
 
