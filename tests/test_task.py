@@ -45,3 +45,13 @@ def test_target_flees_away_from_tracker_once_detected() -> None:
     drawn = np.zeros(1, bool)
     T.target_command(T.constants(task), 250.0, 10.0, z, np.arange(1), 0, cmd_h, cmd_s, np.array([True]), pos, drawn)
     assert np.isclose(cmd_h[T.TARGET, 0], np.pi / 2) and cmd_s[T.TARGET, 0] == task.flee_speed
+
+
+def test_detection_floor_lets_a_still_tracker_be_seen() -> None:
+    task = T.TaskParams(detection_floor=0.25)
+    z = np.full((1, 10, 2), 0.1)  # detection draw 0.1
+    pos = np.zeros((2, 2, 2))
+    pos[T.TARGET, :, 0] = [200.0, 800.0]  # p = 0.8 * 0.25 = 0.2 and 0.2 * 0.25 = 0.05 for a still tracker
+    det, at, tracked = np.zeros(2, bool), np.full(2, -1), np.zeros((2, 1), bool)
+    T.detect_and_track(T.constants(task), z, np.arange(2), 0, pos, np.zeros(2), det, at, tracked)
+    assert det.tolist() == [True, False]

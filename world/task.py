@@ -47,6 +47,7 @@ class TaskParams:
     placement_max: float = field(default=1500.0, metadata={"min": 0.0})
     detection_radius: float = field(default=1000.0, metadata={"min": 0.0})
     detection_p0: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+    detection_floor: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "share of p a still tracker keeps"})
     tracker_max_speed: float = field(default=600.0, metadata={"min": 1.0})
     flee_speed: float = field(default=900.0, metadata={"min": 0.0})
     target_change_p: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
@@ -180,7 +181,8 @@ def place(task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise) -> Placemen
     P_SPEED_SD,
     P_ANGLE_SD,
     P_SECTOR,
-) = range(13)
+    P_FLOOR,
+) = range(14)
 
 
 @lru_cache(maxsize=64)
@@ -201,6 +203,7 @@ def constants(task: TaskParams) -> np.ndarray:
             s.speed_rel_sd,
             np.deg2rad(s.angle_sd_deg),
             s.sector_error_p,
+            task.detection_floor,
         ]
     )
 
@@ -227,14 +230,16 @@ def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
 
 @jit
 def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, tracked):  # noqa: ANN001, ANN201
-    """After the move: detection inside the radius with p = p0 (1 - d/R) (v / v_max); tracking."""
+    """After the move: detection inside the radius with p = p0 (1 - d/R) (f + (1 - f) v / v_max),
+    f the floor a motionless tracker keeps; then tracking."""
     for i in range(pos.shape[1]):
         dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
         dy = pos[TARGET, i, 1] - pos[TRACKER, i, 1]
         d = np.sqrt(dx * dx + dy * dy)
         if not detected[i]:
             close = min(max(1.0 - d / c[P_RADIUS], 0.0), 1.0)
-            p = c[P_P0] * close * min(max(tracker_speed[i] / c[P_VMAX], 0.0), 1.0)
+            moving = min(max(tracker_speed[i] / c[P_VMAX], 0.0), 1.0)
+            p = c[P_P0] * close * (c[P_FLOOR] + (1.0 - c[P_FLOOR]) * moving)
             if z[t, _DETECT, rows[i]] < p:
                 detected[i] = True
                 detected_at[i] = t

@@ -10,7 +10,9 @@ world:
     placement_min: 500        # initial range ~ U[500, 1500], random bearing and headings
     placement_max: 1500
     detection_radius: 1000    # calibrated up from 800: at 800 naive pursuit was never caught, defaults scored > 0.6
-    detection_p0: 1.0         # p = p0 (1 - d/R) (v/v_max) per step inside the radius; 1.0 makes speed near the target costly
+    detection_p0: 1.0         # p = p0 (1 - d/R) (f + (1 - f) v/v_max) per step inside the radius; 1.0 makes speed near the target costly
+    detection_floor: 0.0      # f: a motionless tracker is never seen. 0.2 makes the slow case reward its own strategy
+                              # (+0.075) but 100-generation learning drops to 0.74; see the notes of the calibration
     tracker_max_speed: 600    # v_max in the detection formula (the top speed command)
     flee_speed: 900           # once detected the target flees at this speed, away from the tracker
     target_change_p: 0.3      # per step, chance of a new random-walk heading and speed
