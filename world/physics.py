@@ -19,6 +19,7 @@ from world.effects import Effects, current_velocity, drag_keep, slip_keep
 
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
+_TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -128,20 +129,25 @@ def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, la
     toward the command as a first-order lag, sideways velocity is removed by a grip force (less
     of it with lateral slip), drag acts on the water-relative velocity; all within the limits.
     """
+    inv_dt = 1.0 / dt
     for a in range(2):
+        k_thrust = mass[a] * (1.0 - lag_keep[a]) * inv_dt
+        k_grip = -mass[a] * (1.0 - slip) * inv_dt
+        k_drag = -mass[a] * (1.0 - drag) * inv_dt
+        two_alpha = 2.0 * alpha[a]
         for i in range(st.shape[1]):
             ang, vx, vy, om = st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5]
-            ahead = ang + om * dt  # the angle after this sub-step
-            err = T.wrap(cmd_h[a, i] - ahead)
-            mag = min(rate[a], abs(err) / dt, np.sqrt(2.0 * alpha[a] * abs(err)))
-            tq = min(max(moment[a] * (np.copysign(mag, err) - om) / dt, -torque[a]), torque[a])
+            ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
+            err = cmd_h[a, i] - ahead
+            err -= _TWO_PI * np.round(err / _TWO_PI)
+            mag = min(rate[a], abs(err) * inv_dt, np.sqrt(two_alpha * abs(err)))
+            tq = min(max(moment[a] * (np.copysign(mag, err) - om) * inv_dt, -torque[a]), torque[a])
             mid = ahead + 0.5 * (om + tq / moment[a] * dt) * dt  # mid-way through the next sub-step
             c, s = np.cos(mid), np.sin(mid)
             fwd = vx * c + vy * s
             lat = vy * c - vx * s
-            f = min(max(mass[a] * (1.0 - lag_keep[a]) * (cmd_s[a, i] - fwd) / dt, -thrust[a]), thrust[a])
-            grip = -mass[a] * (1.0 - slip) * lat / dt
-            k_drag = -mass[a] * (1.0 - drag) / dt
+            f = min(max(k_thrust * (cmd_s[a, i] - fwd), -thrust[a]), thrust[a])
+            grip = k_grip * lat
             out[a, i, 0] = f * c - grip * s + k_drag * vx
             out[a, i, 1] = f * s + grip * c + k_drag * vy
             out[a, i, 2] = tq
