@@ -15,12 +15,11 @@ from experiments.io import write_json_atomic, write_text_atomic
 from experiments.scenario import Scenario
 from experiments.seeding import generator
 from monitor.diagnosis import CANDIDATES, DiagnosisConfig, diagnose
-from monitor.replay import EpisodeLog, applied_commands
-from world.effects import delay_steps
-from world.model import KinematicModel, ModelParams
+from monitor.replay import EpisodeLog, open_loop
+from world.model import ModelParams
 from world.physics import PhysicsWorld
 from world.rollout import rollout
-from world.task import TRACKER, draw_noise, wrap_angle
+from world.task import draw_noise
 
 
 def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, seed: int) -> EpisodeLog:
@@ -178,16 +177,7 @@ def _final_values(r: dict, model: ModelParams) -> dict:
 
 def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     """Whole episodes in the model from the true initial state with the logged actions: (T+1, 2, N, 2)."""
-    w = KinematicModel(model)
-    w.set_state(log.pos[0], log.heading[0], log.vel[0])
-    h_all, s_all = applied_commands(log, delay_steps(model.extensions))
-    out = [w.pos.copy()]
-    for t in range(log.steps):
-        h = h_all[t].copy()
-        h[TRACKER] = wrap_angle(w.heading[TRACKER] + (h_all[t][TRACKER] - log.heading[t, TRACKER]))
-        w.move(h, s_all[t])
-        out.append(w.pos.copy())
-    return np.stack(out)
+    return open_loop(log, model, np.array([0]), log.steps)
 
 
 def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: int = 10) -> None:

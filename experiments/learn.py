@@ -45,14 +45,16 @@ def learn(
     checkpoint_every: int = 0,
     progress: bool = False,
     score_episodes: int = 1000,
+    learner: Learner | None = None,
 ) -> LearnResult:
-    """Run (or continue) to ``generations`` generations; score the final hypothesis in both worlds."""
+    """Run (or continue: from ``OUT/state.npz`` with ``resume``, or a given ``learner``) to ``generations``
+    generations; score the final hypothesis in both worlds."""
     t0 = time.perf_counter()
     sfile = out / "state.npz" if out else None
-    if resume and sfile is not None and sfile.exists():
+    if learner is None and resume and sfile is not None and sfile.exists():
         w = scenario.world
         learner = state.load(sfile, scenario.learning, w.task, w.model)
-    else:
+    if learner is None:
         learner = new_learner(scenario, seed)
     if out:
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))

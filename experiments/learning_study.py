@@ -45,22 +45,10 @@ def _learn_one(args: tuple) -> dict:
     marks: dict[int, float] = {}
     r = None
     for g in checkpoints:
-        r = learn(scenario, g, seed, score_episodes=1000) if r is None else _continue(r, scenario, g, seed)
+        r = learn(scenario, g, seed, score_episodes=1000, learner=None if r is None else r.learner)
         marks[g] = r.model_score
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
             "strategy": r.learner.hypothesis.strategy}  # fmt: skip
-
-
-def _continue(prev, scenario: Scenario, generations: int, seed: int):  # noqa: ANN001, ANN202
-    from experiments.learn import LearnResult  # noqa: PLC0415
-
-    learner = prev.learner
-    while learner.generation < generations:
-        learner.step()
-    best = learner.extract_hypothesis().strategy
-    m = ev.evaluate([best], scenario, "model", 1000, seed).mean
-    p = ev.evaluate([best], scenario, "physics", 1000, seed).mean
-    return LearnResult(learner, m, p, 0.0)
 
 
 def run_many(jobs: list[tuple], workers: int) -> list[dict]:

@@ -345,12 +345,15 @@ def _random_interval(rng: np.random.Generator, k: int) -> tuple[int, int]:
     return (x, y) if CYCLIC[k] else (min(x, y), max(x, y))
 
 
+def _chosen(st: Strategy, rng: np.random.Generator, p: float) -> tuple[np.ndarray, Strategy]:
+    """The rules an operator hits (each with probability ``p``) and a copy to change (the same strategy if none)."""
+    hit = np.nonzero(rng.random(len(st)) < p)[0]
+    return hit, (st.copy() if len(hit) else st)
+
+
 def mutate(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """MUTATION: each rule with probability ``p`` gets one condition or its action set at random."""
-    hit = np.nonzero(rng.random(len(st)) < p)[0]
-    if len(hit) == 0:
-        return st
-    st = st.copy()
+    hit, st = _chosen(st, rng, p)
     for j in hit:
         k = int(rng.integers(N_SENSORS + 2))
         if k < N_SENSORS:
@@ -364,10 +367,7 @@ def mutate(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
 
 def creep(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """CREEP: each rule with probability ``p`` moves one end of one condition by one sensor step."""
-    hit = np.nonzero(rng.random(len(st)) < p)[0]
-    if len(hit) == 0:
-        return st
-    st = st.copy()
+    hit, st = _chosen(st, rng, p)
     for j in hit:
         k = int(rng.integers(N_SENSORS))
         size = int(SIZES[k])

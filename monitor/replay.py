@@ -107,25 +107,36 @@ def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     return np.stack([*rows, rr])
 
 
-def k_step(log: EpisodeLog, model: ModelParams, k: int) -> np.ndarray:
-    """(2, starts, N) position divergence after ``k`` open-loop steps from each true start state."""
-    t_n, n = log.steps, log.n
-    starts = np.arange(0, t_n - k + 1)
+def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -> np.ndarray:
+    """Positions (k+1, 2, starts x N, 2) of the model run ``k`` steps open loop from each true start state.
+
+    Open loop: the tracker turns by the logged turn from the model's own heading, both agents
+    get the logged speeds, the target the logged (task-defined) commands.
+    """
+    n = log.n
     h_all, s_all = applied_commands(log, delay_steps(model.extensions))
     world = KinematicModel(model)
     m = len(starts) * n
     st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])  # noqa: E731
     world.set_state(st(log.pos), st(log.heading), st(log.vel))
+    out = [world.pos.copy()]
     for j in range(k):
         idx = starts + j
         h = np.swapaxes(h_all[idx], 0, 1).reshape(2, m)
         turn = h[TRACKER] - np.swapaxes(log.heading[idx], 0, 1).reshape(2, m)[TRACKER]
-        h[TRACKER] = wrap_angle(world.heading[TRACKER] + turn)  # open loop: the logged turn, from the model's heading
-        s = np.swapaxes(s_all[idx], 0, 1).reshape(2, m)
-        world.move(h, s)
-    true = np.swapaxes(log.pos[starts + k], 0, 1).reshape(2, m, 2)
-    e = world.pos - true
-    return np.hypot(e[..., 0], e[..., 1]).reshape(2, len(starts), n)
+        h[TRACKER] = wrap_angle(world.heading[TRACKER] + turn)
+        world.move(h, np.swapaxes(s_all[idx], 0, 1).reshape(2, m))
+        out.append(world.pos.copy())
+    return np.stack(out)
+
+
+def k_step(log: EpisodeLog, model: ModelParams, k: int) -> np.ndarray:
+    """(2, starts, N) position divergence after ``k`` open-loop steps from each true start state."""
+    starts = np.arange(0, log.steps - k + 1)
+    end = open_loop(log, model, starts, k)[-1]
+    true = np.swapaxes(log.pos[starts + k], 0, 1).reshape(2, len(starts) * log.n, 2)
+    e = end - true
+    return np.hypot(e[..., 0], e[..., 1]).reshape(2, len(starts), log.n)
 
 
 def situations(log: EpisodeLog, task: TaskParams) -> dict[str, np.ndarray]:
