@@ -62,7 +62,8 @@ def test_stationary_false_alarm_rate_is_near_the_level() -> None:
     assert 0.05 < rate < 0.15, rate
 
 
-def test_samples_come_from_course_changes_before_detection(normal) -> None:
+def observed(normal, mean: float, sd: float, seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+    """Speed and turn samples a still tracker sees in the physics world (no detection)."""
     from experiments.evaluate import make_world
     from monitor.observe import target_samples
     from tests.conftest import Constant, replace
@@ -70,26 +71,21 @@ def test_samples_come_from_course_changes_before_detection(normal) -> None:
     from world.task import TargetSpeed, draw_noise
 
     task = replace(normal.world.task, detection_p0=0.0)
-    noise = draw_noise(np.random.default_rng(0), 40, task.steps)
-    out = rollout(make_world(normal, "physics"), Constant(speed=0.0), task, TargetSpeed(400.0, 10.0), noise, trace=True)
+    noise = draw_noise(np.random.default_rng(seed), episodes, task.steps)
+    out = rollout(make_world(normal, "physics"), Constant(speed=0.0), task, TargetSpeed(mean, sd), noise, trace=True)
     a = out.trace.arrays()
-    speeds = np.concatenate([target_samples(a, e)[0] for e in range(40)])
+    samples = [target_samples(a, e) for e in range(episodes)]
+    return np.concatenate([x[0] for x in samples]), np.concatenate([x[1] for x in samples])
+
+
+def test_samples_come_from_course_changes_before_detection(normal) -> None:
+    speeds, _ = observed(normal, 400.0, 10.0, seed=0, episodes=40)
     assert len(speeds) > 100
     assert abs(speeds.mean() - 400.0) < 10.0 and 5.0 < speeds.std() < 25.0
 
 
 def test_turn_samples_follow_the_random_walk(normal) -> None:
-    from experiments.evaluate import make_world
-    from monitor.observe import target_samples
-    from tests.conftest import Constant, replace
-    from world.rollout import rollout
-    from world.task import TargetSpeed, draw_noise
-
-    task = replace(normal.world.task, detection_p0=0.0)
-    noise = draw_noise(np.random.default_rng(1), 60, task.steps)
-    out = rollout(make_world(normal, "physics"), Constant(speed=0.0), task, TargetSpeed(250.0, 33.3), noise, trace=True)
-    a = out.trace.arrays()
-    turns = np.concatenate([target_samples(a, e)[1] for e in range(60)])
+    _, turns = observed(normal, 250.0, 33.3, seed=1, episodes=60)
     # new headings are the old +- U(0, 90) deg: mean 0, sd 90 / sqrt(3) = 52 deg
     assert len(turns) > 150 and abs(turns.mean()) < 8.0 and 42.0 < turns.std() < 60.0
     m = GaussianMonitor(mean=0.0, sd=90.0 / np.sqrt(3.0), window=50, alpha=0.01, test_every=25)
