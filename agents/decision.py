@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.rules import MAX_RULES, SIZES, Strategy
-from agents.sensors import N_SENSORS, SENSORS, SPEEDS, STRAIGHT, TURNS_DEG
-from world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
+from ..world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
+from .rules import MAX_RULES, SIZES, Strategy
+from .sensors import N_SENSORS, SENSORS, SPEEDS, STRAIGHT, TURNS_DEG
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
 SPEED_VALUES = np.array(SPEEDS)
@@ -55,7 +55,7 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
         big = strategies[int(np.argmax(counts))]
         raise ValueError(f"strategy {big.name!r} has {len(big)} rules; at most {MAX_RULES}")
     group = np.repeat(np.arange(g_n), counts)
-    cat = lambda k: np.concatenate([getattr(st, k) for st in strategies]) if g_n else np.zeros(0)  # noqa: E731
+    cat = lambda k: np.concatenate([getattr(st, k) for st in strategies]) if g_n else np.zeros(0)
     strength = np.concatenate([st.strength(sd_weight) for st in strategies]) if g_n else np.zeros(0)
     if not by_strength:
         strength = np.zeros_like(strength)
@@ -84,7 +84,7 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
 
 
 @jit
-def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offsets, n_speeds,  # noqa: ANN001, ANN202
+def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offsets, n_speeds,
           masks, valid, default, turn_tab, speed_tab, strength_tab, order_tab, by_action):  # fmt: skip
     for r in range(group.shape[0]):
         g, p = group[r], pos[r]
@@ -102,6 +102,40 @@ def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offset
         strength_tab[g, p] = strength[r]
         order_tab[g, p] = local[r]
         by_action[g, turn[r] * n_speeds + speed[r]] |= bit
+
+
+@dataclass(frozen=True)
+class DecisionSettings:
+    """How conflicts between matching rules are resolved; the learner's settings (``learning:``)."""
+
+    sd_weight: float = 0.1  # strength = mean - sd_weight * sd
+    strength_conflict: bool = True  # False: the rule listed first wins
+    bid_bias: float = np.inf  # inf: the strongest rule wins; finite: actions bid strength ** bias
+
+
+class DecisionMaker:
+    """The one way a strategy is played, wherever it is played: the learner, adoption, execution,
+    block scoring, ``evaluate`` and ``diagnose`` all compile through here, so a strategy is scored
+    with the settings it was learned with.
+
+    >>> from anytime_learning.agents.defaults import default_strategies
+    >>> dm = DecisionMaker(default_strategies())
+    >>> dm.tables.groups, dm.policy(np.zeros(3, np.int64), 20).bid_bias
+    (3, inf)
+    """
+
+    def __init__(self, strategies: list[Strategy], settings: DecisionSettings = DecisionSettings()) -> None:
+        self.strategies = strategies
+        self.settings = settings
+        self.tables = compile_strategies(strategies, settings.sd_weight, by_strength=settings.strength_conflict)
+
+    @property
+    def needs_rng(self) -> bool:
+        return not np.isinf(self.settings.bid_bias)
+
+    def policy(self, group: np.ndarray, steps: int, rng: np.random.Generator | None = None, record: bool = False) -> RulePolicy:
+        """A policy in which episode ``i`` plays strategy ``group[i]``."""
+        return RulePolicy(self.tables, group, steps, self.settings.bid_bias, rng, record)
 
 
 class RulePolicy:
@@ -157,7 +191,7 @@ class RulePolicy:
 
 
 @jit
-def _lowest_bit(x):  # noqa: ANN001, ANN202
+def _lowest_bit(x):
     p = 0
     one = np.uint64(1)
     while (x & one) == 0:
@@ -167,12 +201,12 @@ def _lowest_bit(x):  # noqa: ANN001, ANN202
 
 
 @jit
-def _sector(a):  # noqa: ANN001, ANN202
+def _sector(a):
     return (int(np.floor(a / (np.pi / 4.0) + 0.5)) % 8 + 8) % 8
 
 
 @jit
-def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,  # noqa: ANN001, ANN202
+def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,
          readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, step, out_turn,
          out_speed, fired, kind, values):  # fmt: skip
     zero = np.uint64(0)

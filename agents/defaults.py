@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.rules import MAX_RULES, SIZES, Strategy, from_dict
-from agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
+from .rules import MAX_RULES, SIZES, Strategy, from_dict
+from .sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
 
 # Turn toward the target: bearing sector (deg, counter-clockwise) -> turn (deg).
 _TOWARD = {0: 0, 45: 45, 90: 90, 135: 90, 180: 90, 225: -90, 270: -90, 315: -45}

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.sensors import N_SENSORS, SENSOR_INDEX, SENSORS, SPEEDS, TURNS_DEG
+from .sensors import N_SENSORS, SENSOR_INDEX, SENSORS, SPEEDS, TURNS_DEG
 
 MAX_RULES = 64
 SIZES = np.array([s.size for s in SENSORS])
@@ -71,7 +71,7 @@ class Strategy:
         )  # fmt: skip
 
     @classmethod
-    def _raw(cls, lo, hi, turn, speed, mean, var, default, age, name, activity) -> Strategy:  # noqa: ANN001
+    def _raw(cls, lo, hi, turn, speed, mean, var, default, age, name, activity) -> Strategy:
         """Construct from arrays already of the right dtypes and shapes (the hot path of the GA)."""
         st = object.__new__(cls)
         st.__dict__.update(lo=lo, hi=hi, turn=turn, speed=speed, mean=mean, var=var, default=default, age=age,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from world.task import Readings
+from ..world.task import Readings
 
 TURNS_DEG = (-90.0, -45.0, -20.0, 0.0, 20.0, 45.0, 90.0)
 SPEEDS = (0.0, 150.0, 300.0, 450.0, 600.0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..agents.decision import DecisionSettings
+
 
 @dataclass(frozen=True)
 class Shares:
@@ -70,3 +72,8 @@ class LearnerConfig:
     hypothesis_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "the paper: 10"})
     hypothesis_top: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "the paper: top 20%"})
     hypothesis_episodes: int = field(default=100, metadata={"min": 1, "max": 100_000, "doc": "the paper: 100"})
+
+    @property
+    def decision(self) -> DecisionSettings:
+        """The decision maker's settings: every place that plays a strategy uses these."""
+        return DecisionSettings(self.sd_weight, self.strength_conflict, self.bid_bias)

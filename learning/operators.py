@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.decision import MATCH_PARTIAL
-from agents.rules import SIZES, Strategy
-from agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
-from world.task import jit
+from ..agents.decision import MATCH_PARTIAL
+from ..agents.rules import SIZES, Strategy
+from ..agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
+from ..world.task import jit
 
 CYCLIC = np.array([s.cyclic for s in SENSORS])
 
@@ -32,7 +32,7 @@ class Experience:
 # ---------------------------------------------------------------- intervals
 
 
-def _unwrap(lo: np.ndarray, hi: np.ndarray, v: np.ndarray | None = None):  # noqa: ANN202
+def _unwrap(lo: np.ndarray, hi: np.ndarray, v: np.ndarray | None = None):
     """Cyclic intervals as plain ones on a doubled scale (hi >= lo; v moved into range)."""
     hi = np.where(hi < lo, hi + SIZES, hi)
     if v is None:
@@ -90,7 +90,7 @@ def subsumes(st: Strategy) -> np.ndarray:
 
 
 @jit
-def _subsumes(lo, hi, turn, speed, sizes, cyclic):  # noqa: ANN001, ANN202
+def _subsumes(lo, hi, turn, speed, sizes, cyclic):
     r = lo.shape[0]
     out = np.zeros((r, r), np.bool_)
     for i in range(r):
@@ -200,7 +200,7 @@ def merge(st: Strategy, rng: np.random.Generator, sd_weight: float) -> Strategy 
 
 
 @jit
-def _merge_pairs(lo, hi, turn, speed, strong):  # noqa: ANN001, ANN202
+def _merge_pairs(lo, hi, turn, speed, strong):
     """(R, R) upper triangle: strong rules with the same action whose conditions all overlap."""
     r = lo.shape[0]
     out = np.zeros((r, r), np.bool_)
@@ -221,7 +221,7 @@ def _merge_pairs(lo, hi, turn, speed, strong):  # noqa: ANN001, ANN202
 
 
 @jit
-def _in(lo, hi, v):  # noqa: ANN001, ANN202
+def _in(lo, hi, v):
     return (lo <= v <= hi) if lo <= hi else (v >= lo or v <= hi)
 
 
@@ -238,7 +238,7 @@ def delete(st: Strategy, incubation: int, min_activity: float, min_strength: flo
 
 
 @jit
-def _delete_mask(lo, hi, turn, speed, s, age, activity, incubation, min_activity, min_strength, sizes, cyclic):  # noqa: ANN001, ANN202
+def _delete_mask(lo, hi, turn, speed, s, age, activity, incubation, min_activity, min_strength, sizes, cyclic):
     r = lo.shape[0]
     drop = np.zeros(r, np.bool_)
     sub = _subsumes(lo, hi, turn, speed, sizes, cyclic)
@@ -294,7 +294,7 @@ def clusters(n_rules: int, exp: Experience | None, high: float) -> np.ndarray:
 
 
 @jit
-def _clusters(n_rules, fired, good):  # noqa: ANN001, ANN202
+def _clusters(n_rules, fired, good):
     parent = np.arange(n_rules)
     for e in range(fired.shape[0]):
         if not good[e]:

@@ -11,16 +11,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.decision import RulePolicy, compile_strategies
-from agents.defaults import default_strategies, random_strategy
-from agents.rules import Strategy
-from learning import operators as op
-from learning.config import LearnerConfig, Shares
-from learning.selection import select
-from learning.strength import profit_share
-from world.model import KinematicModel, ModelParams
-from world.rollout import rollout
-from world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+from ..agents.decision import DecisionMaker
+from ..agents.defaults import default_strategies, random_strategy
+from ..agents.rules import Strategy
+from ..world.model import KinematicModel, ModelParams
+from ..world.rollout import rollout
+from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+from . import operators as op
+from .config import LearnerConfig, Shares
+from .selection import select
+from .strength import profit_share
 
 
 @dataclass
@@ -117,18 +117,17 @@ class Learner:
 
     # ------------------------------------------------------------ evaluation
 
-    def evaluate(self, strategies: list[Strategy], episodes: int, record: bool = False):  # noqa: ANN201
+    def evaluate(self, strategies: list[Strategy], episodes: int, record: bool = False):
         """Every strategy on the same fresh model episodes; returns (payoff (S, E), policy)."""
         noise = draw_noise(self.rng, episodes, self.task.steps)
         return self.play(strategies, noise, record)
 
-    def play(self, strategies: list[Strategy], noise: EpisodeNoise, record: bool = False):  # noqa: ANN201
+    def play(self, strategies: list[Strategy], noise: EpisodeNoise, record: bool = False):
         """Every strategy on the given episodes of the current model: (payoff (S, E), policy)."""
         c = self.config
         n = noise.n
-        tables = compile_strategies(strategies, c.sd_weight, by_strength=c.strength_conflict)
         group = np.repeat(np.arange(len(strategies)), n)
-        policy = RulePolicy(tables, group, self.task.steps, c.bid_bias, self.rng, record=record)
+        policy = DecisionMaker(strategies, c.decision).policy(group, self.task.steps, self.rng, record=record)
         out = rollout(self._world, policy, self.task, self.target, noise.repeat(len(strategies)))
         return out.payoff.reshape(len(strategies), n), policy
 
@@ -209,7 +208,7 @@ class Learner:
         base = lab.max(initial=-1) + 1
         return Strategy.concat([st, *new], st.name), np.concatenate([lab, base + np.arange(len(new))])
 
-    def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter):  # noqa: ANN202
+    def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter):
         c, o = self.config, self.config.operators
         p = len(pop)
         ranked = np.argsort(-fitness, kind="stable")

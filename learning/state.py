@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.rules import Strategy
-from learning.config import LearnerConfig
-from learning.samuel import Case, Hypothesis, Learner
-from world.model import ModelParams
-from world.task import TargetSpeed, TaskParams
+from ..agents.rules import Strategy
+from ..world.model import ModelParams
+from ..world.task import TargetSpeed, TaskParams
+from .config import LearnerConfig
+from .samuel import Case, Hypothesis, Learner
 
 _FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
 FORMAT = 1

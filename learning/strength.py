@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.rules import Strategy
-from world.task import jit
+from ..agents.rules import Strategy
+from ..world.task import jit
 
 
 def profit_share(
@@ -30,7 +30,7 @@ def profit_share(
 
 
 @jit
-def _share(fired, payoff, episodes, offsets, counts, rate, activity_rate, mean, var, activity):  # noqa: ANN001, ANN202
+def _share(fired, payoff, episodes, offsets, counts, rate, activity_rate, mean, var, activity):
     stamp = np.full(mean.shape[0], -1, np.int64)
     hits = np.zeros(mean.shape[0])
     for g in range(offsets.shape[0]):

@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
-from agents.decision import RulePolicy, compile_strategies
-from agents.rules import Strategy
-from monitor.replay import LEVELS, VARIABLES, EpisodeLog, k_step, residuals, situations
-from world import effects as E
-from world.model import KinematicModel, ModelParams
-from world.rollout import rollout
-from world.task import EpisodeNoise, TargetSpeed, TaskParams
+from ..agents.decision import DecisionMaker, DecisionSettings
+from ..agents.rules import Strategy
+from ..world import effects as E
+from ..world.model import KinematicModel, ModelParams
+from ..world.rollout import rollout
+from ..world.task import EpisodeNoise, TargetSpeed, TaskParams
+from .replay import LEVELS, VARIABLES, EpisodeLog, k_step, residuals, situations
 
 OBS = len(VARIABLES) - 1  # the row of the range reading
 
@@ -48,12 +48,16 @@ CANDIDATES = tuple(SPACE)
 
 @dataclass(frozen=True)
 class DiagnosisConfig:
-    candidates: tuple[str, ...] = CANDIDATES
-    min_closure: float = 0.2  # share of the remaining held-out gap a chosen effect must close
-    alpha: float = 0.01  # likelihood-ratio test level
-    bootstrap: int = 200
-    k: int = 5  # open-loop horizon
-    material_rms: float = 15.0  # one-step RMS (distance units) above which a gap is reported as significant
+    """How ``anytime diagnose`` (and the model monitor) log, fit and select (``diagnosis:`` in a scenario)."""
+
+    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
+    episodes: int = field(default=400, metadata={"min": 4, "max": 100_000, "doc": "physics episodes logged"})
+    random_strategies: int = field(default=5, metadata={"min": 0, "max": 100, "doc": "beside the defaults"})
+    min_closure: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "share of what remains"})
+    alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0, "doc": "likelihood-ratio test level"})
+    bootstrap: int = field(default=200, metadata={"min": 0, "max": 100_000})
+    k: int = field(default=5, metadata={"min": 1, "max": 100, "doc": "open-loop horizon"})
+    material_rms: float = field(default=15.0, metadata={"min": 0.0, "doc": "one-step RMS of a significant gap"})
 
 
 def effect_params(model: ModelParams, name: str) -> np.ndarray | None:
@@ -215,11 +219,13 @@ def by_variable(res: np.ndarray) -> dict[str, float]:
     return {name: (x / total if total else 0.0) for name, x in zip(VARIABLES, g, strict=True)}
 
 
-def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams) -> dict:
+def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+             decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> dict:  # fmt: skip
     """Payoff in the model vs the physics world, per strategy, on the same episodes."""
     noise = EpisodeNoise(log.noise_u)
-    tables = compile_strategies(strategies)
-    out = rollout(KinematicModel(model), RulePolicy(tables, log.strategy, task.steps), task, target, noise)
+    dm = DecisionMaker(strategies, decision or DecisionSettings())
+    out = rollout(KinematicModel(model), dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None), task, target,
+                  noise)  # fmt: skip
     model_pay, phys_pay = [], []
     for g in range(len(strategies)):
         m = log.strategy == g
@@ -240,6 +246,7 @@ def diagnose(
     base: ModelParams,
     config: DiagnosisConfig,
     rng: np.random.Generator,
+    decision: DecisionSettings | None = None,
 ) -> dict:
     """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``)."""
     res0 = residuals(log_ho, base)
@@ -291,8 +298,8 @@ def diagnose(
     final = with_effects(base, current_fixed)
     res1 = residuals(log_ho, final)
     kb, ka = k_step(log_ho, base, config.k), k_step(log_ho, final, config.k)
-    tg0 = task_gap(log_ho, strategies, task, target, base)
-    tg1 = task_gap(log_ho, strategies, task, target, final)
+    tg0 = task_gap(log_ho, strategies, task, target, base, decision, rng)
+    tg1 = task_gap(log_ho, strategies, task, target, final, decision, rng)
     rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
     return {
         "where": where(res0, sit, rng, config.bootstrap),

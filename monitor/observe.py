@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from world.task import wrap_angle
+from ..world.task import wrap_angle
 
 
 def target_samples(trace: dict[str, np.ndarray], episode: int = 0) -> tuple[np.ndarray, np.ndarray]:

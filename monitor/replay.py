@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from world.effects import delay_steps, range_bias
-from world.model import KinematicModel, ModelParams
-from world.task import TARGET, TRACKER, TaskParams, wrap_angle
+from ..world.effects import delay_steps, range_bias
+from ..world.model import KinematicModel, ModelParams
+from ..world.task import TARGET, TRACKER, TaskParams, wrap_angle
 
 AGENTS = ("tracker", "target")
 MOTION = ("along_track", "cross_track", "heading", "speed")
@@ -74,11 +74,11 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     t_n, n = log.steps, log.n
     world = KinematicModel(model)
     # (T, 2, N, ...) -> (2, T*N, ...)
-    state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])  # noqa: E731
+    state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])
     h, s = applied_commands(log, delay_steps(model.extensions))
     world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]))
     world.move(state(h), state(s))
-    back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)  # noqa: E731
+    back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)
     v = world.vel
     return {"pos": back(world.pos), "heading": back(world.heading), "speed": back(np.hypot(v[..., 0], v[..., 1]))}
 
@@ -117,7 +117,7 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
     h_all, s_all = applied_commands(log, delay_steps(model.extensions))
     world = KinematicModel(model)
     m = len(starts) * n
-    st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])  # noqa: E731
+    st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])
     world.set_state(st(log.pos), st(log.heading), st(log.vel))
     out = [world.pos.copy()]
     for j in range(k):

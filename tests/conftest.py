@@ -4,8 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from experiments.scenario import Scenario, load
+from anytime_learning.experiments.config.scenario import Scenario, load
 
 
 @pytest.fixture(scope="session")
@@ -22,9 +21,9 @@ class Constant:
     def reset(self, n: int) -> None:
         self.n = n
 
-    def act(self, readings):  # noqa: ANN001, ANN201
+    def act(self, readings):
         return np.full(self.n, self.turn), np.full(self.n, self.speed)
 
 
-def replace(obj, **kw):  # noqa: ANN001, ANN201
+def replace(obj, **kw):
     return dataclasses.replace(obj, **kw)

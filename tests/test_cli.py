@@ -7,10 +7,9 @@ import sys
 
 import numpy as np
 import rerun as rr
-
-from agents.defaults import default_strategies, random_strategy
-from experiments.cli import main
-from experiments.evaluate import evaluate
+from anytime_learning.agents.defaults import default_strategies, random_strategy
+from anytime_learning.experiments.cli.commands import main
+from anytime_learning.experiments.runtime.evaluate import evaluate
 
 
 def test_evaluate_json(capsys) -> None:
@@ -21,7 +20,7 @@ def test_evaluate_json(capsys) -> None:
 
 
 def test_evaluate_strategy_file_and_random(tmp_path, capsys) -> None:
-    from agents.rules import dump
+    from anytime_learning.agents.rules import dump
 
     f = tmp_path / "s.yaml"
     f.write_text(dump(default_strategies()[1]))

@@ -4,9 +4,8 @@ import subprocess
 import sys
 
 import pytest
-
-from experiments.config import ConfigError
-from experiments.scenario import dump, load
+from anytime_learning.experiments.config.scenario import dump, load
+from anytime_learning.experiments.config.schema import ConfigError
 
 BAD = [
     ("world:\n  physics:\n    tracker:\n      max_turn_rate_deg: fast\n", "world.physics.tracker.max_turn_rate_deg"),
@@ -36,7 +35,7 @@ def test_cli_reports_one_line_and_exit_code_2(tmp_path) -> None:
     f = tmp_path / "bad.yaml"
     f.write_text(BAD[0][0])
     r = subprocess.run(
-        [sys.executable, "-m", "experiments.cli", "evaluate", "--scenario", str(f), "--episodes", "5"],
+        [sys.executable, "-m", "anytime_learning.experiments.cli", "evaluate", "--scenario", str(f), "--episodes", "5"],
         capture_output=True,
         text=True,
     )

@@ -1,11 +1,10 @@
 """The bitmask decision maker against a plain reference implementation of SAMUEL's rules."""
 
 import numpy as np
-
-from agents.decision import RulePolicy, compile_strategies
-from agents.defaults import random_strategy
-from agents.rules import SIZES, Strategy
-from world.task import Readings
+from anytime_learning.agents.decision import RulePolicy, compile_strategies
+from anytime_learning.agents.defaults import random_strategy
+from anytime_learning.agents.rules import SIZES, Strategy
+from anytime_learning.world.task import Readings
 
 
 def reference_choice(st: Strategy, v: np.ndarray, sd_weight: float = 0.1) -> int:

@@ -4,12 +4,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from experiments.diagnose import run_diagnosis
-from experiments.scenario import load
-from monitor.diagnosis import CANDIDATES, with_effects
-from world import effects as E
-from world.model import ModelParams
+from anytime_learning.experiments.config.scenario import load
+from anytime_learning.experiments.studies.diagnose import run_diagnosis
+from anytime_learning.monitor.diagnosis import CANDIDATES, with_effects
+from anytime_learning.world import effects as E
+from anytime_learning.world.model import ModelParams
 
 EPISODES = 300
 MATRIX = {
@@ -22,7 +21,7 @@ MATRIX = {
 DISTURBS = {"lateral_slip": "cross_track", "sensor_bias": "range_reading"}
 
 
-def physics_with(**effects):  # noqa: ANN003, ANN201
+def physics_with(**effects):
     sc = load("normal")
     phys = dataclasses.replace(sc.world.physics, effects=E.Effects(**effects))
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=phys))
@@ -94,7 +93,7 @@ def test_an_effect_left_out_of_the_candidates_is_unexplained_and_located(calibra
 def test_diagnose_command_writes_its_outputs(tmp_path, capsys) -> None:
     import json
 
-    from experiments.cli import main
+    from anytime_learning.experiments.cli.commands import main
 
     out = tmp_path / "d"
     assert main(["diagnose", "normal", "--episodes", "120", "--out", str(out), "--json"]) == 0

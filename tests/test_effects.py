@@ -2,15 +2,15 @@
 
 import numpy as np
 import pytest
+from anytime_learning.experiments.runtime.build import make_world
+from anytime_learning.world import effects as E
+from anytime_learning.world.rollout import rollout
+from anytime_learning.world.task import TARGET, TRACKER, draw_noise, wrap_angle
 
-from experiments.evaluate import make_world
 from tests.conftest import Constant, replace
-from world import effects as E
-from world.rollout import rollout
-from world.task import TARGET, TRACKER, draw_noise, wrap_angle
 
 
-def run(normal, world, effects, policy, p0=0.0):  # noqa: ANN001, ANN202
+def run(normal, world, effects, policy, p0=0.0):
     w = normal.world
     if world == "physics":
         w = replace(w, physics=replace(w.physics, effects=E.Effects(**effects)))
@@ -22,11 +22,11 @@ def run(normal, world, effects, policy, p0=0.0):  # noqa: ANN001, ANN202
     return rollout(make_world(sc, world), policy, task, w.target, noise, trace=True).trace.arrays()
 
 
-def drift(a):  # noqa: ANN001, ANN202
+def drift(a):
     return (a["pos"][-1] - a["pos"][0]).mean(axis=1)  # (agent, xy)
 
 
-def slide_angle(a, agent):  # noqa: ANN001, ANN202
+def slide_angle(a, agent):
     d = np.diff(a["pos"][:, agent], axis=0)
     return np.abs(wrap_angle(np.arctan2(d[..., 1], d[..., 0]) - a["heading"][1:, agent])).mean()
 

@@ -4,9 +4,8 @@ Run with ``python3 -m pytest -m slow``.
 """
 
 import pytest
-
-from experiments import learning_study as ls
-from experiments.scenario import load
+from anytime_learning.experiments.config.scenario import load
+from anytime_learning.experiments.studies import learning as ls
 
 pytestmark = pytest.mark.slow
 

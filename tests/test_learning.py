@@ -5,17 +5,16 @@ import subprocess
 import sys
 
 import numpy as np
-
-from experiments.cli import main
-from experiments.learn import new_learner
-from learning import state
-from learning.config import Shares
-from world.task import TargetSpeed
+from anytime_learning.experiments.cli.commands import main
+from anytime_learning.experiments.runtime.build import new_learner
+from anytime_learning.learning import state
+from anytime_learning.learning.config import Shares
+from anytime_learning.world.task import TargetSpeed
 
 FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
 
 
-def same_population(a, b) -> bool:  # noqa: ANN001
+def same_population(a, b) -> bool:
     return len(a) == len(b) and all(np.array_equal(getattr(x, f), getattr(y, f)) for x, y in zip(a, b, strict=True) for f in FIELDS)
 
 
@@ -39,8 +38,15 @@ def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_pa
 
 
 def test_the_learner_and_the_diagnosis_never_import_pymunk() -> None:
-    code = "import sys, learning.samuel, learning.state, learning.operators;assert 'pymunk' not in sys.modules, 'pymunk imported'"
-    subprocess.run([sys.executable, "-c", code], check=True)
+    """The learning system and the diagnosis see only the model and logged data, never the physics world."""
+    mods = ["learning.samuel", "learning.state", "learning.operators", "monitor.diagnosis", "monitor.replay",
+            "monitor.drift", "world.model"]  # fmt: skip
+    code = ("import sys\n" + "".join(f"import anytime_learning.{m}\n" for m in mods)
+            + "bad = sorted(m for m in sys.modules if m == 'pymunk' or m.startswith('anytime_learning.world.physics'))\n"
+            + "assert not bad, bad\nprint(len([m for m in sys.modules if m.startswith('anytime_learning.')]))")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) >= len(mods)  # the modules were really imported
 
 
 def test_learning_improves_on_the_model(normal) -> None:

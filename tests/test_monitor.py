@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-
-from monitor.drift import GaussianMonitor
+from anytime_learning.monitor.drift import GaussianMonitor
 
 
 def stream(seed: int = 7) -> np.ndarray:
@@ -62,13 +61,14 @@ def test_stationary_false_alarm_rate_is_near_the_level() -> None:
     assert 0.05 < rate < 0.15, rate
 
 
-def observed(normal, mean: float, sd: float, seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+def observed(normal, mean: float, sd: float, seed: int, episodes: int) -> tuple[np.ndarray, np.ndarray]:
     """Speed and turn samples a still tracker sees in the physics world (no detection)."""
-    from experiments.evaluate import make_world
-    from monitor.observe import target_samples
+    from anytime_learning.experiments.runtime.build import make_world
+    from anytime_learning.monitor.observe import target_samples
+    from anytime_learning.world.rollout import rollout
+    from anytime_learning.world.task import TargetSpeed, draw_noise
+
     from tests.conftest import Constant, replace
-    from world.rollout import rollout
-    from world.task import TargetSpeed, draw_noise
 
     task = replace(normal.world.task, detection_p0=0.0)
     noise = draw_noise(np.random.default_rng(seed), episodes, task.steps)

@@ -1,17 +1,16 @@
 """SAMUEL's operators, each on a small hand-made case."""
 
 import numpy as np
-
-from agents.decision import MATCH_FULL, MATCH_PARTIAL
-from agents.rules import SIZES, Strategy
-from learning import operators as op
-from learning.selection import rank_weights, sus
-from learning.strength import profit_share
+from anytime_learning.agents.decision import MATCH_FULL, MATCH_PARTIAL
+from anytime_learning.agents.rules import SIZES, Strategy
+from anytime_learning.learning import operators as op
+from anytime_learning.learning.selection import rank_weights, sus
+from anytime_learning.learning.strength import profit_share
 
 ANY_LO, ANY_HI = np.zeros(6, np.int64), SIZES - 1
 
 
-def rules(*specs) -> Strategy:  # noqa: ANN002
+def rules(*specs) -> Strategy:
     """specs: (conditions dict {sensor index: (lo, hi)}, turn, speed, mean)."""
     lo = np.tile(ANY_LO, (len(specs), 1))
     hi = np.tile(ANY_HI, (len(specs), 1))
@@ -21,7 +20,7 @@ def rules(*specs) -> Strategy:  # noqa: ANN002
     return Strategy(lo, hi, [s[1] for s in specs], [s[2] for s in specs], mean=[s[3] for s in specs])
 
 
-def exp_of(payoff, fired, kind, values) -> op.Experience:  # noqa: ANN001
+def exp_of(payoff, fired, kind, values) -> op.Experience:
     return op.Experience(np.array(payoff, float), np.array(fired), np.array(kind), np.array(values))
 
 

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
-
-from agents import rules
-from agents.defaults import default_strategies, random_strategy
+from anytime_learning.agents import rules
+from anytime_learning.agents.defaults import default_strategies, random_strategy
 
 
 def test_yaml_round_trip_keeps_rules_and_strengths() -> None:

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import pytest
 import rerun as rr
-
-from experiments.scenario import load
-from experiments.study import quick, run_study
+from anytime_learning.experiments.config.scenario import load
+from anytime_learning.experiments.studies.lesion import quick, run_study
 
 KEYS = ("blocks", "restarts", "adoptions")
 
@@ -112,7 +111,7 @@ def test_dask_local_cluster_gives_the_same_runs(tmp_path) -> None:
 def test_turn_monitor_and_case_based_restarts_run(tmp_path) -> None:
     import dataclasses
 
-    from experiments.anytime import run
+    from anytime_learning.experiments.loop.anytime import run
 
     sc = quick(load("table1"))
     lc = dataclasses.replace(sc.learning, restart=dataclasses.replace(sc.learning.restart, policy="case"))

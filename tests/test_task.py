@@ -1,6 +1,5 @@
 import numpy as np
-
-from world import task as T
+from anytime_learning.world import task as T
 
 
 def test_payoff_is_full_at_75_percent_else_fraction() -> None:

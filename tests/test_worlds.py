@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from anytime_learning.agents.defaults import default_strategies, random_strategy
+from anytime_learning.experiments.runtime.evaluate import evaluate
+from anytime_learning.world.physics import BodyParams
 
-from agents.defaults import default_strategies, random_strategy
-from experiments.evaluate import evaluate
 from tests.conftest import replace
-from world.physics import BodyParams
 
 WORLDS = ["physics", "model"]
 
@@ -24,7 +24,7 @@ def test_same_seed_same_results_for_any_batch_size(normal, world) -> None:
     assert not np.array_equal(a, d)
 
 
-def _unlimited(normal, substeps):  # noqa: ANN001, ANN202
+def _unlimited(normal, substeps):
     big = BodyParams(max_thrust=1e9, max_torque=1e9, speed_time_constant=0.0, max_turn_rate_deg=3600.0)
     phys = replace(normal.world.physics, substeps=substeps, tracker=big, target=big)
     return replace(normal, world=replace(normal.world, physics=phys))
@@ -43,10 +43,11 @@ def test_physics_with_unlimited_actuators_agrees_with_the_model(normal) -> None:
 
 
 def test_unlimited_physics_converges_to_the_model_trajectories(normal) -> None:
-    from experiments.evaluate import make_world
+    from anytime_learning.experiments.runtime.build import make_world
+    from anytime_learning.world.rollout import rollout
+    from anytime_learning.world.task import draw_noise
+
     from tests.conftest import Constant
-    from world.rollout import rollout
-    from world.task import draw_noise
 
     task = replace(normal.world.task, detection_p0=0.0)  # a detection flip would hide the comparison
     noise = draw_noise(np.random.default_rng(0), 50, task.steps)

@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world import task as T
-from world.effects import Extensions, current_velocity, drag_keep, slip_keep
+from . import task as T
+from .effects import Extensions, current_velocity, drag_keep, slip_keep
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ class KinematicModel:
 
 
 @T.jit
-def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, top, max_turn, drag, slip, cx, cy):  # noqa: ANN001, ANN202
+def _move(pos, heading, speed, vrel, cmd_h, cmd_s, k, lag_keep, top, max_turn, drag, slip, cx, cy):
     """``k`` sub-steps of: turn (rate-limited), forward speed (lagged toward the command, less
     drag), sideways velocity (slipping), then drift with the current. Plain (k = 1): instant."""
     h = 1.0 / k

@@ -14,8 +14,8 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
-from world import task as T
-from world.effects import Effects, current_velocity, drag_keep, slip_keep
+from . import task as T
+from .effects import Effects, current_velocity, drag_keep, slip_keep
 
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
@@ -38,7 +38,7 @@ class BodyParams:
 class PhysicsParams:
     substeps: int = field(default=8, metadata={"min": 1, "max": 100})
     tracker: BodyParams = BodyParams()
-    target: BodyParams = BodyParams()
+    target: BodyParams = BodyParams(max_thrust=1400.0, speed_time_constant=0.5, max_turn_rate_deg=60.0)
     effects: Effects = Effects()
 
 
@@ -50,7 +50,7 @@ class PhysicsWorld:
         self.effects = params.effects
         self._dt = 1.0 / params.substeps
         bodies = (params.tracker, params.target)
-        col = lambda f: np.array([f(b) for b in bodies])[:, None]  # noqa: E731
+        col = lambda f: np.array([f(b) for b in bodies])[:, None]
         self._mass = col(lambda b: b.mass)
         self._moment = col(lambda b: b.moment)
         self._thrust = col(lambda b: b.max_thrust)
@@ -121,7 +121,7 @@ class PhysicsWorld:
 
 
 @T.jit
-def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):  # noqa: ANN001, ANN202
+def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
     """Forces and torques for one sub-step, from the bodies' state (2, N, 6).
 
     Chipmunk moves positions with the velocity from before the sub-step, so the forces are

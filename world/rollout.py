@@ -11,8 +11,8 @@ from typing import Protocol
 
 import numpy as np
 
-from world import task as T
-from world.effects import Effects, delay_steps, range_bias
+from . import task as T
+from .effects import Effects, delay_steps, range_bias
 
 
 class Policy(Protocol):

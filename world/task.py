@@ -209,7 +209,7 @@ def constants(task: TaskParams) -> np.ndarray:
 
 
 @jit
-def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):  # noqa: ANN001, ANN201
+def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
     """The target's behaviour policy, in place: a random walk, or flight once detected.
 
     With probability ``change_p`` a new heading (current +- up to ``max_turn``) and a new speed
@@ -229,7 +229,7 @@ def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
 
 
 @jit
-def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, tracked):  # noqa: ANN001, ANN201
+def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, tracked):
     """After the move: detection inside the radius with p = p0 (1 - d/R) (f + (1 - f) v / v_max),
     f the floor a motionless tracker keeps; then tracking."""
     for i in range(pos.shape[1]):
@@ -256,7 +256,7 @@ R_RANGE, R_BEARING, R_HEADING, R_SPEED = range(4)
 
 
 @jit
-def _noisy_angle(c, z, t, kn, ke, i, base):  # noqa: ANN001, ANN202
+def _noisy_angle(c, z, t, kn, ke, i, base):
     a = base + c[P_ANGLE_SD] * z[t, kn, i]
     e = z[t, ke, i]
     if e < 0.5 * c[P_SECTOR]:
@@ -267,7 +267,7 @@ def _noisy_angle(c, z, t, kn, ke, i, base):  # noqa: ANN001, ANN202
 
 
 @jit
-def read_sensors(c, z, rows, t, pos, heading, target_speed, bias, out):  # noqa: ANN001, ANN201
+def read_sensors(c, z, rows, t, pos, heading, target_speed, bias, out):
     """Raw, noisy readings at the start of step ``t`` into ``out`` (4, N): range (inf beyond the
     sensor range), bearing and relative heading (radians, counter-clockwise), target speed."""
     for i in range(pos.shape[1]):

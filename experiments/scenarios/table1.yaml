@@ -1,55 +1,7 @@
-# The paper's experiment (Table 1): the target's speed distribution changes four times in 700 episodes. Units: distance units and decision steps.
+# The paper's experiment (Table 1): the target's speed distribution changes four times in 700 episodes.
+# Everything else is the normal case. Units: distance units and decision steps.
+extends: normal
 name: table1
-seed: 0
-
-world:
-  task:
-    steps: 20                 # decision steps per episode (the paper's 20)
-    tracking_distance: 1500   # the target counts as tracked within this range
-    sensor_range: 3000        # beyond it the range sensor reads "out of range"
-    placement_min: 500        # initial range ~ U[500, 1500], random bearing and headings
-    placement_max: 1500
-    detection_radius: 1000    # calibrated up from 800: at 800 naive pursuit was never caught, defaults scored > 0.6
-    detection_p0: 1.0         # p = p0 (1 - d/R) (f + (1 - f) v/v_max) per step inside the radius; 1.0 makes speed near the target costly
-    detection_floor: 0.0      # f: a motionless tracker is never seen. 0.2 makes the slow case reward its own strategy
-                              # (+0.075) but 100-generation learning drops to 0.74; see the notes of the calibration
-    tracker_max_speed: 600    # v_max in the detection formula (the top speed command)
-    flee_speed: 900           # once detected the target flees at this speed, away from the tracker
-    target_change_p: 0.3      # per step, chance of a new random-walk heading and speed
-    target_max_turn_deg: 90   # a new heading is the current one +- up to this
-    full_payoff_fraction: 0.75  # tracked >= 75% of the steps pays 1, else the fraction tracked
-    sensors:
-      range_rel_sd: 0.03      # "a few %" noise on numbers
-      speed_rel_sd: 0.03
-      angle_sd_deg: 3.0       # small angular noise on bearing and heading ...
-      sector_error_p: 0.05    # ... plus occasional neighbour-sector errors
-  target:
-    mean: 250.0               # the monitored parameters of the target's speed distribution
-    sd: 33.3
-  physics:
-    substeps: 8               # Pymunk steps per decision step (45 deg/step turns in 5.6 deg sub-steps)
-    tracker:
-      mass: 1.0
-      moment: 1.0
-      max_thrust: 700.0       # accel limit 700/step^2: above what the 1-step lag asks (<= 600), so the lag shapes speed
-      max_torque: 60.0        # angular accel limit; the turn-rate limit binds first
-      speed_time_constant: 1.0  # speed follows the command as a first-order lag of 1 step
-      max_turn_rate_deg: 45.0   # turn-rate limit per decision step (a 90 deg command takes 2 steps)
-    target:
-      mass: 1.0
-      moment: 1.0
-      max_thrust: 1400.0      # above what the 0.5-step lag asks when fleeing (~1300/step^2)
-      max_torque: 60.0
-      speed_time_constant: 0.5
-      max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late
-    effects: {}               # none of the catalogue (current, drag, actuation_delay, lateral_slip, sensor_bias)
-  model:
-    substeps: 4               # used only when the model has continuous extensions
-    extensions: {}            # the plain kinematic model: instant turns and speed changes
-
-evaluation:
-  episodes: 1000
-  batch: 1000                 # episodes stepped together in one space / one numpy batch
 
 monitor:
   window: 50          # the 50 most recent samples of the target's speed (the paper)

@@ -6,20 +6,17 @@ import io
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from experiments.io import write_bytes_atomic
-from experiments.scenario import Scenario
+from ..config.scenario import Scenario
+from ..runtime.files import write_bytes_atomic
 
 
 def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-
     blocks = summary["blocks"]
     x = np.array([b["block"] + 1 for b in blocks])
-    fig, ax = plt.subplots(figsize=(11, 4.5), dpi=120)
+    fig = Figure(figsize=(11, 4.5), dpi=120)
+    ax = fig.subplots()
     for c, color in (("anytime", "tab:blue"), ("baseline", "tab:red")):
         runs = np.array([b[c]["runs"] for b in blocks])
         m = runs.mean(axis=1)
@@ -44,5 +41,4 @@ def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
-    plt.close(fig)
     write_bytes_atomic(path, buf.getvalue())

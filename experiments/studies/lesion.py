@@ -12,18 +12,23 @@ import dataclasses
 import hashlib
 import io
 import json
+import multiprocessing
+import queue
 import sys
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import stats
 
-from experiments.anytime import CONDITIONS, run
-from experiments.anytime_config import Segment
-from experiments.io import write_json_atomic, write_text_atomic
-from experiments.scenario import Scenario, dump
+from ..config.anytime import Segment
+from ..config.scenario import Scenario, dump
+from ..loop.anytime import CONDITIONS, run
+from ..runtime.files import write_json_atomic, write_text_atomic
+from ..runtime.progress import bar
+from .figure import figure4
 
 EXECUTORS = ("local", "dask")
 
@@ -43,17 +48,23 @@ def config_hash(scenario: Scenario) -> str:
     return hashlib.sha256(dump(scenario).encode()).hexdigest()[:16]
 
 
-def _job(scenario: Scenario, condition: str, seed: int, out: str, progress: bool) -> dict:
+def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = None) -> dict:
+    """One run in a worker; ``ticks`` (a queue, or None) hears every 10th executed episode."""
     runs = Path(out) / "runs"
     record = runs / f"{condition}-seed{seed}.rrd" if scenario.anytime.record else None
-    return run(scenario, condition, seed, record=record, progress=progress)
+
+    def tick(k: int) -> None:
+        if k % 10 == 0:
+            ticks.put(10)
+
+    return run(scenario, condition, seed, record=record, progress=tick if ticks is not None else None)
 
 
-def _executor(kind: str, workers: int, scheduler: str | None, tmp: Path):  # noqa: ANN202
+def _executor(kind: str, workers: int, scheduler: str | None, tmp: Path) -> tuple[Executor, Any]:
     if kind == "local":
         return ProcessPoolExecutor(workers), None
-    import dask  # noqa: PLC0415
-    from distributed import Client, LocalCluster  # noqa: PLC0415
+    import dask  # imported here: dask is an optional extra ([dask])
+    from distributed import Client, LocalCluster
 
     dask.config.set({"temporary-directory": str(tmp)})
     if scheduler:
@@ -98,33 +109,54 @@ def run_study(
         print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {workers} workers)",
               file=sys.stderr, flush=True)  # fmt: skip
     if todo:
-        pool, handle = _executor(executor, workers, scheduler, out / "runs")
-        try:
-            futures = {pool.submit(_job, scenario, c, s, str(out), progress): (c, s) for c, s in todo}
-            for fut in as_completed(futures):
-                c, s = futures[fut]
-                r = fut.result()
-                r["config_hash"] = h
-                write_json_atomic(out / "runs" / f"{c}-seed{s}.json", r)
-                results[(c, s)] = r
-                if progress:
-                    print(f"[{len(results)}/{len(jobs)}] {c}-seed{s}: mean block score {np.mean(r['blocks']):.3f}, "
-                          f"{len(r['restarts'])} restarts, {len(r['adoptions'])} adoptions, {r['wall_s']:.1f} s",
-                          file=sys.stderr, flush=True)  # fmt: skip
-        finally:
-            _close(pool, handle)
+        _run_jobs(scenario, out, todo, results, len(jobs), h, workers, executor, scheduler, progress)
     summary = aggregate(scenario, results, seeds)
     summary["wall_s"] = time.perf_counter() - t0
     summary["runs_wall_s"] = {f"{c}-seed{s}": results[(c, s)]["wall_s"] for c, s in jobs}
     write_json_atomic(out / "results.json", summary)
     write_text_atomic(out / "blocks.csv", blocks_csv(summary))
-    from experiments.figure import figure4  # noqa: PLC0415
-
     figure4(summary, scenario, out / "figure4.png")
     return summary
 
 
-def _close(pool: Executor, handle) -> None:  # noqa: ANN001
+def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: int, h: str, workers: int, executor: str,
+              scheduler: str | None, progress: bool) -> None:  # fmt: skip
+    """Run the missing runs; write each one's result as soon as it is finished."""
+    workers = max(1, min(workers, len(todo)))
+    pool, handle = _executor(executor, workers, scheduler, out / "runs")
+    manager = multiprocessing.Manager() if executor == "local" and progress else None
+    ticks = manager.Queue() if manager is not None else None
+    display = bar(len(todo) * scenario.anytime.episodes, "study", "episode", progress)
+    try:
+        futures: dict[Future, tuple[str, int]] = {pool.submit(_job, scenario, c, s, str(out), ticks): (c, s) for c, s in todo}
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            while ticks is not None:
+                try:
+                    display.update(ticks.get_nowait())
+                except queue.Empty:
+                    break
+            for fut in done:
+                c, s = futures[fut]
+                r = fut.result()
+                r["config_hash"] = h
+                write_json_atomic(out / "runs" / f"{c}-seed{s}.json", r)
+                results[(c, s)] = r
+                if ticks is None:
+                    display.update(scenario.anytime.episodes)
+                if progress:
+                    display.write(f"[{len(results)}/{total}] {c}-seed{s}: mean block score {np.mean(r['blocks']):.3f}, "
+                                  f"{len(r['restarts'])} restarts, {len(r['adoptions'])} adoptions, {r['wall_s']:.1f} s",
+                                  file=sys.stderr)  # fmt: skip
+    finally:
+        display.close()
+        _close(pool, handle)
+        if manager is not None:
+            manager.shutdown()
+
+
+def _close(pool: Executor, handle: Any) -> None:
     """Shut the process pool down, or close the Dask client (and the local cluster we started)."""
     if handle is None:
         pool.shutdown(wait=True)

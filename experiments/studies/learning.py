@@ -11,10 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.defaults import default_strategies
-from experiments import evaluate as ev
-from experiments.scenario import Scenario
-from world.task import TargetSpeed
+from ...agents.defaults import default_strategies
+from ...world.task import TargetSpeed
+from ..config.scenario import Scenario
+from ..runtime import evaluate as ev
+from ..runtime.files import write_json_atomic
+from .learn import learn
 
 ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
 ABLATIONS = {
@@ -39,8 +41,6 @@ def ablated(scenario: Scenario, name: str) -> Scenario:
 
 
 def _learn_one(args: tuple) -> dict:
-    from experiments.learn import learn  # noqa: PLC0415
-
     scenario, generations, seed, checkpoints = args
     marks: dict[int, float] = {}
     r = None
@@ -54,7 +54,7 @@ def _learn_one(args: tuple) -> dict:
 def run_many(jobs: list[tuple], workers: int) -> list[dict]:
     if workers <= 1:
         return [_learn_one(j) for j in jobs]
-    with ProcessPoolExecutor(workers) as pool:
+    with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
         return list(pool.map(_learn_one, jobs))
 
 
@@ -101,6 +101,4 @@ def specialisation_study(scenario: Scenario, seeds: int, generations: int, worke
 
 def write(out: Path | None, name: str, result: dict) -> None:
     if out:
-        from experiments.io import write_json_atomic  # noqa: PLC0415
-
         write_json_atomic(out / f"{name}.json", result)

@@ -4,20 +4,22 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from agents.decision import RulePolicy, compile_strategies
-from agents.defaults import random_strategy
-from experiments.scenario import Scenario
-from experiments.seeding import generator
-from world.model import KinematicModel
-from world.physics import PhysicsWorld
-from world.rollout import rollout
-from world.task import draw_noise
+from ...agents.defaults import random_strategy
+from ...learning.samuel import Learner
+from ...world.model import KinematicModel
+from ...world.physics import PhysicsWorld
+from ...world.rollout import rollout
+from ...world.task import draw_noise
+from ..config.scenario import Scenario
+from ..runtime.build import decision_maker
+from ..runtime.seeding import generator
 
 
-def _timed(fn, repeats: int) -> tuple[float, float]:  # noqa: ANN001
+def _timed(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
     """(median, best) wall time of ``fn`` over ``repeats`` calls, after a warm-up call."""
     fn()  # warm-up (compiles the kernels, builds the space)
     times = []
@@ -38,21 +40,17 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
     model = KinematicModel(sc.world.model)
 
     def generation() -> None:
-        tables = compile_strategies(population)
-        rollout(model, RulePolicy(tables, group, task.steps), task, speed, noise)
+        rollout(model, decision_maker(sc, population).policy(group, task.steps), task, speed, noise)
 
     model_s, model_best = _timed(generation, repeats * 5)
     physics = PhysicsWorld(sc.world.physics)
-    tables1 = compile_strategies(population[:1])
+    one = decision_maker(sc, population[:1])
     noise1 = draw_noise(generator(1, "episodes"), 1000, task.steps)
 
     def physics_batch() -> None:
-        rollout(physics, RulePolicy(tables1, np.zeros(1000, np.int64), task.steps), task, speed, noise1)
+        rollout(physics, one.policy(np.zeros(1000, np.int64), task.steps), task, speed, noise1)
 
     physics_s, physics_best = _timed(physics_batch, repeats)
-
-    from learning.samuel import Learner  # noqa: PLC0415
-
     learner = Learner(sc.learning, task, speed, sc.world.model, generator(0, "learner"))
     for _ in range(5):
         learner.step()  # warm-up

@@ -1,4 +1,5 @@
-"""Configuration of the anytime loop and its monitor (``anytime:`` and ``monitor:`` in a scenario)."""
+"""Configuration of the anytime loop (``anytime:`` in a scenario): the schedule, the learning clock,
+adoption and block scoring. The schedule has no default: a scenario states it (``table1.yaml``)."""
 
 from __future__ import annotations
 
@@ -15,30 +16,12 @@ class Segment:
     sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
 
 
-TABLE1 = (
-    Segment(1, 50, 250.0, 33.3),
-    Segment(51, 250, 400.0, 10.0),
-    Segment(251, 450, 450.0, 10.0),
-    Segment(451, 650, 50.0, 16.6),
-    Segment(651, 700, 250.0, 33.3),
-)
-
-
-@dataclass(frozen=True)
-class MonitorConfig:
-    window: int = field(default=50, metadata={"min": 2, "max": 100_000, "doc": "the paper: 50 samples"})
-    alpha: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
-    test_every: int = field(default=25, metadata={"min": 1, "max": 100_000, "doc": "samples between tests"})
-    speed: bool = True
-    turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
-
-
 @dataclass(frozen=True)
 class AnytimeConfig:
     episodes: int = field(default=700, metadata={"min": 1, "max": 1_000_000})
     block: int = field(default=10, metadata={"min": 1, "max": 1_000_000})
     learning_episodes_per_executed: int = field(default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"})
-    schedule: list[Segment] = field(default=TABLE1)  # type: ignore[assignment]
+    schedule: tuple[Segment, ...] = ()
     block_eval_episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
     adopt_episodes: int = field(default=100, metadata={"min": 1, "max": 1_000_000})
     initial_strategy: str = field(default="pursue", metadata={"choices": ("pursue", "pursue-slow", "close-in")})
@@ -55,7 +38,7 @@ class AnytimeConfig:
     def check(self) -> str | None:
         """Why the schedule is inconsistent, or None."""
         if not self.schedule:
-            return "empty schedule"
+            return "empty schedule: list the segments {first, last, mean, sd}"
         expect = 1
         for k, s in enumerate(self.schedule):
             if s.first != expect:

@@ -62,6 +62,11 @@ def _value(tp: Any, v: Any, meta: Any, file: str, key: str) -> Any:
         return _value(args[0], v, meta, file, key)
     if dataclasses.is_dataclass(tp):
         return build(tp, v, file, key)
+    if origin is tuple and typing.get_args(tp)[-1:] == (Ellipsis,):
+        (a, _) = typing.get_args(tp)
+        if not isinstance(v, list):
+            raise _fail(file, key, f"expected a list of {_type_name(a)}")
+        return tuple(_value(a, x, meta, file, f"{key}[{i}]") for i, x in enumerate(v))
     if origin is tuple:
         args = typing.get_args(tp)
         n = len(args)

@@ -12,9 +12,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from agents.rules import Strategy, to_dict
-from agents.sensors import SENSORS
-from world.rollout import Trace
+from ...agents.rules import Strategy, to_dict
+from ...agents.sensors import SENSORS
+from ...world.rollout import Trace
 
 _CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 49)), np.sin(np.linspace(0, 2 * np.pi, 49))], axis=1)
 TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
@@ -133,71 +133,29 @@ def log_episodes(
     return step
 
 
-def run_blueprint() -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial2DView(origin="world", name="physics episodes"),
-                rrb.TextLogView(origin="events", name="restarts and adoptions"),
-                row_shares=[3, 1],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="execution", name="payoff and strategy per executed episode"),
-                rrb.TimeSeriesView(origin="monitor", name="monitor: samples and p-values"),
-                rrb.TimeSeriesView(origin="model", name="model parameters vs environment"),
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="learning/score", name="learner per generation"),
-                rrb.TimeSeriesView(origin="blocks", name="block evaluation (1000 physics episodes)"),
-            ),
-        ),
-        collapse_panels=True,
+def record_curves(path: Path, history: list[dict], prefix: str = "learning") -> None:
+    bp = rrb.Blueprint(
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin=f"{prefix}/score", name="fitness and hypothesis"),
+            rrb.TimeSeriesView(origin=f"{prefix}/rules", name="rules per strategy"),
+            rrb.TimeSeriesView(origin=f"{prefix}/operators", name="operator counts"),
+        )
     )
+    rec = Recording(path, "anytime-learn", bp)
+    log_curves(rec.rec, history, prefix)
+    rec.close()
 
 
-def record_run(path: Path, scenario, result: dict, log, history: list[dict], block_env: list) -> None:  # noqa: ANN001
-    """One recording per run of the anytime study; every series goes in as columns."""
-    from experiments.learn import log_curves  # noqa: PLC0415
-
-    r = Recording(path, "anytime-run", run_blueprint())
-    rec = r.rec
-    task = scenario.world.task
-    if log.traces:
-        ks = np.array([k for k, _ in log.traces])
-        pos = np.stack([p for _, p in log.traces])  # (E, T+1, agent, xy)
-        starts = (ks - 1) * pos.shape[1]
-        log_world(rec, pos, ks, starts, "executed_episode", task.detection_radius, task.tracking_distance)
-    n = len(log.payoff)
-    ep = [rr.TimeColumn("executed_episode", sequence=np.arange(1, n + 1))]
-
-    def series(entity: str, values) -> None:  # noqa: ANN001
-        rec.send_columns(entity, indexes=ep, columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
-
-    series("execution/payoff", log.payoff)
-    series("execution/strategy_id", log.strategy_id)
-    env, model = np.asarray(log.env), np.asarray(log.model)
-    series("model/environment_mean", env[:, 0])
-    series("model/environment_sd", env[:, 1])
-    series("model/model_mean", model[:, 0])
-    series("model/model_sd", model[:, 1])
-    series("monitor/p_mean", log.p_mean)
-    series("monitor/p_var", log.p_var)
-    counts = [len(s) for s in log.samples]
-    series("monitor/samples_per_episode", counts)
-    flat = np.concatenate(log.samples) if sum(counts) else np.zeros(0)
-    if len(flat):
-        rec.send_columns("monitor/speed_samples", indexes=[rr.TimeColumn("executed_episode", sequence=np.repeat(
-            np.arange(1, n + 1), counts))], columns=rr.Scalars.columns(scalars=flat))  # fmt: skip
-    events = [(e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts]
-    events += [(a["episode"], f"adopted strategy {a['strategy']} (generation {a['generation']}): "
-                f"{a['hypothesis']:.3f} vs {a['current']:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
-    events.sort(key=lambda e: e[0])
-    if events:
-        rec.send_columns("events", indexes=[rr.TimeColumn("executed_episode", sequence=[e[0] for e in events])],
-                         columns=rr.TextLog.columns(text=[e[1] for e in events], level=[e[2] for e in events]))  # fmt: skip
-    log_curves(rec, history, "learning")
-    blk = scenario.anytime.block
-    bidx = [rr.TimeColumn("executed_episode", sequence=[(b + 1) * blk for b in range(len(result["blocks"]))]),
-            rr.TimeColumn("block", sequence=np.arange(len(result["blocks"])))]  # fmt: skip
-    rec.send_columns("blocks/score", indexes=bidx, columns=rr.Scalars.columns(scalars=result["blocks"]))
-    r.close()
+def log_curves(rec, history: list[dict], prefix: str = "learning") -> None:
+    if not history:
+        return
+    gen = np.array([r["generation"] for r in history])
+    idx = [rr.TimeColumn("generation", sequence=gen)]
+    for k in ("best", "mean"):
+        rec.send_columns(f"{prefix}/score/{k}", indexes=idx, columns=rr.Scalars.columns(scalars=[r[k] for r in history]))
+    hyp = np.array([np.nan if r["hypothesis"] is None else r["hypothesis"] for r in history])
+    rec.send_columns(f"{prefix}/score/hypothesis", indexes=idx, columns=rr.Scalars.columns(scalars=hyp))
+    rec.send_columns(f"{prefix}/rules", indexes=idx, columns=rr.Scalars.columns(scalars=[r["rules"] for r in history]))
+    for o in sorted({k for r in history for k in r["operators"]}):
+        vals = [r["operators"].get(o, 0) * 1.0 for r in history]
+        rec.send_columns(f"{prefix}/operators/{o}", indexes=idx, columns=rr.Scalars.columns(scalars=vals))

@@ -7,24 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.decision import RulePolicy, compile_strategies
-from agents.rules import Strategy
-from experiments.scenario import Scenario
-from experiments.seeding import generator
-from world.model import KinematicModel
-from world.physics import PhysicsWorld
-from world.rollout import Mover, rollout
-from world.task import EpisodeNoise, draw_noise
-
-WORLDS = ("physics", "model")
-
-
-def make_world(scenario: Scenario, world: str) -> Mover:
-    if world == "physics":
-        return PhysicsWorld(scenario.world.physics)
-    if world == "model":
-        return KinematicModel(scenario.world.model)
-    raise ValueError(f"world: {world!r}; allowed: {', '.join(WORLDS)}")
+from ...agents.rules import Strategy
+from ...world.rollout import Mover, rollout
+from ...world.task import EpisodeNoise, draw_noise
+from ..config.scenario import Scenario
+from .build import decision_maker, make_world
+from .recording import Recording, episode_blueprint, log_episodes
+from .seeding import generator
 
 
 @dataclass(frozen=True)
@@ -61,10 +50,12 @@ def evaluate(
     mover: Mover | None = None,
 ) -> Evaluation:
     """Every strategy on the same ``episodes`` episodes (common random numbers), or with
-    ``one_per_episode``, strategy ``i`` on episode ``i`` only. Results do not depend on the batch size.
-    ``mover`` reuses a world built for this scenario (a physics world keeps its space)."""
+    ``one_per_episode``, strategy ``i`` on episode ``i`` only. Results do not depend on the batch size
+    (with a finite bid bias the draws of conflict resolution do). ``mover`` reuses a world built for
+    this scenario (a physics world keeps its space)."""
     noise = noise if noise is not None else episode_noise(scenario, episodes, seed)
-    tables = compile_strategies(strategies)
+    dm = decision_maker(scenario, strategies)
+    rng = generator(seed, "policy") if dm.needs_rng else None
     if one_per_episode:
         if len(strategies) != episodes:
             raise ValueError("one_per_episode needs one strategy per episode")
@@ -81,8 +72,7 @@ def evaluate(
     b = scenario.evaluation.batch
     for start in range(0, len(group_of), b):
         sl = slice(start, start + b)
-        policy = RulePolicy(tables, group_of[sl], task.steps)
-        out[sl] = rollout(mover, policy, task, speed, noise.subset(row_of[sl])).payoff
+        out[sl] = rollout(mover, dm.policy(group_of[sl], task.steps, rng), task, speed, noise.subset(row_of[sl])).payoff
     return Evaluation(out.reshape(shape))
 
 
@@ -98,8 +88,6 @@ def record(
     """Re-run the first ``episodes`` episodes of every strategy (or, with ``one_per_episode``, the first
     ``episodes`` episodes) with a trace, into a recording. Episodes are independent of the batch they
     run in, so these are the same episodes as scored."""
-    from experiments.recording import Recording, episode_blueprint, log_episodes  # noqa: PLC0415
-
     noise = episode_noise(scenario, episodes, seed)
     if one_per_episode:
         strategies = strategies[:episodes]
@@ -107,10 +95,9 @@ def record(
     else:
         group = np.repeat(np.arange(len(strategies)), episodes)
         noise = noise.repeat(len(strategies))
-    tables = compile_strategies(strategies)
-    policy = RulePolicy(tables, group, scenario.world.task.steps, record=True)
-    mover = make_world(scenario, world)
-    out = rollout(mover, policy, scenario.world.task, scenario.world.target, noise, trace=True)
+    dm = decision_maker(scenario, strategies)
+    policy = dm.policy(group, scenario.world.task.steps, generator(seed, "policy") if dm.needs_rng else None, record=True)
+    out = rollout(make_world(scenario, world), policy, scenario.world.task, scenario.world.target, noise, trace=True)
     rec = Recording(path, "anytime-evaluate", episode_blueprint())
     task = scenario.world.task
     log_episodes(

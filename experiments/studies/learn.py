@@ -4,21 +4,20 @@ from __future__ import annotations
 
 import csv
 import io
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from agents.rules import dump
-from experiments import evaluate as ev
-from experiments.io import write_bytes_atomic, write_json_atomic, write_text_atomic
-from experiments.scenario import Scenario
-from experiments.scenario import dump as dump_scenario
-from experiments.seeding import generator
-from learning import state
-from learning.samuel import Learner
+from ...agents.rules import dump
+from ...learning import state
+from ...learning.samuel import Learner
+from ..config.scenario import Scenario
+from ..config.scenario import dump as dump_scenario
+from ..runtime import evaluate as ev
+from ..runtime.build import new_learner
+from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..runtime.progress import bar
+from ..runtime.recording import record_curves
 
 CURVE_KEYS = ("generation", "epoch", "best", "mean", "hypothesis", "rules")
 
@@ -29,11 +28,6 @@ class LearnResult:
     model_score: float
     physics_score: float
     wall_s: float
-
-
-def new_learner(scenario: Scenario, seed: int) -> Learner:
-    w = scenario.world
-    return Learner(scenario.learning, w.task, w.target, w.model, generator(seed, "learner"))
 
 
 def learn(
@@ -58,16 +52,17 @@ def learn(
         learner = new_learner(scenario, seed)
     if out:
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))
+    display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
     while learner.generation < generations:
         rec = learner.step()
         g = learner.generation
-        if progress and (g % 10 == 0 or g == generations):
-            h = rec["hypothesis"]
-            hs = f"{h:.3f}" if h is not None else "-"
-            print(f"generation {g:>5}/{generations}  best {rec['best']:.3f}  mean {rec['mean']:.3f}  "
-                  f"hypothesis {hs}  rules {rec['rules']:.1f}", file=sys.stderr, flush=True)  # fmt: skip
+        h = rec["hypothesis"]
+        display.set_postfix_str(f"best {rec['best']:.3f} mean {rec['mean']:.3f} hypothesis "
+                                f"{'-' if h is None else f'{h:.3f}'} rules {rec['rules']:.1f}", refresh=False)  # fmt: skip
+        display.update(1)
         if sfile is not None and checkpoint_every and g % checkpoint_every == 0:
             write_bytes_atomic(sfile, state.dumps(learner))
+    display.close()
     hyp = learner.extract_hypothesis()
     best = hyp.strategy
     best.name = best.name or "learned"
@@ -102,37 +97,3 @@ def curve_csv(history: list[dict]) -> str:
     for r in history:
         w.writerow([r[k] if r[k] is not None else "" for k in CURVE_KEYS] + [r["operators"].get(o, 0) for o in ops])
     return buf.getvalue()
-
-
-def record_curves(path: Path, history: list[dict], prefix: str = "learning") -> None:
-    import rerun.blueprint as rrb  # noqa: PLC0415
-
-    from experiments.recording import Recording  # noqa: PLC0415
-
-    bp = rrb.Blueprint(
-        rrb.Vertical(
-            rrb.TimeSeriesView(origin=f"{prefix}/score", name="fitness and hypothesis"),
-            rrb.TimeSeriesView(origin=f"{prefix}/rules", name="rules per strategy"),
-            rrb.TimeSeriesView(origin=f"{prefix}/operators", name="operator counts"),
-        )
-    )
-    rec = Recording(path, "anytime-learn", bp)
-    log_curves(rec.rec, history, prefix)
-    rec.close()
-
-
-def log_curves(rec, history: list[dict], prefix: str = "learning") -> None:  # noqa: ANN001
-    import rerun as rr  # noqa: PLC0415
-
-    if not history:
-        return
-    gen = np.array([r["generation"] for r in history])
-    idx = [rr.TimeColumn("generation", sequence=gen)]
-    for k in ("best", "mean"):
-        rec.send_columns(f"{prefix}/score/{k}", indexes=idx, columns=rr.Scalars.columns(scalars=[r[k] for r in history]))
-    hyp = np.array([np.nan if r["hypothesis"] is None else r["hypothesis"] for r in history])
-    rec.send_columns(f"{prefix}/score/hypothesis", indexes=idx, columns=rr.Scalars.columns(scalars=hyp))
-    rec.send_columns(f"{prefix}/rules", indexes=idx, columns=rr.Scalars.columns(scalars=[r["rules"] for r in history]))
-    for o in sorted({k for r in history for k in r["operators"]}):
-        vals = [r["operators"].get(o, 0) * 1.0 for r in history]
-        rec.send_columns(f"{prefix}/operators/{o}", indexes=idx, columns=rr.Scalars.columns(scalars=vals))

@@ -1,4 +1,9 @@
-"""The ``anytime`` command."""
+"""The ``anytime`` command.
+
+Each command imports the modules it runs when it is called, not before: the studies pull in
+matplotlib, Rerun and scipy (about 3 s on a cold start), and ``anytime --help`` or a mistyped
+flag should answer at once.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +13,14 @@ import json
 import sys
 from pathlib import Path
 
-from agents import rules
-from agents.defaults import default_strategies, random_strategy
-from agents.rules import Strategy, StrategyError
-from experiments import evaluate as ev
-from experiments import scenario as sc
-from experiments.config import ConfigError
-from experiments.seeding import generator
+from ...agents import rules
+from ...agents.defaults import default_strategies, random_strategy
+from ...agents.rules import Strategy, StrategyError
+from ..config import scenario as sc
+from ..config.schema import ConfigError
+from ..runtime.seeding import generator
+
+WORLDS = ("physics", "model")
 
 
 def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bool]:
@@ -35,6 +41,8 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
 
 
 def cmd_evaluate(a: argparse.Namespace) -> int:
+    from ..runtime import evaluate as ev  # lazy: see the module's docstring
+
     scenario = sc.load(a.scenario)
     episodes = a.episodes or scenario.evaluation.episodes
     seed = scenario.seed if a.seed is None else a.seed
@@ -66,7 +74,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
 
 
 def cmd_learn(a: argparse.Namespace) -> int:
-    from experiments.learn import learn  # noqa: PLC0415
+    from ..studies.learn import learn  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
     seed = scenario.seed if a.seed is None else a.seed
@@ -94,7 +102,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
 
 
 def cmd_study_learning(a: argparse.Namespace) -> int:
-    from experiments import learning_study as ls  # noqa: PLC0415
+    from ..studies import learning as ls  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
     gens = [int(g) for g in a.generations.split(",")]
@@ -110,9 +118,10 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
 
 
 def cmd_run(a: argparse.Namespace) -> int:
-    from experiments.study import quick, run_study  # noqa: PLC0415
+    from ..studies.lesion import quick, run_study  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
+    sc.require_anytime(scenario, a.scenario)
     if a.quick:
         scenario = quick(scenario)
     if a.no_record:
@@ -128,18 +137,18 @@ def cmd_run(a: argparse.Namespace) -> int:
 
 
 def cmd_diagnose(a: argparse.Namespace) -> int:
-    from experiments.diagnose import load_model, run_diagnosis, write_outputs  # noqa: PLC0415
-    from monitor.diagnosis import CANDIDATES  # noqa: PLC0415
+    from ...monitor.diagnosis import CANDIDATES  # lazy: see the module's docstring
+    from ..studies.diagnose import load_model, run_diagnosis, write_outputs
 
     scenario = sc.load(a.scenario)
     model = load_model(a.model)
-    cands = tuple(c.strip() for c in a.candidates.split(",")) if a.candidates else CANDIDATES
+    cands = tuple(c.strip() for c in a.candidates.split(",")) if a.candidates else scenario.diagnosis.candidates
     bad = [c for c in cands if c not in CANDIDATES]
     if bad:
         raise ConfigError(f"--candidates: {bad[0]!r} is not an effect; allowed: {', '.join(CANDIDATES)}")
     seed = scenario.seed if a.seed is None else a.seed
     extra = [rules.load(f) for f in a.strategy]
-    result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands, extra)
+    result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
     if a.out:
         write_outputs(Path(a.out), result, log, scenario, model)
     v = result["verdict"]
@@ -159,10 +168,9 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
 
 
 def cmd_bench(a: argparse.Namespace) -> int:
-    from experiments.bench import bench  # noqa: PLC0415
+    from ..studies.bench import bench  # lazy: see the module's docstring
 
-    scenario = sc.load(a.scenario) if a.scenario else None
-    out = bench(scenario)
+    out = bench(sc.load(a.scenario))
     if a.json:
         print(json.dumps(out))
     else:
@@ -177,7 +185,7 @@ def parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="score a strategy in the physics world or the model")
     e.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
     e.add_argument("--scenario", default="normal", help="scenario YAML (or the name of a shipped one)")
-    e.add_argument("--world", choices=ev.WORLDS, default="physics")
+    e.add_argument("--world", choices=WORLDS, default="physics")
     e.add_argument("--episodes", type=_positive, default=None)
     e.add_argument("--seed", type=_nonneg, default=None)
     e.add_argument("--json", action="store_true", help="print one JSON object")
@@ -216,14 +224,14 @@ def parser() -> argparse.ArgumentParser:
     d.add_argument("scenario", help="its world.physics configures the physics world that is logged")
     d.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")
     d.add_argument("--candidates", default=None, help="comma-separated effects (default: the whole catalogue)")
-    d.add_argument("--episodes", type=_positive, default=400)
+    d.add_argument("--episodes", type=_positive, default=None, help="default: the scenario's diagnosis.episodes")
     d.add_argument("--seed", type=_nonneg, default=None)
     d.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
     d.add_argument("--out", default=None)
     d.add_argument("--json", action="store_true")
     d.set_defaults(fn=cmd_diagnose)
     b = sub.add_parser("bench", help="throughput of strategy evaluation")
-    b.add_argument("--scenario", default=None)
+    b.add_argument("--scenario", default="normal")
     b.add_argument("--json", action="store_true")
     b.set_defaults(fn=cmd_bench)
     return p

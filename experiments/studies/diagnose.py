@@ -2,24 +2,31 @@
 
 from __future__ import annotations
 
+import dataclasses
+import io
 import time
 from pathlib import Path
 
 import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+import yaml
+from matplotlib.figure import Figure
 
-from agents.decision import RulePolicy, compile_strategies
-from agents.defaults import default_strategies, random_strategy
-from agents.rules import Strategy
-from experiments.config import build, read_yaml
-from experiments.io import write_json_atomic, write_text_atomic
-from experiments.scenario import Scenario
-from experiments.seeding import generator
-from monitor.diagnosis import CANDIDATES, DiagnosisConfig, diagnose
-from monitor.replay import EpisodeLog, open_loop
-from world.model import ModelParams
-from world.physics import PhysicsWorld
-from world.rollout import rollout
-from world.task import draw_noise
+from ...agents.defaults import default_strategies, random_strategy
+from ...agents.rules import Strategy
+from ...monitor.diagnosis import diagnose, with_effects
+from ...monitor.replay import EpisodeLog, open_loop
+from ...world.model import ModelParams
+from ...world.physics import PhysicsWorld
+from ...world.rollout import rollout
+from ...world.task import draw_noise
+from ..config.scenario import Scenario
+from ..config.schema import build, read_yaml, to_dict
+from ..runtime.build import decision_maker
+from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..runtime.recording import Recording
+from ..runtime.seeding import generator
 
 
 def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, seed: int) -> EpisodeLog:
@@ -28,8 +35,9 @@ def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, s
     noise = draw_noise(generator(seed, "diagnosis"), episodes, task.steps)
     group = np.arange(episodes) % len(strategies)
     world = PhysicsWorld(scenario.world.physics)
-    out = rollout(world, RulePolicy(compile_strategies(strategies), group, task.steps), task, scenario.world.target,
-                  noise, trace=True)  # fmt: skip
+    dm = decision_maker(scenario, strategies)
+    policy = dm.policy(group, task.steps, generator(seed, "policy", 7) if dm.needs_rng else None)
+    out = rollout(world, policy, task, scenario.world.target, noise, trace=True)
     a = out.trace.arrays()
     return EpisodeLog(
         pos=a["pos"], heading=a["heading"], vel=a["vel"], act_turn=a["act_turn"], act_speed=a["act_speed"],
@@ -47,23 +55,27 @@ def load_model(path: str | None) -> ModelParams:
 def run_diagnosis(
     scenario: Scenario,
     model: ModelParams,
-    episodes: int = 400,
+    episodes: int | None = None,
     seed: int = 0,
-    candidates: tuple[str, ...] = CANDIDATES,
+    candidates: tuple[str, ...] | None = None,
     extra: list[Strategy] | None = None,
-    n_random: int = 5,
-    bootstrap: int = 200,
+    bootstrap: int | None = None,
 ) -> tuple[dict, EpisodeLog, list[Strategy]]:
+    """Log physics episodes of the scenario and diagnose ``model`` against them; arguments left at
+    None come from the scenario's ``diagnosis:`` section."""
     t0 = time.perf_counter()
+    cfg = scenario.diagnosis
+    cfg = dataclasses.replace(cfg, **{k: v for k, v in (("episodes", episodes), ("candidates", candidates),
+                                                       ("bootstrap", bootstrap)) if v is not None})  # fmt: skip
+    episodes = cfg.episodes
     rng = generator(seed, "strategies", 7)
-    strategies = default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(n_random)]
+    strategies = default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(cfg.random_strategies)]
     strategies += list(extra or [])
     log = log_physics(scenario, strategies, episodes, seed)
     idx = np.arange(episodes)
     fit_set, ho_set = log.subset(idx[idx % 2 == 0]), log.subset(idx[idx % 2 == 1])
-    cfg = DiagnosisConfig(candidates=tuple(candidates), bootstrap=bootstrap)
     result = diagnose(fit_set, ho_set, strategies, scenario.world.task, scenario.world.target, model, cfg,
-                      generator(seed, "diagnosis", 1))  # fmt: skip
+                      generator(seed, "diagnosis", 1), scenario.learning.decision)  # fmt: skip
     result["episodes"] = {"total": episodes, "fit": int(fit_set.n), "heldout": int(ho_set.n)}
     result["strategies"] = [s.name for s in strategies]
     result["wall_s"] = time.perf_counter() - t0
@@ -71,11 +83,6 @@ def run_diagnosis(
 
 
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:
-    import yaml  # noqa: PLC0415
-
-    from experiments.config import to_dict  # noqa: PLC0415
-    from monitor.diagnosis import with_effects  # noqa: PLC0415
-
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "diagnosis.json", result)
     final = with_effects(model, _final_values(result, model))
@@ -124,23 +131,14 @@ def report(r: dict) -> str:
 
 
 def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
-    import io
-
-    import matplotlib  # noqa: PLC0415
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-
-    from experiments.io import write_bytes_atomic  # noqa: PLC0415
-
-    def save(fig, name: str) -> None:  # noqa: ANN001
+    def save(fig: Figure, name: str) -> None:
         buf = io.BytesIO()
         fig.tight_layout()
         fig.savefig(buf, format="png")
-        plt.close(fig)
         write_bytes_atomic(out / name, buf.getvalue())
 
-    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=110)
+    fig = Figure(figsize=(9, 4.5), dpi=110)
+    ax = fig.subplots()
     top = r["where"][:15]
     labels = [f"{w['variable']} | {w['situation']}" for w in top][::-1]
     ax.barh(labels, [w["share"] for w in top][::-1], xerr=np.array([[w["share"] - w["ci"][0], w["ci"][1] - w["share"]]
@@ -148,7 +146,8 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
     ax.set_xlabel("share of the one-step gap (held-out)")
     ax.set_title("Where the gap lies: residuals by variable and situation")
     save(fig, "residuals_by_situation.png")
-    fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
+    fig = Figure(figsize=(7, 3.5), dpi=110)
+    ax = fig.subplots()
     cands = r["candidates"]
     ax.bar([c["name"] for c in cands], [c["closure"] for c in cands], color="tab:green")
     ax.axhline(0.0, color="k", lw=0.6)
@@ -156,9 +155,8 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
     ax.set_title("Candidate effects, best first")
     ax.tick_params(axis="x", rotation=30)
     save(fig, "candidate_ranking.png")
-    from monitor.diagnosis import with_effects  # noqa: PLC0415
-
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4), dpi=110)
+    fig = Figure(figsize=(12, 4), dpi=110)
+    axes = fig.subplots(1, 3)
     before, after = _open_loop(log, model), _open_loop(log, with_effects(model, _final_values(r, model)))
     for k, ax in enumerate(axes):
         for agent, c in ((0, "tab:blue"), (1, "tab:red")):
@@ -181,12 +179,6 @@ def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
 
 
 def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: int = 10) -> None:
-    import rerun as rr  # noqa: PLC0415
-    import rerun.blueprint as rrb  # noqa: PLC0415
-
-    from experiments.recording import Recording  # noqa: PLC0415
-    from monitor.diagnosis import with_effects  # noqa: PLC0415
-
     bp = rrb.Blueprint(rrb.Horizontal(rrb.Spatial2DView(origin="overlay", name="physics vs model (same episodes)"),
                                       rrb.TextLogView(origin="verdict")))  # fmt: skip
     rec = Recording(path, "anytime-diagnose", bp)

@@ -1,0 +1,5 @@
+"""The ``anytime`` command line."""
+
+from .commands import main
+
+__all__ = ["main"]

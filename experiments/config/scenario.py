@@ -1,0 +1,119 @@
+"""The scenario: one YAML file that configures a whole run.
+
+A scenario may start from another with ``extends: NAME`` (a shipped scenario's name, or a path
+relative to the file) and state only what differs: mappings merge key by key, anything else
+(numbers, lists such as a schedule) replaces the base's value. The dataclass defaults are the
+normal case, ``scenarios/normal.yaml``; a test keeps the two equal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ...learning.config import LearnerConfig
+from ...monitor.config import MonitorConfig
+from ...monitor.diagnosis import DiagnosisConfig
+from ...world.model import ModelParams
+from ...world.physics import PhysicsParams
+from ...world.task import TargetSpeed, TaskParams
+from .anytime import AnytimeConfig
+from .schema import ConfigError, build, read_yaml, to_dict
+
+SCENARIOS = Path(__file__).parent.parent / "scenarios"
+MAX_EXTENDS = 8
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    task: TaskParams = TaskParams()
+    target: TargetSpeed = TargetSpeed()
+    physics: PhysicsParams = PhysicsParams()
+    model: ModelParams = ModelParams()
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
+    batch: int = field(default=1000, metadata={"min": 1, "max": 100_000, "doc": "episodes stepped together"})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "normal"
+    seed: int = field(default=0, metadata={"min": 0, "max": 2**63 - 1})
+    world: WorldConfig = WorldConfig()
+    evaluation: EvaluationConfig = EvaluationConfig()
+    learning: LearnerConfig = LearnerConfig()
+    monitor: MonitorConfig = MonitorConfig()
+    diagnosis: DiagnosisConfig = DiagnosisConfig()
+    anytime: AnytimeConfig | None = None  # only scenarios for ``anytime run`` have one
+
+
+def resolve(name: str | Path) -> Path:
+    """A path, or the name of a shipped scenario (``normal`` = ``scenarios/normal.yaml``)."""
+    p = Path(name)
+    if p.exists() or p.suffix or len(p.parts) > 1:
+        return p
+    shipped = SCENARIOS / f"{name}.yaml"
+    return shipped if shipped.exists() else p
+
+
+def merge(base: Any, over: Any) -> Any:
+    """``over`` on top of ``base``: mappings merge key by key, anything else replaces."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = merge(base[k], v) if k in base else v
+        return out
+    return over
+
+
+def read(path: Path, chain: tuple[Path, ...] = ()) -> dict:
+    """The scenario's mapping with every ``extends`` resolved."""
+    data = read_yaml(path)
+    if data is None:
+        raise ConfigError(f"{path}: <top>: empty scenario; start from a shipped one with 'extends: normal'")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: <top>: expected a mapping of sections (world, learning, monitor, anytime, ...)")
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str) or not parent:
+        raise ConfigError(f"{path}: extends: expected the name of a shipped scenario or a path")
+    base = resolve(parent) if resolve(parent).exists() else path.parent / parent
+    if base.resolve() in chain or len(chain) >= MAX_EXTENDS:
+        raise ConfigError(f"{path}: extends: {parent!r} forms a cycle or a chain over {MAX_EXTENDS} long")
+    if not base.exists():
+        raise ConfigError(f"{path}: extends: no scenario {parent!r}; allowed: a path or one of {', '.join(shipped())}")
+    return merge(read(base, (*chain, path.resolve())), data)
+
+
+def shipped() -> list[str]:
+    return sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
+
+
+def load(path: str | Path) -> Scenario:
+    path = resolve(path)
+    scenario = build(Scenario, read(path), str(path))
+    t = scenario.world.task
+    if t.placement_min > t.placement_max:
+        raise ConfigError(f"{path}: world.task.placement_min: must not exceed placement_max ({t.placement_max})")
+    if scenario.anytime is not None and (why := scenario.anytime.check()):
+        raise ConfigError(f"{path}: anytime.schedule: {why}")
+    return scenario
+
+
+def require_anytime(scenario: Scenario, path: str | Path) -> AnytimeConfig:
+    """The ``anytime:`` section, or a one-line error for commands that need it."""
+    if scenario.anytime is None:
+        raise ConfigError(f"{resolve(path)}: anytime: missing section; this command needs a schedule "
+                          f"(see {SCENARIOS / 'table1.yaml'}, or start with 'extends: table1')")  # fmt: skip
+    return scenario.anytime
+
+
+def dump(scenario: Scenario) -> str:
+    return yaml.safe_dump(to_dict(scenario), sort_keys=False)

@@ -1,0 +1,103 @@
+"""The anytime loop: the only place where the execution system and the learning system meet.
+
+Per executed episode the execution system plays the current strategy in the physics world under
+the scheduled environment and runs its monitors (the anytime condition only); a restart notice
+goes to the learner; the learning clock grants the learner its generations on the model; each new
+hypothesis is offered to the execution system's adoption rule. Afterwards each block's strategy is
+scored on fresh physics episodes under that block's environment.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+from ...agents.defaults import default_strategies
+from ...agents.rules import to_dict
+from ...world.physics import PhysicsWorld
+from ...world.task import TargetSpeed, draw_noise
+from ..config.scenario import Scenario
+from ..runtime import evaluate as ev
+from ..runtime.build import new_learner
+from ..runtime.seeding import generator
+from .clock import LearningClock
+from .execution import ExecutionSystem, SpeedMonitor
+from .recording import record_run
+
+CONDITIONS = ("anytime", "baseline")
+
+
+def run(
+    scenario: Scenario,
+    condition: str,
+    seed: int,
+    record: Path | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict:
+    """One run of the study; returns its result (JSON-ready) and writes its recording.
+    ``progress(k)`` is called after executed episode ``k``."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition {condition!r}; allowed: {', '.join(CONDITIONS)}")
+    t0 = time.perf_counter()
+    ac, task = scenario.anytime, scenario.world.task
+    learner = new_learner(scenario, seed)
+    monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition == "anytime" else None
+    initial = {d.name: d for d in default_strategies()}[ac.initial_strategy].copy()
+    system = ExecutionSystem(scenario, initial, learner, generator(seed, "execution"), generator(seed, "monitor", 1),
+                             monitor)  # fmt: skip
+    clock = LearningClock(ac.learning_episodes_per_executed, learner.config.population * learner.config.episodes)
+    blocks: list[int] = []
+    for k in range(1, ac.episodes + 1):
+        seg = ac.segment(k)
+        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd))
+        notice = system.check(obs)
+        if notice is not None:
+            learner.restart(notice.target, task=notice.task)
+        system.note_model()
+        for _ in range(clock.tick()):
+            learner.step()
+            h = learner.hypothesis
+            if h is not None and h.generation == learner.generation - 1:  # extracted in this generation
+                system.consider(h, k)
+        if k % ac.block == 0 or k == ac.episodes:
+            blocks.append(system.current_id)
+        if progress is not None:
+            progress(k)
+    learn_s = time.perf_counter() - t0
+    block_scores = score_blocks(scenario, system, blocks, seed)
+    log = system.log
+    result = {
+        "condition": condition,
+        "seed": seed,
+        "blocks": block_scores,
+        "block_strategy": blocks,
+        "restarts": log.restarts,
+        "adoptions": log.adoptions,
+        "episode_payoff": log.payoff,
+        "generations": learner.generation,
+        "learn_s": learn_s,
+        "wall_s": time.perf_counter() - t0,
+        "strategies": {str(i): to_dict(system.strategies[i]) for i in sorted(set(blocks))},
+    }
+    if record is not None:
+        t1 = time.perf_counter()
+        record_run(record, scenario, result, log, learner.history)
+        result["record_s"] = time.perf_counter() - t1
+        result["wall_s"] = time.perf_counter() - t0
+    return result
+
+
+def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int], seed: int) -> list[float]:
+    """Each block's strategy on fresh physics episodes under the block's environment."""
+    ac, task = scenario.anytime, scenario.world.task
+    world = PhysicsWorld(scenario.world.physics)
+    scores = []
+    for b, sid in enumerate(blocks):
+        seg = ac.segment(b * ac.block + 1)
+        sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd)))
+        noise = draw_noise(generator(seed, "evaluation", b), ac.block_eval_episodes, task.steps)
+        scores.append(ev.evaluate([system.strategies[sid]], sc, "physics", ac.block_eval_episodes, seed, noise=noise,
+                                  mover=world).mean)  # fmt: skip
+    return scores
