@@ -7,6 +7,7 @@ the experience of the last evaluation and keep the old one; DELETE returns the r
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,7 @@ from ..agents.decision import MATCH_PARTIAL
 from ..agents.rules import SIZES, Strategy
 from ..agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
 from ..world.task import jit
+from .config import LearnerConfig
 
 CYCLIC = np.array([s.cyclic for s in SENSORS])
 
@@ -379,3 +381,45 @@ def creep(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
             v = st.hi[j, k] + d
             st.hi[j, k] = v % size if CYCLIC[k] else max(min(v, size - 1), st.lo[j, k])
     return st
+
+
+# ---------------------------------------------------------------- the registry
+
+
+@dataclass(frozen=True)
+class Operator:
+    """An operator as the generation cycle (and the contract tests) call it: ``arity`` parents and
+    the experience of their last evaluation in, a list of strategies out (new rules for a
+    Lamarckian operator, changed copies for the others; empty when it finds nothing to do)."""
+
+    name: str
+    kind: str  # "lamarckian", "genetic" or "housekeeping"
+    arity: int
+    apply: Callable[[tuple[Strategy, ...], Experience, np.random.Generator, LearnerConfig], list[Strategy]]
+
+
+def _some(x: Strategy | None) -> list[Strategy]:
+    return [] if x is None else [x]
+
+
+def _arange(st: Strategy) -> np.ndarray:
+    return np.arange(len(st))
+
+
+OPERATORS: dict[str, Operator] = {
+    o.name: o
+    for o in (
+        # Lamarckian, in the order the generation cycle draws them
+        Operator("specialize", "lamarckian", 1, lambda p, e, rng, c: _some(specialize(p[0], e, rng, c.operators.high_payoff))),
+        Operator("generalize", "lamarckian", 1, lambda p, e, rng, c: _some(generalize(p[0], e, rng))),
+        Operator("avoid", "lamarckian", 1, lambda p, e, rng, c: _some(avoid(p[0], e, rng, c.operators.low_payoff))),
+        Operator("merge", "lamarckian", 1, lambda p, e, rng, c: _some(merge(p[0], rng, c.sd_weight))),
+        Operator("crossover", "genetic", 2, lambda p, e, rng, c: list(crossover(p[0], p[1], _arange(p[0]), _arange(p[1]), rng))),
+        Operator("mutation", "genetic", 1, lambda p, e, rng, c: [mutate(p[0], rng, c.operators.mutation)]),
+        Operator("creep", "genetic", 1, lambda p, e, rng, c: [creep(p[0], rng, c.operators.creep)]),
+        Operator("delete", "housekeeping", 1, lambda p, e, rng, c: [p[0].take(delete(
+            p[0], c.operators.incubation, c.operators.delete_activity, c.operators.delete_strength, c.sd_weight))]),
+        Operator("dedupe", "housekeeping", 1, lambda p, e, rng, c: [dedupe(p[0], c.sd_weight)]),
+        Operator("cap", "housekeeping", 1, lambda p, e, rng, c: [cap(p[0], c.max_rules, c.sd_weight)]),
+    )
+}  # fmt: skip

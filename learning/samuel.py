@@ -22,6 +22,8 @@ from .config import LearnerConfig, Shares
 from .selection import select
 from .strength import profit_share
 
+LAMARCKIAN = [o for o in op.OPERATORS.values() if o.kind == "lamarckian"]
+
 
 @dataclass
 class Case:
@@ -188,21 +190,16 @@ class Learner:
 
     def _lamarck(self, st: Strategy, exp: op.Experience, lab: np.ndarray, counts: Counter) -> tuple:
         c, o = self.config, self.config.operators
-        ops = [
-            ("specialize", o.specialize, lambda: op.specialize(st, exp, self.rng, o.high_payoff)),
-            ("generalize", o.generalize, lambda: op.generalize(st, exp, self.rng)),
-            ("avoid", o.avoid, lambda: op.avoid(st, exp, self.rng, o.low_payoff)),
-            ("merge", o.merge, lambda: op.merge(st, self.rng, c.sd_weight)),
-        ]
-        new = []
+        ops = LAMARCKIAN
+        new: list[Strategy] = []
         for i in self.rng.permutation(len(ops)):
-            name, rate, make = ops[i]
-            if len(new) >= o.new_rules or self.rng.random() >= rate:
+            lam = ops[i]
+            if len(new) >= o.new_rules or self.rng.random() >= getattr(o, lam.name):  # the operator's rate
                 continue
-            r = make()
-            if r is not None:
-                new.append(r)
-                counts[name] += 1
+            made = lam.apply((st,), exp, self.rng, c)
+            if made:
+                new += made
+                counts[lam.name] += len(made)
         if not new:
             return st, lab
         base = lab.max(initial=-1) + 1

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import rerun as rr
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.cli.commands import main
@@ -36,8 +37,13 @@ def test_evaluate_strategy_file_and_random(tmp_path, capsys) -> None:
 def test_bench_reports_throughput(capsys) -> None:
     assert main(["bench", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["cores"] >= 1
-    assert out["model_agent_steps_per_s"] > 0 and out["physics_agent_steps_per_s"] > 0
+    assert out["cores"] == os.cpu_count()
+    # the figures are what they say: 1000 episodes x 20 steps per batch, best no slower than the median
+    assert out["model_agent_steps_per_s"] * out["model_generation_eval_s"] == pytest.approx(20_000)
+    assert out["physics_agent_steps_per_s"] * out["physics_batch_s"] == pytest.approx(20_000)
+    assert out["model_agent_steps_per_s_best"] >= out["model_agent_steps_per_s"]
+    assert out["physics_agent_steps_per_s_best"] >= out["physics_agent_steps_per_s"]
+    assert out["hundred_generations_s"] == pytest.approx(100 * out["generation_s"]) and out["physics_substeps"] == 8
 
 
 def test_record_contains_the_episode(tmp_path) -> None:

@@ -91,4 +91,4 @@ def test_turn_samples_follow_the_random_walk(normal) -> None:
     m = GaussianMonitor(mean=0.0, sd=90.0 / np.sqrt(3.0), window=50, alpha=0.01, test_every=25)
     for x in turns:
         m.update(x)
-    assert m.tests > 3
+    assert m.tests == (len(turns) - 50) // 25 + 1 and m.changes == 0  # the true law: no alarm

@@ -87,9 +87,18 @@ def test_mutation_and_creep_change_rules_without_touching_the_parent() -> None:
     m = op.mutate(st, np.random.default_rng(0), 1.0)
     assert (st.lo[:, 5] == 3).all()
     assert np.any((m.lo != st.lo) | (m.hi != st.hi)) or np.any((m.turn != st.turn) | (m.speed != st.speed))
+    st = rules(*[({5: (3, 6), 2: (1, 3), 0: (0, 19)}, 3, 2, 0.5) for _ in range(200)])
     c = op.creep(st, np.random.default_rng(0), 1.0)
-    step = np.abs(c.lo - st.lo).sum(axis=1) + np.abs(c.hi - st.hi).sum(axis=1)
-    assert step.max() <= 7 and step.sum() > 0  # one end, one step (a cyclic wrap counts size-1)
+    moved = 0
+    for j in range(len(st)):  # exactly one end of one condition, one sensor step (cyclic ends wrap; plain ones clamp)
+        d = [(k, end) for k in range(6) for end, a in (("lo", c.lo), ("hi", c.hi)) if a[j, k] != getattr(st, end)[j, k]]
+        assert len(d) <= 1, d
+        if d:
+            (k, end), size = d[0], SIZES[d[0][0]]
+            step = (getattr(c, end)[j, k] - getattr(st, end)[j, k]) % size
+            assert step in (1, size - 1) and (c.lo[j, k] <= c.hi[j, k] or k in (2, 3))
+            moved += 1
+    assert moved >= 150  # the rest hit a clamped end (time 0..19, or the interval would invert)
 
 
 def test_profit_sharing_golden_values() -> None:

@@ -45,7 +45,10 @@ def test_quick_study_writes_every_output(uninterrupted) -> None:
     assert res["wall_s"] > 0 and set(res["restarts"]) == {"anytime-seed0", "anytime-seed1", "baseline-seed0",
                                                          "baseline-seed1"}  # fmt: skip
     assert all(not r for k, r in res["restarts"].items() if k.startswith("baseline"))
-    assert any(r for k, r in res["restarts"].items() if k.startswith("anytime"))
+    changes = [s.first for s in quick(load("table1")).anytime.schedule[1:]]
+    for seed in (0, 1):  # every run notices every change within 15 executed episodes
+        eps = [e["episode"] for e in res["restarts"][f"anytime-seed{seed}"]]
+        assert all(any(c <= e <= c + 15 for e in eps) for c in changes), (seed, eps)
     assert len((out / "blocks.csv").read_text().splitlines()) == len(res["blocks"]) + 1
 
 

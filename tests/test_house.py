@@ -1,0 +1,190 @@
+"""The house rules: one package, one source of every default, one decision maker, no import cycles."""
+
+import ast
+import dataclasses
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import anytime_learning
+import pytest
+from anytime_learning.agents import decision
+from anytime_learning.experiments.config.anytime import AnytimeConfig
+from anytime_learning.experiments.config.scenario import Scenario, load
+from anytime_learning.experiments.config.schema import ConfigError
+
+ROOT = Path(anytime_learning.__file__).parent
+PACKAGES = ("world", "agents", "learning", "monitor", "experiments")
+
+
+def anytime(*args: str) -> subprocess.CompletedProcess:
+    exe = os.path.join(os.path.dirname(sys.executable), "anytime")
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_normal_yaml_states_exactly_the_defaults() -> None:
+    assert load("normal") == Scenario()
+
+
+def test_table1_extends_normal_and_holds_the_only_schedule() -> None:
+    t, n = load("table1"), load("normal")
+    assert t.world == n.world and t.learning == n.learning and t.evaluation == n.evaluation
+    assert [(s.first, s.mean) for s in t.anytime.schedule] == [(1, 250.0), (51, 400.0), (251, 450.0), (451, 50.0),
+                                                               (651, 250.0)]  # fmt: skip
+    assert AnytimeConfig().schedule == () and n.anytime is None
+    text = (ROOT / "experiments" / "scenarios" / "table1.yaml").read_text()
+    assert "extends: normal" in text and "world:" not in text
+
+
+def test_extends_merges_and_rejects_cycles(tmp_path) -> None:
+    f = tmp_path / "a.yaml"
+    f.write_text("extends: table1\nname: a\nworld:\n  target: {mean: 400.0}\nmonitor: {alpha: 0.2}\n")
+    a = load(f)
+    assert a.world.target.mean == 400.0 and a.world.target.sd == 33.3 and a.monitor.alpha == 0.2
+    assert a.monitor.window == 50 and len(a.anytime.schedule) == 5
+    (tmp_path / "b.yaml").write_text("extends: c.yaml\n")
+    (tmp_path / "c.yaml").write_text("extends: b.yaml\n")
+    with pytest.raises(ConfigError, match="extends"):
+        load(tmp_path / "b.yaml")
+    (tmp_path / "d.yaml").write_text("extends: nowhere\n")
+    with pytest.raises(ConfigError, match="d.yaml: extends: no scenario 'nowhere'"):
+        load(tmp_path / "d.yaml")
+
+
+def test_an_empty_scenario_file_is_an_error(tmp_path) -> None:
+    f = tmp_path / "empty.yaml"
+    f.write_text("# nothing\n")
+    with pytest.raises(ConfigError, match="empty scenario"):
+        load(f)
+
+
+def test_run_on_a_scenario_without_an_anytime_section_exits_2_in_one_line() -> None:
+    r = anytime("run", "normal", "--out", "/nonexistent/never-written")
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and "anytime: missing section" in r.stderr and "Traceback" not in r.stderr
+    assert not Path("/nonexistent/never-written").exists()
+
+
+def _sources() -> list[Path]:
+    return [p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")]
+
+
+def _module(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(("anytime_learning", *parts))
+
+
+def test_strategies_are_compiled_in_one_place_only() -> None:
+    for p in _sources():
+        if p.name == "decision.py" and p.parent.name == "agents":
+            continue
+        text = p.read_text()
+        assert "compile_strategies(" not in text and "RulePolicy(" not in text, p
+
+
+def test_every_place_that_plays_a_strategy_uses_the_learners_settings(monkeypatch, tmp_path) -> None:
+    """Learner, adoption, execution, block scoring, evaluate and diagnose, with non-default settings."""
+    from anytime_learning.experiments.loop.anytime import run
+    from anytime_learning.experiments.runtime.evaluate import evaluate
+    from anytime_learning.experiments.studies.diagnose import run_diagnosis
+    from anytime_learning.experiments.studies.learn import learn
+    from anytime_learning.experiments.studies.lesion import quick
+    from anytime_learning.world.model import ModelParams
+
+    seen: list[decision.DecisionSettings] = []
+    real = decision.DecisionMaker.__init__
+
+    def spy(self, strategies, settings=None) -> None:
+        seen.append(settings)
+        real(self, strategies, settings or decision.DecisionSettings())
+
+    monkeypatch.setattr(decision.DecisionMaker, "__init__", spy)
+    sc = quick(load("table1"))
+    lc = dataclasses.replace(sc.learning, sd_weight=0.7, strength_conflict=False, bid_bias=3.0, population=6, episodes=4,
+                             hypothesis_every=2, hypothesis_episodes=10)  # fmt: skip
+    sc = dataclasses.replace(sc, learning=lc, anytime=dataclasses.replace(
+        sc.anytime, episodes=12, schedule=sc.anytime.schedule[:1] + (dataclasses.replace(sc.anytime.schedule[1], last=12),),
+        block=6, block_eval_episodes=20, adopt_episodes=10, record=False, learning_episodes_per_executed=24))  # fmt: skip
+    want = decision.DecisionSettings(0.7, False, 3.0)
+    r = run(sc, "anytime", 0)
+    assert r["generations"] == 12 and len(r["blocks"]) == 2
+    learn(dataclasses.replace(sc, anytime=None), 3, 0, score_episodes=20)
+    evaluate([_any_strategy()], sc, "physics", 10, 0)
+    run_diagnosis(sc, ModelParams(), episodes=16, bootstrap=0, candidates=("drag",))
+    assert len(seen) > 20 and all(s == want for s in seen), {s for s in seen if s != want}
+
+
+def _any_strategy():
+    from anytime_learning.agents.defaults import default_strategies
+
+    return default_strategies()[0]
+
+
+def _imports(path: Path) -> set[str]:
+    """Every intra-package module ``path`` imports, at any depth (function-level imports included)."""
+    me = _module(path)
+    pkg = me if path.name == "__init__.py" else me.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = pkg.split(".")
+            base = base[: len(base) - node.level + 1]
+            target = ".".join(base + ([node.module] if node.module else []))
+            names = [target + "." + a.name for a in node.names] if not node.module else [target]
+            out.update(n for n in names if n.startswith("anytime_learning"))
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("anytime_learning"):
+            out.add(node.module)
+    return out
+
+
+def test_no_import_cycles() -> None:
+    mods = {_module(p): p for p in _sources()}
+    graph = {m: {t for t in _imports(p) if t in mods and t != m} for m, p in mods.items()}
+    # a package's __init__ re-exporting its own modules is not a cycle of design; drop parent->child edges there
+    for m in graph:
+        if mods[m].name == "__init__.py":
+            graph[m] = {t for t in graph[m] if not t.startswith(m + ".")}
+    state: dict[str, int] = {}
+
+    def visit(m: str, path: list[str]) -> None:
+        state[m] = 1
+        for t in graph[m]:
+            if state.get(t) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*path[path.index(t) :], t]))
+            if t not in state:
+                visit(t, [*path, t])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert len(graph) > 40
+
+
+def test_the_worlds_never_import_the_learner_and_the_learner_never_imports_pymunk() -> None:
+    for p in _sources():
+        deps = _imports(p)
+        text = p.read_text()
+        if p.parent.name == "world":
+            assert not any(".learning" in d or ".experiments" in d or ".monitor" in d for d in deps), p
+        if p.parent.name in ("learning", "agents"):
+            assert "pymunk" not in text and not any("world.physics" in d for d in deps), p
+
+
+def test_a_regular_install_puts_only_anytime_learning_on_the_path(tmp_path) -> None:
+    src = ROOT
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path),
+                        str(src)], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    (wheel,) = tmp_path.glob("anytime_learning-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
+    assert tops == {"anytime_learning"}, tops
+    for want in ("__init__.py", "world/task.py", "experiments/cli/commands.py", "experiments/scenarios/normal.yaml",
+                 "experiments/scenarios/table1.yaml"):  # fmt: skip
+        assert f"anytime_learning/{want}" in names, want
+    assert not any("/tests/" in n or n.startswith("tests/") for n in names)
+    assert sum(n.endswith(".py") for n in names) > 40
