@@ -6,7 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +16,7 @@ from ...world.task import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.files import write_json_atomic
+from ..runtime.progress import bar
 from .learn import learn
 
 ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
@@ -51,11 +52,21 @@ def _learn_one(args: tuple) -> dict:
             "strategy": r.learner.hypothesis.strategy}  # fmt: skip
 
 
-def run_many(jobs: list[tuple], workers: int) -> list[dict]:
-    if workers <= 1:
-        return [_learn_one(j) for j in jobs]
-    with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
-        return list(pool.map(_learn_one, jobs))
+def run_many(jobs: list[tuple], workers: int, progress: bool = True) -> list[dict]:
+    """Every job's result, in the order of ``jobs``; one live display over the runs."""
+    out: list[dict | None] = [None] * len(jobs)
+    with bar(len(jobs), "runs", "run", progress) as display:
+        if workers <= 1:
+            for i, j in enumerate(jobs):
+                out[i] = _learn_one(j)
+                display.update(1)
+            return out  # type: ignore[return-value]
+        with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
+            futures = {pool.submit(_learn_one, j): i for i, j in enumerate(jobs)}
+            for f in as_completed(futures):
+                out[futures[f]] = f.result()
+                display.update(1)
+    return out  # type: ignore[return-value]
 
 
 def summary(vals: list[float]) -> dict:
