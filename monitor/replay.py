@@ -12,6 +12,7 @@ import numpy as np
 
 from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel, ModelParams
+from ..world.rollout import Outcome
 from ..world.task import TARGET, TRACKER, TaskParams, wrap_angle
 
 AGENTS = ("tracker", "target")
@@ -25,6 +26,7 @@ class EpisodeLog:
 
     pos: np.ndarray  # (T+1, 2, N, 2)
     heading: np.ndarray  # (T+1, 2, N)
+    turn_rate: np.ndarray  # (T+1, 2, N) angular velocity, rad per step
     vel: np.ndarray  # (T+1, 2, N, 2)
     act_turn: np.ndarray  # (T, N) the tracker's policy output
     act_speed: np.ndarray  # (T, N)
@@ -36,6 +38,16 @@ class EpisodeLog:
     strategy: np.ndarray  # (N,) index of the strategy that played
     noise_u: np.ndarray  # (N, K) the episode's uniforms (to replay whole episodes in the model)
 
+    @classmethod
+    def from_rollout(cls, out: Outcome, strategy: np.ndarray, noise_u: np.ndarray) -> EpisodeLog:
+        """The log of a traced rollout (``rollout(..., trace=True)``) in either world."""
+        a = out.trace.arrays()
+        return cls(
+            pos=a["pos"], heading=a["heading"], turn_rate=a["turn_rate"], vel=a["vel"], act_turn=a["act_turn"],
+            act_speed=a["act_speed"], cmd_heading=a["cmd_heading"], cmd_speed=a["cmd_speed"], detected=a["detected"],
+            read_range=a["read_range"], payoff=out.payoff, strategy=np.asarray(strategy), noise_u=noise_u,
+        )  # fmt: skip
+
     @property
     def steps(self) -> int:
         return self.act_turn.shape[0]
@@ -46,7 +58,7 @@ class EpisodeLog:
 
     def subset(self, idx: np.ndarray) -> EpisodeLog:
         return EpisodeLog(
-            self.pos[:, :, idx], self.heading[:, :, idx], self.vel[:, :, idx], self.act_turn[:, idx],
+            self.pos[:, :, idx], self.heading[:, :, idx], self.turn_rate[:, :, idx], self.vel[:, :, idx], self.act_turn[:, idx],
             self.act_speed[:, idx], self.cmd_heading[:, :, idx], self.cmd_speed[:, :, idx], self.detected[:, idx],
             self.read_range[:, idx], self.payoff[idx], self.strategy[idx], self.noise_u[idx],
         )  # fmt: skip
@@ -76,7 +88,7 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     # (T, 2, N, ...) -> (2, T*N, ...)
     state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])
     h, s = applied_commands(log, delay_steps(model.extensions))
-    world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]))
+    world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]), state(log.turn_rate[:-1]))
     world.move(state(h), state(s))
     back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)
     v = world.vel
@@ -118,7 +130,7 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
     world = KinematicModel(model)
     m = len(starts) * n
     st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])
-    world.set_state(st(log.pos), st(log.heading), st(log.vel))
+    world.set_state(st(log.pos), st(log.heading), st(log.vel), st(log.turn_rate))
     out = [world.pos.copy()]
     for j in range(k):
         idx = starts + j

@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from anytime_learning.experiments.config.scenario import Scenario, load
 
 

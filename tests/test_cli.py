@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 import rerun as rr
+
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.runtime.evaluate import evaluate

@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+
 from anytime_learning.experiments.config.scenario import dump, load
 from anytime_learning.experiments.config.schema import ConfigError
 

@@ -9,6 +9,7 @@ import typing
 
 import numpy as np
 import pytest
+
 from anytime_learning.agents.defaults import random_strategy
 from anytime_learning.agents.rules import SIZES, Strategy
 from anytime_learning.agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
@@ -20,7 +21,6 @@ from anytime_learning.world.model import KinematicModel, ModelParams
 from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
-
 from tests.conftest import Constant
 
 

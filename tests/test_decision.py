@@ -1,6 +1,7 @@
 """The bitmask decision maker against a plain reference implementation of SAMUEL's rules."""
 
 import numpy as np
+
 from anytime_learning.agents.decision import RulePolicy, compile_strategies
 from anytime_learning.agents.defaults import random_strategy
 from anytime_learning.agents.rules import SIZES, Strategy

@@ -1,24 +1,24 @@
-"""The gap diagnosis, checked blind: the physics world has effects the diagnosis is not told about."""
+"""The gap diagnosis from the plain model, checked blind: the physics world has effects the
+diagnosis is not told about. The full matrices (every effect at three magnitudes, 20 no-effect
+seeds, every effect withheld, pairs) are in ``test_diagnosis_slow.py``."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
+from scipy import stats
+
+from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.studies.diagnose import run_diagnosis
-from anytime_learning.monitor.diagnosis import CANDIDATES, with_effects
+from anytime_learning.monitor.diagnosis import holm, lr_p_value
+from anytime_learning.monitor.fitting import CANDIDATES, SPACE, _intervals, _unidentifiable
 from anytime_learning.world import effects as E
 from anytime_learning.world.model import ModelParams
 
 EPISODES = 300
-MATRIX = {
-    "current": [E.Current((50.0, 0.0)), E.Current((-40.0, 60.0))],
-    "drag": [E.Drag(0.2), E.Drag(0.3)],
-    "actuation_delay": [E.ActuationDelay(1), E.ActuationDelay(2)],
-    "lateral_slip": [E.LateralSlip(0.4), E.LateralSlip(0.7)],
-    "sensor_bias": [E.SensorBias(150.0), E.SensorBias(-300.0)],
-}
-DISTURBS = {"lateral_slip": "cross_track", "sensor_bias": "range_reading"}
+BUILT_IN = {"speed_lag", "turn_rate_limit"}
 
 
 def physics_with(**effects):
@@ -27,82 +27,108 @@ def physics_with(**effects):
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=phys))
 
 
+def diagnose(effects: dict, seed: int, candidates: tuple = CANDIDATES) -> dict:
+    r, _, _ = run_diagnosis(physics_with(**effects), ModelParams(), EPISODES, seed=seed, candidates=candidates, bootstrap=0)
+    return r
+
+
 @pytest.fixture(scope="module")
-def calibrated() -> tuple[ModelParams, dict]:
-    """The built-in gap: diagnose the plain model on a physics world with no catalogue effect."""
+def plain() -> dict:
     r, _, _ = run_diagnosis(physics_with(), ModelParams(), EPISODES, seed=100, bootstrap=50)
-    model = with_effects(ModelParams(), {k: np.array(v) for k, v in r["verdict"]["params"].items()})
-    return model, r
+    return r
 
 
-def test_built_in_limits_are_named_with_values_near_the_settings(calibrated) -> None:
-    _, r = calibrated
-    v = r["verdict"]
-    assert {"speed_lag", "turn_rate_limit"} <= set(v["effects"])
-    assert [c["name"] for c in r["candidates"][:2]] == ["turn_rate_limit", "speed_lag"]
+def test_from_the_plain_model_the_built_in_limits_come_out_at_their_settings(plain) -> None:
+    v = plain["verdict"]
+    assert set(v["effects"]) == BUILT_IN and v["explained"] and not v["remaining_gap"]["significant"]
     phys = load("normal").world.physics
     (lag_t, lag_m), (turn_t, turn_m) = v["params"]["speed_lag"], v["params"]["turn_rate_limit"]
-    # within 25% of the settings; Chipmunk's one sub-step of integration lag (1/8 step) explains most of the rest
-    assert lag_t == pytest.approx(phys.tracker.speed_time_constant, rel=0.25)
-    assert lag_m == pytest.approx(phys.target.speed_time_constant, rel=0.3)
-    assert turn_t == pytest.approx(phys.tracker.max_turn_rate_deg, rel=0.15)
-    assert turn_m == pytest.approx(phys.target.max_turn_rate_deg, rel=0.15)
-    assert v["closure"] > 0.9 and v["kstep_after"] < v["kstep_before"] / 3
-    assert all("ci" in w for w in r["where"][:3]) and r["where"][0]["share"] >= r["where"][1]["share"]
+    # the model moves in the engine's order, so the fitted values are the physical settings themselves
+    assert lag_t == pytest.approx(phys.tracker.speed_time_constant, rel=0.01)
+    assert lag_m == pytest.approx(phys.target.speed_time_constant, rel=0.01)
+    assert turn_t == pytest.approx(phys.tracker.max_turn_rate_deg, rel=0.01)
+    assert turn_m == pytest.approx(phys.target.max_turn_rate_deg, rel=0.01)
+    for nm, val in v["params"].items():  # and the settings lie inside the reported intervals
+        lo, hi = np.array(v["intervals"][nm]).T
+        assert (lo <= np.array(val) + 1e-9).all() and (np.array(val) <= hi + 1e-9).all()
+    assert v["closure"] > 0.99 and v["kstep_after"] < v["kstep_before"] / 100
+    assert v["remaining_gap"]["one_step_rms"] < 1.0 and v["discovered"] == [] and v["inseparable"] == []
+    assert all("ci" in w for w in plain["where"][:3]) and plain["where"][0]["share"] >= plain["where"][1]["share"]
 
 
-def test_no_significant_gap_remains_against_a_model_that_has_them(calibrated) -> None:
-    model, _ = calibrated
-    found = [run_diagnosis(physics_with(), model, EPISODES, seed=s, bootstrap=0)[0]["verdict"]["explained"]
-             for s in range(10)]  # fmt: skip
-    assert sum(found) <= 1, found
+@pytest.mark.parametrize("name,fx", [("current", E.Current((-15.0, 35.0))), ("drag", E.Drag(0.11)),
+                                     ("actuation_delay", E.ActuationDelay(3)), ("lateral_slip", E.LateralSlip(0.65)),
+                                     ("sensor_bias", E.SensorBias(-240.0))])  # fmt: skip
+def test_one_hidden_effect_is_named_alone_and_explained(name, fx) -> None:
+    v = diagnose({name: fx}, seed=5)["verdict"]
+    assert set(v["effects"]) - BUILT_IN == {name}, v["effects"]
+    assert v["explained"] and v["closure"] >= 0.7
+    truth = np.array(fx.velocity if name == "current" else [getattr(fx, f.name) for f in dataclasses.fields(fx)], float)
+    np.testing.assert_allclose(v["params"][name], truth, rtol=0.05, atol=2.0 if name == "sensor_bias" else 0.01)
 
 
-def test_blind_matrix_each_effect_alone_at_two_magnitudes(calibrated) -> None:
-    model, _ = calibrated
-    first, closures = [], []
-    for name, settings in MATRIX.items():
-        for fx in settings:
-            r, _, _ = run_diagnosis(physics_with(**{name: fx}), model, EPISODES, seed=1, bootstrap=0)
-            first.append(r["candidates"][0]["name"] == name)
-            closures.append(r["candidates"][0]["closure"] if first[-1] else 0.0)
-            if first[-1]:
-                assert r["verdict"]["effects"][:1] == [name]
-    assert np.mean(first) >= 0.9, first
-    assert min(c for c, f in zip(closures, first, strict=True) if f) >= 0.5, closures
+def test_a_current_left_out_comes_back_as_a_constant_world_frame_drift() -> None:
+    cands = tuple(c for c in CANDIDATES if c != "current")
+    v = diagnose({"current": E.Current((40.0, -25.0))}, seed=6, candidates=cands)["verdict"]
+    assert not v["explained"] and v["remaining_gap"]["significant"]
+    terms = {d["variable"]: d for d in v["discovered"]}
+    for who in ("tracker", "target"):  # the constant term of the missing world-frame motion points the current's way
+        cx = terms[f"{who}.dx"]["coefficients"].get("1", 0.0)
+        cy = terms[f"{who}.dy"]["coefficients"].get("1", 0.0)
+        assert cx > 10 and cy < -5 and abs(np.arctan2(cy, cx) - np.arctan2(-25.0, 40.0)) < 0.3, (who, cx, cy)
+    assert sum(d["heldout_closure"] for d in v["discovered"]) >= 0.5
+    assert all(d["support"] in ("strong", "weak") for d in v["discovered"])
 
 
-def test_two_effects_at_once_are_both_found(calibrated) -> None:
-    model, _ = calibrated
-    r, _, _ = run_diagnosis(physics_with(current=E.Current((-40.0, 60.0)), sensor_bias=E.SensorBias(200.0)), model,
-                            EPISODES, seed=2, bootstrap=0)  # fmt: skip
-    assert set(r["verdict"]["effects"]) >= {"current", "sensor_bias"}
-    assert r["verdict"]["closure"] > 0.7
+def test_a_sensor_bias_left_out_is_a_constant_on_the_reading() -> None:
+    cands = tuple(c for c in CANDIDATES if c != "sensor_bias")
+    v = diagnose({"sensor_bias": E.SensorBias(210.0)}, seed=7, candidates=cands)["verdict"]
+    assert not v["explained"]
+    top = v["discovered"][0]
+    assert top["variable"] == "tracker.range_reading" and top["heldout_closure"] >= 0.5 and top["support"] == "strong"
+    assert top["coefficients"]["1"] == pytest.approx(-210.0, rel=0.05)  # the model misses minus the bias
 
 
-@pytest.mark.parametrize("hidden", ["lateral_slip", "sensor_bias"])
-def test_an_effect_left_out_of_the_candidates_is_unexplained_and_located(calibrated, hidden) -> None:
-    model, _ = calibrated
-    others = tuple(c for c in CANDIDATES if c != hidden)
-    r, _, _ = run_diagnosis(physics_with(**{hidden: MATRIX[hidden][1]}), model, EPISODES, seed=3, candidates=others,
-                            bootstrap=20)  # fmt: skip
-    assert r["verdict"]["explained"] is False and r["verdict"]["significant_gap"] is True
-    assert r["where"][0]["variable"].endswith(DISTURBS[hidden]), r["where"][0]
+def test_likelihood_ratio_of_a_parameter_on_its_bound_is_a_chi_square_mixture() -> None:
+    assert lr_p_value(3.84, 1, 0) == pytest.approx(stats.chi2.sf(3.84, 1))
+    assert lr_p_value(3.84, 1, 1) == pytest.approx(0.5 * stats.chi2.sf(3.84, 1))  # half chi2(0), half chi2(1)
+    want = 0.25 * 0 + 0.5 * stats.chi2.sf(6.0, 1) + 0.25 * stats.chi2.sf(6.0, 2)
+    assert lr_p_value(6.0, 2, 2) == pytest.approx(want)
+    assert lr_p_value(0.0, 2, 1) == 1.0
+    assert [SPACE["drag"][0].null, SPACE["turn_rate_limit"][0].null] == [0.0, 180.0]
 
 
-def test_diagnose_command_writes_its_outputs(tmp_path, capsys) -> None:
-    import json
+def test_holm_adjusts_step_down() -> None:
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert holm([0.5]) == [0.5]
 
-    from anytime_learning.experiments.cli.commands import main
 
+def test_a_parameter_the_residuals_do_not_depend_on_is_flagged_unidentifiable() -> None:
+    class R:  # a least-squares result whose second parameter never moves the residuals
+        x = np.array([0.2, 0.5])
+        fun = np.ones(50)
+        jac = np.stack([np.linspace(1, 2, 50), np.zeros(50)], axis=1)
+
+    ci = _intervals(R(), ["speed_lag"])
+    assert np.isfinite(ci["speed_lag"][0]).all() and not np.isfinite(ci["speed_lag"][1]).all()
+    assert _unidentifiable(ci) == ["speed_lag.target"]
+
+
+def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -> None:
     out = tmp_path / "d"
     assert main(["diagnose", "normal", "--episodes", "120", "--out", str(out), "--json"]) == 0
-    res = json.loads(capsys.readouterr().out)
-    assert set(res["verdict"]) >= {"effects", "explained", "closure", "task_gap_before", "task_gap_after"}
+    text = capsys.readouterr().out
+    res = json.loads(text, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+    v = res["verdict"]
+    assert set(v) >= {"effects", "explained", "closure", "remaining_gap", "inseparable", "discovered", "task_gap_after"}
+    assert set(v["remaining_gap"]) >= {"one_step_rms", "floor", "p_value"}
     for f in ("diagnosis.json", "report.md", "model.yaml", "residuals_by_situation.png", "candidate_ranking.png",
               "overlay_before_after.png", "diagnosis.rrd"):  # fmt: skip
         assert (out / f).stat().st_size > 0, f
-    d = json.loads((out / "diagnosis.json").read_text())
-    assert {"variable", "situation", "share"} <= set(d["where"][0])
-    assert {"name", "params", "heldout_gap", "closure", "criterion"} <= set(d["candidates"][0])
+    report = (out / "report.md").read_text()
+    assert "What remains" in report and "floor" in report and "Forward selection" in report
+    # the diagnosed model, passed back, agrees with the world
+    assert main(["diagnose", "normal", "--episodes", "120", "--model", str(out / "model.yaml"), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)["verdict"]
+    assert again["effects"] == [] and not again["remaining_gap"]["significant"] and not again["significant_gap"]
     assert main(["diagnose", "normal", "--candidates", "drag,wind"]) == 2

@@ -9,8 +9,9 @@ import doctest
 import importlib
 import pkgutil
 
-import anytime_learning
 import pytest
+
+import anytime_learning
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(anytime_learning.__path__, "anytime_learning."))
 

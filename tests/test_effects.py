@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+
 from anytime_learning.experiments.runtime.build import make_world
 from anytime_learning.world import effects as E
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TARGET, TRACKER, draw_noise, wrap_angle
-
 from tests.conftest import Constant, replace
 
 
@@ -79,13 +79,15 @@ def test_sensor_bias_shifts_the_range_reading(normal, world) -> None:
 
 
 def test_model_speed_lag_and_turn_rate_limit_bound_the_response(normal) -> None:
+    lag = run(normal, "model", {"speed_lag": E.SpeedLag(tracker=1.0, target=0.5)}, Constant(turn=0.0, speed=600.0))
+    # after one step of a first-order lag with tau = 1, speed = 600 (1 - e^-1), sub-steps or not
+    np.testing.assert_allclose(lag["speed"][1, TRACKER], 600 * (1 - np.exp(-1)), rtol=1e-9)
     p = Constant(turn=np.deg2rad(90), speed=600.0)
-    lag = run(normal, "model", {"speed_lag": E.SpeedLag(tracker=1.0, target=0.5)}, p)
-    # after one step of a first-order lag with tau = 1, speed = 600 (1 - e^-1)
-    np.testing.assert_allclose(lag["speed"][1, TRACKER], 600 * (1 - np.exp(-1)), rtol=1e-6)
     lim = run(normal, "model", {"turn_rate_limit": E.TurnRateLimit(tracker_deg=30.0, target_deg=60.0)}, p)
     turn = np.abs(wrap_angle(np.diff(lim["heading"][:, TRACKER], axis=0)))
     assert turn.max() <= np.deg2rad(30.0) + 1e-9 and turn.max() > np.deg2rad(29.0)
+    # from rest the first sub-step still has the old turn rate (none), as in the physics engine: 7/8 of the limit
+    np.testing.assert_allclose(turn[0], np.deg2rad(30.0 * 7 / 8), rtol=1e-9)
 
 
 def test_physics_built_in_limits_match_their_settings(normal) -> None:

@@ -4,6 +4,7 @@ Run with ``python3 -m pytest -m slow``.
 """
 
 import pytest
+
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.studies import learning as ls
 

@@ -8,8 +8,9 @@ import sys
 import zipfile
 from pathlib import Path
 
-import anytime_learning
 import pytest
+
+import anytime_learning
 from anytime_learning.agents import decision
 from anytime_learning.experiments.config.anytime import AnytimeConfig
 from anytime_learning.experiments.config.scenario import Scenario, load

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+
 from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.runtime.build import new_learner
 from anytime_learning.learning import state

@@ -5,6 +5,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import stats
+
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.loop.anytime import run
@@ -14,7 +16,6 @@ from anytime_learning.experiments.runtime.build import new_learner
 from anytime_learning.experiments.studies.lesion import quick
 from anytime_learning.learning.samuel import Hypothesis
 from anytime_learning.monitor.drift import GaussianMonitor
-from scipy import stats
 
 
 @pytest.fixture(scope="module")

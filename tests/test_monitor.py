@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from anytime_learning.monitor.drift import GaussianMonitor
 
 
@@ -67,7 +68,6 @@ def observed(normal, mean: float, sd: float, seed: int, episodes: int) -> tuple[
     from anytime_learning.monitor.observe import target_samples
     from anytime_learning.world.rollout import rollout
     from anytime_learning.world.task import TargetSpeed, draw_noise
-
     from tests.conftest import Constant, replace
 
     task = replace(normal.world.task, detection_p0=0.0)

@@ -1,6 +1,7 @@
 """SAMUEL's operators, each on a small hand-made case."""
 
 import numpy as np
+
 from anytime_learning.agents.decision import MATCH_FULL, MATCH_PARTIAL
 from anytime_learning.agents.rules import SIZES, Strategy
 from anytime_learning.learning import operators as op

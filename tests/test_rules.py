@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+
 from anytime_learning.agents import rules
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import rerun as rr
+
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.studies.lesion import quick, run_study
 

@@ -1,4 +1,5 @@
 import numpy as np
+
 from anytime_learning.world import task as T
 
 

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.runtime.evaluate import evaluate
 from anytime_learning.world.physics import BodyParams
-
 from tests.conftest import replace
 
 WORLDS = ["physics", "model"]
@@ -46,7 +46,6 @@ def test_unlimited_physics_converges_to_the_model_trajectories(normal) -> None:
     from anytime_learning.experiments.runtime.build import make_world
     from anytime_learning.world.rollout import rollout
     from anytime_learning.world.task import draw_noise
-
     from tests.conftest import Constant
 
     task = replace(normal.world.task, detection_p0=0.0)  # a detection flip would hide the comparison

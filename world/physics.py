@@ -100,6 +100,7 @@ class PhysicsWorld:
     def _publish(self) -> None:
         s = self._state
         self.heading = T.wrap_angle(s[..., 0])
+        self.turn_rate = s[..., 5].copy()  # rad per step
         self.pos = s[..., 1:3].copy()
         self.vel = s[..., 3:5].copy()
         vrel = self.vel - self._current

@@ -29,6 +29,7 @@ class Mover(Protocol):
     effects: Effects
     pos: np.ndarray  # (2, N, 2)
     heading: np.ndarray  # (2, N)
+    turn_rate: np.ndarray  # (2, N) rad per step
     speed: np.ndarray  # (2, N) water-relative speed
     vel: np.ndarray  # (2, N, 2) ground velocity
 
@@ -43,6 +44,7 @@ class Trace:
 
     pos: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N, 2)
     heading: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N)
+    turn_rate: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N) angular velocity, rad per step
     speed: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N)
     vel: list[np.ndarray] = field(default_factory=list)  # T+1 x (2, N, 2) ground velocity
     act_turn: list[np.ndarray] = field(default_factory=list)  # T x (N,) the policy's turn, before any delay
@@ -59,6 +61,7 @@ class Trace:
             for k in (
                 "pos",
                 "heading",
+                "turn_rate",
                 "speed",
                 "vel",
                 "act_turn",
@@ -113,6 +116,7 @@ def rollout(
         if tr is not None:
             tr.pos.append(mover.pos.copy())
             tr.heading.append(mover.heading.copy())
+            tr.turn_rate.append(mover.turn_rate.copy())
             tr.speed.append(mover.speed.copy())
             tr.vel.append(mover.vel.copy())
         values = np.empty((4, n))
@@ -142,6 +146,7 @@ def rollout(
     if tr is not None:
         tr.pos.append(mover.pos.copy())
         tr.heading.append(mover.heading.copy())
+        tr.turn_rate.append(mover.turn_rate.copy())
         tr.speed.append(mover.speed.copy())
         tr.vel.append(mover.vel.copy())
     return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at, trace=tr)

@@ -138,7 +138,7 @@ def cmd_run(a: argparse.Namespace) -> int:
 
 def cmd_diagnose(a: argparse.Namespace) -> int:
     from ...monitor.diagnosis import CANDIDATES  # lazy: see the module's docstring
-    from ..studies.diagnose import load_model, run_diagnosis, write_outputs
+    from ..studies.diagnose import load_model, run_diagnosis, verdict_line, write_outputs
 
     scenario = sc.load(a.scenario)
     model = load_model(a.model)
@@ -154,14 +154,10 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
     v = result["verdict"]
     if a.json:
         print(json.dumps({"verdict": v, "where": result["where"][:10], "candidates": result["candidates"],
-                          "wall_s": result["wall_s"]}))  # fmt: skip
+                          "inseparable": result["inseparable"], "wall_s": result["wall_s"]}))  # fmt: skip
     else:
-        if v["explained"]:
-            what = f"explained by {', '.join(v['effects'])}"
-        else:
-            what = "not explained by any candidate" if v["significant_gap"] else "not significant (nothing to explain)"
         top = result["where"][0]
-        print(f"gap {what}: held-out closure {v['closure']:.0%}, one-step RMS {v['one_step_rms_before']:.1f} -> "
+        print(f"gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS {v['one_step_rms_before']:.1f} -> "
               f"{v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}; "
               f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%}); {result['wall_s']:.1f} s")  # fmt: skip
     return 0

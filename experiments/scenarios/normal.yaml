@@ -44,7 +44,7 @@ world:
       max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late
     effects: {}               # none of the catalogue (current, drag, actuation_delay, lateral_slip, sensor_bias)
   model:
-    substeps: 4               # used only when the model has continuous extensions
+    substeps: 8               # used only with continuous extensions; as many as the physics world, so fitted lags are physical
     extensions: {}            # the plain kinematic model: instant turns and speed changes
 
 evaluation:

@@ -15,7 +15,8 @@ from matplotlib.figure import Figure
 
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
-from ...monitor.diagnosis import diagnose, with_effects
+from ...monitor.diagnosis import diagnose
+from ...monitor.fitting import model_with
 from ...monitor.replay import EpisodeLog, open_loop
 from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
@@ -38,12 +39,7 @@ def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, s
     dm = decision_maker(scenario, strategies)
     policy = dm.policy(group, task.steps, generator(seed, "policy", 7) if dm.needs_rng else None)
     out = rollout(world, policy, task, scenario.world.target, noise, trace=True)
-    a = out.trace.arrays()
-    return EpisodeLog(
-        pos=a["pos"], heading=a["heading"], vel=a["vel"], act_turn=a["act_turn"], act_speed=a["act_speed"],
-        cmd_heading=a["cmd_heading"], cmd_speed=a["cmd_speed"], detected=a["detected"], read_range=a["read_range"],
-        payoff=out.payoff, strategy=group, noise_u=noise.u,
-    )  # fmt: skip
+    return EpisodeLog.from_rollout(out, group, noise.u)
 
 
 def load_model(path: str | None) -> ModelParams:
@@ -85,7 +81,7 @@ def run_diagnosis(
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "diagnosis.json", result)
-    final = with_effects(model, _final_values(result, model))
+    final = final_model(result, model)
     write_text_atomic(out / "model.yaml", "# the diagnosed model: pass it back with --model\n"
                       + yaml.safe_dump(to_dict(final), sort_keys=False))  # fmt: skip
     write_text_atomic(out / "report.md", report(result))
@@ -93,36 +89,74 @@ def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, 
     record(out / "diagnosis.rrd", result, log, model)
 
 
+def _fmt(x: float | None, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def verdict_line(v: dict) -> str:
+    """The verdict in one sentence (the command's output, the report's first line)."""
+    rg = v["remaining_gap"]
+    rest = (f"what remains (one-step RMS {rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}) "
+            + ("is not noise" if rg["significant"] else "is noise"))  # fmt: skip
+    if v["explained"]:
+        return f"explained by {', '.join(v['effects']) or 'dropping ' + ', '.join(v['dropped'])}; {rest}"
+    if v["effects"]:
+        return f"{', '.join(v['effects'])} close part of the gap, but {rest}: unexplained"
+    return (
+        f"unexplained: no candidate closes a material share; {rest}"
+        if v["significant_gap"]
+        else f"no significant gap: the model agrees with the logged episodes; {rest}"
+    )
+
+
 def report(r: dict) -> str:
     v = r["verdict"]
-    lines = ["# Sim-to-real gap diagnosis", ""]
-    if v["explained"]:
-        lines.append(f"**Verdict:** the gap is explained by {', '.join(v['effects'])} "
-                     f"(held-out closure {v['closure']:.0%}).")  # fmt: skip
-    elif v["significant_gap"]:
-        top = r["where"][0]
-        lines.append(f"**Verdict:** no candidate explains the gap; it lies mostly in {top['variable']} "
-                     f"({top['situation']}, {top['share']:.0%} of the total).")  # fmt: skip
-    else:
-        lines.append("**Verdict:** no significant gap remains between the model and the physics world.")
-    lines += ["", "## How far it shrinks (held-out episodes)", "", "| measure | before | after |", "| --- | --- | --- |",
+    rg = v["remaining_gap"]
+    lines = ["# Sim-to-real gap diagnosis", "", f"**Verdict:** {verdict_line(v)}.", ""]
+    if v["params"]:
+        lines += ["| effect | fitted | 95% interval |", "| --- | --- | --- |"]
+        for nm, val in v["params"].items():
+            lines.append(f"| {nm} | {val} | {v['intervals'].get(nm, '-')} |")
+        lines.append("")
+    if v["unidentifiable"]:
+        lines += [f"Not identifiable from these episodes (interval wider than the allowed range): "
+                  f"{', '.join(v['unidentifiable'])}.", ""]  # fmt: skip
+    lines += ["## What remains (held-out episodes)", "", "| test | value | p |", "| --- | --- | --- |",
+              f"| one-step RMS after the chosen effects | {rg['one_step_rms']:.3f} | |",
+              f"| floor: the same model against data it simulated itself (same episodes, same draws) | {rg['floor']:.3f} | |",
+              f"| share of the remaining gap above the floor | {rg['excess_share']:.1%} | {rg['excess_p_value']:.2g} |",
+              f"| share the library of state terms predicts | {rg['predictable_share']:.1%} | {rg['predictable_p_value']:.2g} |",
+              "", f"Significant (either share >= the material share, at the level): **{rg['significant']}**.", ""]  # fmt: skip
+    if v["discovered"]:
+        lines += ["## Beyond the catalogue: discovered terms", "",
+                  "| variable | formula | held-out closure | support (ΔBIC) |", "| --- | --- | --- | --- |"]  # fmt: skip
+        for d in v["discovered"]:
+            lines.append(f"| {d['variable']} | `{d['formula']}` | {d['heldout_closure']:.1%} | {d['support']} "
+                         f"({d['delta_bic']:.0f}) |")  # fmt: skip
+        lines.append("")
+    for d in r["inseparable"]:
+        sep = d["separated_by"]
+        lines += [f"**Inseparable:** {d['pair'][0]} and {d['pair'][1]} close the gap equally well on these episodes "
+                  f"(held-out gaps {d['heldout_gap'][0]:.4g} and {d['heldout_gap'][1]:.4g}; their difference lies in "
+                  f"[{d['difference_ci'][0]:.3g}, {d['difference_ci'][1]:.3g}], p = {d['p_value']:.2g}). Episodes in which "
+                  f"{sep['variable']} is {sep['situation']} (strategy {sep['strategy']}) would separate them.", ""]  # fmt: skip
+    lines += ["## How far it shrinks (held-out episodes)", "", "| measure | before | after |", "| --- | --- | --- |",
               f"| one-step RMS residual (distance) | {v['one_step_rms_before']:.2f} | {v['one_step_rms_after']:.2f} |",
               f"| {r.get('k', 5)}-step divergence (distance) | {v['kstep_before']:.1f} | {v['kstep_after']:.1f} |",
               f"| task-level payoff gap | {v['task_gap_before']:.3f} | {v['task_gap_after']:.3f} |",
-              f"| rank correlation of strategies | {v['rank_correlation_before']:.2f} | "
-              f"{v['rank_correlation_after']:.2f} |", "",
-              "## Which effect: candidates (first round, best first)", "",
-              "| candidate | params | held-out gap | closure | LR p | BIC |", "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+              f"| rank correlation of strategies | {_fmt(v['rank_correlation_before'], '.2f')} | "
+              f"{_fmt(v['rank_correlation_after'], '.2f')} |", "",
+              "## Forward selection (best candidate of each round)", "",
+              "| round | candidate | params | closure of what is above the floor | LR p | paired p | Holm p | accepted |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    for i, c in enumerate(r["selection"], 1):
+        lines.append(f"| {i} | {c['name']} | {c['params'][c['name']]} | {c['step_closure']:.1%} | {c['lr_p_value']:.2g} | "
+                     f"{c['paired_p_value']:.2g} | {c['holm_p_value']:.2g} | {c['accepted']} |")  # fmt: skip
+    lines += ["", "## Candidates of the first round, best first", "",
+              "| candidate | params | held-out gap | closure |", "| --- | --- | --- | --- |"]  # fmt: skip
     for c in r["candidates"]:
-        lines.append(f"| {c['name']} | {c['params'][c['name']]} | {c['heldout_gap']:.4g} | {c['closure']:.1%} | "
-                     f"{c['lr_p_value']:.2g} | {c['criterion']:.5g} |")  # fmt: skip
-    lines += [
-        "",
-        "## Where the gap lies (before)",
-        "",
-        "| variable | situation | share | 95% CI |",
-        "| --- | --- | --- | --- |",
-    ]
+        lines.append(f"| {c['name']} | {c['params'][c['name']]} | {c['heldout_gap']:.4g} | {c['closure']:.1%} |")
+    lines += ["", "## Where the gap lies (before)", "", "| variable | situation | share | 95% CI |", "| --- | --- | --- | --- |"]
     for w in r["where"][:15]:
         ci = w.get("ci", [float("nan")] * 2)
         lines.append(f"| {w['variable']} | {w['situation']} | {w['share']:.1%} | [{ci[0]:.1%}, {ci[1]:.1%}] |")
@@ -157,7 +191,7 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
     save(fig, "candidate_ranking.png")
     fig = Figure(figsize=(12, 4), dpi=110)
     axes = fig.subplots(1, 3)
-    before, after = _open_loop(log, model), _open_loop(log, with_effects(model, _final_values(r, model)))
+    before, after = _open_loop(log, model), _open_loop(log, final_model(r, model))
     for k, ax in enumerate(axes):
         for agent, c in ((0, "tab:blue"), (1, "tab:red")):
             ax.plot(*log.pos[:, agent, k].T, color=c, lw=2, label="physics" if agent == 0 else None)
@@ -169,8 +203,9 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
     save(fig, "overlay_before_after.png")
 
 
-def _final_values(r: dict, model: ModelParams) -> dict:
-    return {nm: np.array(v, float) for nm, v in r["verdict"]["params"].items()}
+def final_model(r: dict, model: ModelParams) -> ModelParams:
+    """The diagnosed model: ``model``'s settings with the verdict's extensions."""
+    return model_with(model, {nm: np.array(v, float) for nm, v in r["verdict"]["model_params"].items()})
 
 
 def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
@@ -183,7 +218,7 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
                                       rrb.TextLogView(origin="verdict")))  # fmt: skip
     rec = Recording(path, "anytime-diagnose", bp)
     paths = {"physics": log.pos, "model_before": _open_loop(log, model),
-             "model_after": _open_loop(log, with_effects(model, _final_values(r, model)))}  # fmt: skip
+             "model_after": _open_loop(log, final_model(r, model))}  # fmt: skip
     colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
     t1 = log.steps + 1
     for e in range(min(episodes, log.n)):

@@ -1,0 +1,175 @@
+"""Fitting the catalogue's extensions of the kinematic model to logged physics episodes.
+
+Each continuous parameter is fitted by ``scipy.optimize.least_squares`` on the one-step
+residuals; the integer actuation delay is searched on a grid. Intervals come from the Jacobian at
+the optimum; a parameter whose interval is wider than its allowed range is flagged as not
+identifiable from the data.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+
+from ..world import effects as E
+from ..world.model import ModelParams
+from .gap import gap
+from .replay import EpisodeLog, residuals
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    lo: float
+    hi: float
+    start: float
+    null: float  # the value at which the effect is absent
+
+
+SPACE: dict[str, tuple[Param, ...]] = {
+    "speed_lag": (Param("tracker", 0.0, 20.0, 0.5, 0.0), Param("target", 0.0, 20.0, 0.5, 0.0)),
+    "turn_rate_limit": (Param("tracker_deg", 1.0, 180.0, 90.0, 180.0), Param("target_deg", 1.0, 180.0, 90.0, 180.0)),
+    "drag": (Param("coefficient", 0.0, 0.9, 0.05, 0.0),),
+    "current": (Param("vx", -500.0, 500.0, 0.0, 0.0), Param("vy", -500.0, 500.0, 0.0, 0.0)),
+    "actuation_delay": (Param("steps", 0, 8, 0, 0),),
+    "lateral_slip": (Param("slip", 0.0, 0.99, 0.3, 0.0),),
+    "sensor_bias": (Param("range", -1500.0, 1500.0, 0.0, 0.0),),
+}
+CANDIDATES = tuple(SPACE)
+
+
+def bounded_nulls(name: str) -> int:
+    """How many of the effect's parameters are absent at a bound of their range (drag 0, slip 0, a
+    turn limit of 180): their likelihood ratio is a mixture of chi-squares, not one chi-square."""
+    return sum(p.null in (p.lo, p.hi) for p in SPACE[name])
+
+
+def effect_params(model: ModelParams, name: str) -> np.ndarray | None:
+    """The current values of an extension in ``model`` as a vector (None if absent)."""
+    e = getattr(model.extensions, name)
+    if e is None:
+        return None
+    if name == "current":
+        return np.array(e.velocity, float)
+    return np.array([float(getattr(e, p.name)) for p in SPACE[name]])
+
+
+def with_effects(base: ModelParams, values: dict[str, np.ndarray]) -> ModelParams:
+    kw = {}
+    for name, v in values.items():
+        if name == "current":
+            kw[name] = E.Current((float(v[0]), float(v[1])))
+        elif name == "actuation_delay":
+            kw[name] = E.ActuationDelay(int(round(v[0])))
+        else:
+            kw[name] = E.CATALOGUE[name](*[float(x) for x in v])
+    return dataclasses.replace(base, extensions=dataclasses.replace(base.extensions, **kw))
+
+
+def without(base: ModelParams, names: list[str]) -> ModelParams:
+    return dataclasses.replace(base, extensions=dataclasses.replace(base.extensions, **{n: None for n in names}))
+
+
+def model_with(base: ModelParams, values: dict[str, np.ndarray]) -> ModelParams:
+    """``base`` with exactly the extensions in ``values`` (any other of its extensions removed)."""
+    return with_effects(without(base, list(CANDIDATES)), values)
+
+
+def effect_summary(model: ModelParams) -> dict:
+    return {nm: effect_params(model, nm).round(4).tolist() for nm in CANDIDATES if effect_params(model, nm) is not None}
+
+
+def _vector(res: np.ndarray) -> np.ndarray:
+    return np.nan_to_num(res.reshape(-1), nan=0.0)
+
+
+@dataclass
+class Fit:
+    values: dict[str, np.ndarray]
+    ci: dict[str, np.ndarray] = field(default_factory=dict)
+    unidentifiable: list[str] = field(default_factory=list)  # "effect.parameter"
+
+
+def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names: list[str]) -> Fit:
+    """Least-squares fit of the continuous parameters of ``names``, starting from ``fixed`` where
+    it has them (a grid for a new delay; a delay already chosen stays as it is in ``fixed``)."""
+    names = list(names)
+    delays: list[int | None] = [None]
+    if "actuation_delay" in names:
+        names.remove("actuation_delay")
+        if "actuation_delay" not in fixed:  # screen the grid at the starting values, then fit the two best
+            grid = range(int(SPACE["actuation_delay"][0].hi) + 1)
+            start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
+            cost = [gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid]
+            delays = [int(d) for d in np.argsort(cost)[:2]]
+    best: Fit | None = None
+    best_cost = np.inf
+    for d in delays:
+        extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
+        start, lo, hi = [], [], []
+        for nm in names:
+            cur = fixed.get(nm)
+            for j, p in enumerate(SPACE[nm]):
+                start.append(cur[j] if cur is not None else p.start)
+                lo.append(p.lo)
+                hi.append(p.hi)
+
+        def unpack(x: np.ndarray, extra: dict = extra) -> dict[str, np.ndarray]:
+            out, i = dict(fixed), 0
+            out.update(extra)
+            for nm in names:
+                k = len(SPACE[nm])
+                out[nm] = x[i : i + k]
+                i += k
+            return out
+
+        if not names:
+            values = unpack(np.zeros(0))
+            cost = gap(residuals(log, with_effects(base, values)))
+            result = Fit(values)
+        else:
+            x0 = np.clip(np.array(start, float), lo, hi)
+            r = optimize.least_squares(
+                lambda x: _vector(residuals(log, with_effects(base, unpack(x)))), x0, bounds=(lo, hi),
+                diff_step=1e-3, x_scale="jac", max_nfev=60,
+            )  # fmt: skip
+            values = unpack(r.x)
+            cost = gap(residuals(log, with_effects(base, values)))
+            ci = _intervals(r, names)
+            result = Fit(values, ci, _unidentifiable(ci))
+        if cost < best_cost:
+            best_cost, best = cost, result
+    assert best is not None
+    return best
+
+
+def _intervals(r: optimize.OptimizeResult, names: list[str]) -> dict[str, np.ndarray]:
+    """95% intervals from the Jacobian at the optimum (residuals treated as Gaussian)."""
+    j = r.jac
+    dof = max(len(r.fun) - len(r.x), 1)
+    s2 = float(r.fun @ r.fun) / dof
+    try:
+        cov = np.linalg.pinv(j.T @ j) * s2
+        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        sd[~np.isfinite(sd) | (np.abs(j).sum(axis=0) == 0)] = np.inf  # a parameter the residuals do not depend on
+    except np.linalg.LinAlgError:
+        sd = np.full(len(r.x), np.inf)
+    out, i = {}, 0
+    for nm in names:
+        k = len(SPACE[nm])
+        out[nm] = np.stack([r.x[i : i + k] - 1.96 * sd[i : i + k], r.x[i : i + k] + 1.96 * sd[i : i + k]], axis=1)
+        i += k
+    return out
+
+
+def _unidentifiable(ci: dict[str, np.ndarray]) -> list[str]:
+    """Parameters whose interval is unbounded or wider than everything they may take."""
+    out = []
+    for nm, iv in ci.items():
+        for p, (lo, hi) in zip(SPACE[nm], iv, strict=True):
+            if not np.isfinite(hi - lo) or hi - lo > p.hi - p.lo:
+                out.append(f"{nm}.{p.name}")
+    return out

@@ -1,0 +1,154 @@
+"""Measures of the gap between logged physics episodes and a model's one-step predictions:
+one number, per episode, per variable, per situation, and at the level of the task's payoff."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from ..agents.decision import DecisionMaker, DecisionSettings
+from ..agents.rules import Strategy
+from ..world.model import KinematicModel, ModelParams
+from ..world.rollout import rollout
+from ..world.task import EpisodeNoise, TargetSpeed, TaskParams
+from .replay import LEVELS, VARIABLES, EpisodeLog, residuals
+
+OBS = len(VARIABLES) - 1  # the row of the range reading
+
+
+def gap(res: np.ndarray) -> float:
+    """One number for a residual array (variables, T, N): squared motion errors, plus the
+    systematic part of the range reading (its noise is not a model error)."""
+    motion = np.nansum(res[:OBS] ** 2)
+    obs = res[OBS][np.isfinite(res[OBS])]
+    return float(motion + (len(obs) * obs.mean() ** 2 if len(obs) else 0.0))
+
+
+def episode_gaps(res: np.ndarray) -> np.ndarray:
+    """(N,) the gap of each episode on its own: the unit of the paired tests, since steps of one
+    episode are not independent of each other."""
+    motion = np.nansum(res[:OBS] ** 2, axis=(0, 1))
+    r = res[OBS]
+    ok = np.isfinite(r)
+    n = ok.sum(axis=0)
+    s = np.where(ok, r, 0.0).sum(axis=0)
+    return motion + np.where(n > 0, s**2 / np.maximum(n, 1), 0.0)
+
+
+def transitions(res: np.ndarray) -> int:
+    return int(np.isfinite(res[:OBS]).sum())
+
+
+def rms(res: np.ndarray) -> float:
+    return float(np.sqrt(gap(res) / max(transitions(res), 1)))
+
+
+def by_variable(res: np.ndarray) -> dict[str, float]:
+    g = []
+    for v in range(len(VARIABLES)):
+        r = res[v][np.isfinite(res[v])]
+        g.append(float(len(r) * r.mean() ** 2) if v == OBS and len(r) else float(np.sum(r**2)))
+    total = sum(g)
+    return {name: (x / total if total else 0.0) for name, x in zip(VARIABLES, g, strict=True)}
+
+
+def where(res: np.ndarray, sit: dict[str, np.ndarray], rng: np.random.Generator, n_boot: int) -> list[dict]:
+    """Each (variable, situation) cell's share of the total gap, with bootstrap (episode) intervals."""
+    n_ep = res.shape[2]
+    agent_of = [0, 0, 0, 0, 1, 1, 1, 1, 0]
+    cells = []
+    for v, name in enumerate(VARIABLES):
+        r = res[v]
+        for factor, codes in sit.items():
+            c = codes[:, agent_of[v]]
+            for lvl, label in enumerate(LEVELS[factor]):
+                m = (c == lvl) & np.isfinite(r)
+                if v == OBS:
+                    cells.append((name, f"{factor}={label}", np.where(m, r, 0.0).sum(axis=0), m.sum(axis=0)))
+                else:
+                    cells.append((name, f"{factor}={label}", np.where(m, r**2, 0.0).sum(axis=0), None))
+
+    def shares(ep: np.ndarray) -> np.ndarray:
+        vals = []
+        for _, _, per_ep, count in cells:
+            if count is None:
+                vals.append(per_ep[ep].sum())
+            else:
+                n = count[ep].sum()
+                vals.append(per_ep[ep].sum() ** 2 / n if n else 0.0)
+        vals = np.array(vals)
+        per_var = vals.reshape(len(VARIABLES), -1)
+        grand = per_var[:, : len(LEVELS["turn"])].sum()  # every factor partitions the same total
+        return vals / grand if grand > 0 else vals * 0.0
+
+    point = shares(np.arange(n_ep))
+    boot = np.array([shares(rng.integers(0, n_ep, n_ep)) for _ in range(n_boot)]) if n_boot else None
+    out = []
+    for i, (name, s, _, _) in enumerate(cells):
+        item = {"variable": name, "situation": s, "share": float(point[i])}
+        if boot is not None:
+            lo, hi = np.percentile(boot[:, i], [2.5, 97.5])
+            item["ci"] = [float(lo), float(hi)]
+        out.append(item)
+    out.sort(key=lambda d: -d["share"])
+    return out
+
+
+def separating_cells(res_a: np.ndarray, res_b: np.ndarray, sit: dict[str, np.ndarray], strategy: np.ndarray,
+                     names: list[str]) -> dict:  # fmt: skip
+    """Where two models' one-step predictions differ most: the (variable, situation) cell and the
+    strategy whose episodes would tell them apart (shares of the squared difference)."""
+    d = np.nan_to_num(res_a[:OBS] - res_b[:OBS]) ** 2  # (variables, T, N)
+    total = d.sum()
+    agent_of = [0, 0, 0, 0, 1, 1, 1, 1]
+    best = ("", "", 0.0)
+    for v in range(OBS):
+        for factor, codes in sit.items():
+            c = codes[:, agent_of[v]]
+            for lvl, label in enumerate(LEVELS[factor]):
+                share = float(d[v][c == lvl].sum() / total) if total > 0 else 0.0
+                if share > best[2]:
+                    best = (VARIABLES[v], f"{factor}={label}", share)
+    per_strategy = np.array([d[:, :, strategy == g].sum() / max((strategy == g).sum(), 1) for g in range(len(names))])
+    g = int(np.argmax(per_strategy)) if len(per_strategy) else 0
+    return {"variable": best[0], "situation": best[1], "share": best[2],
+            "strategy": names[g] if names else None}  # fmt: skip
+
+
+def paired_p(before: np.ndarray, after: np.ndarray) -> float:
+    """One-sided paired t-test over episodes that ``after`` has smaller gaps than ``before``."""
+    d = before - after
+    if np.ptp(d) == 0:
+        return 1.0 if d.mean() <= 0 else 0.0
+    return float(stats.ttest_1samp(d, 0.0, alternative="greater").pvalue)
+
+
+def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+                    decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
+    """The residuals (variables, T, N) of ``model`` against data it made itself: the logged episodes replayed
+    in the model (same strategies, same draws of the task's randomness), then diagnosed. A model
+    that is right leaves no more than this on the physics episodes (sensor noise, mostly)."""
+    dm = DecisionMaker(strategies, decision or DecisionSettings())
+    noise = EpisodeNoise(log.noise_u)
+    out = rollout(KinematicModel(model), dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None), task, target,
+                  noise, trace=True)  # fmt: skip
+    return residuals(EpisodeLog.from_rollout(out, log.strategy, log.noise_u), model)
+
+
+def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+             decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> dict:  # fmt: skip
+    """Payoff in the model vs the physics world, per strategy, on the same episodes."""
+    noise = EpisodeNoise(log.noise_u)
+    dm = DecisionMaker(strategies, decision or DecisionSettings())
+    out = rollout(KinematicModel(model), dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None), task, target,
+                  noise)  # fmt: skip
+    model_pay, phys_pay = [], []
+    for g in range(len(strategies)):
+        m = log.strategy == g
+        if m.any():
+            model_pay.append(float(out.payoff[m].mean()))
+            phys_pay.append(float(log.payoff[m].mean()))
+    mp, pp = np.array(model_pay), np.array(phys_pay)
+    rho = float(stats.spearmanr(mp, pp).statistic) if len(mp) > 2 and np.ptp(mp) > 0 and np.ptp(pp) > 0 else None
+    return {"model": model_pay, "physics": phys_pay, "gap": float(np.mean(np.abs(mp - pp))) if len(mp) else 0.0,
+            "rank_correlation": rho}  # fmt: skip
