@@ -96,23 +96,27 @@ def where(res: np.ndarray, sit: dict[str, np.ndarray], rng: np.random.Generator,
 
 def separating_cells(res_a: np.ndarray, res_b: np.ndarray, sit: dict[str, np.ndarray], strategy: np.ndarray,
                      names: list[str]) -> dict:  # fmt: skip
-    """Where two models' one-step predictions differ most: the (variable, situation) cell and the
-    strategy whose episodes would tell them apart (shares of the squared difference)."""
+    """Where two models' one-step predictions differ most: the (variable, situation) cell holding
+    far more of their squared difference than of the transitions (share minus the cell's share of
+    the transitions), and the strategy whose episodes would tell them apart."""
     d = np.nan_to_num(res_a[:OBS] - res_b[:OBS]) ** 2  # (variables, T, N)
     total = d.sum()
     agent_of = [0, 0, 0, 0, 1, 1, 1, 1]
-    best = ("", "", 0.0)
+    best = {"variable": "", "situation": "", "share": 0.0, "transitions": 0.0}
+    score = -np.inf
     for v in range(OBS):
         for factor, codes in sit.items():
             c = codes[:, agent_of[v]]
             for lvl, label in enumerate(LEVELS[factor]):
-                share = float(d[v][c == lvl].sum() / total) if total > 0 else 0.0
-                if share > best[2]:
-                    best = (VARIABLES[v], f"{factor}={label}", share)
+                cell = c == lvl
+                share = float(d[v][cell].sum() / total) if total > 0 else 0.0
+                frac = float(cell.mean()) / OBS
+                if share - frac > score:
+                    score = share - frac
+                    best = {"variable": VARIABLES[v], "situation": f"{factor}={label}", "share": share, "transitions": frac}
     per_strategy = np.array([d[:, :, strategy == g].sum() / max((strategy == g).sum(), 1) for g in range(len(names))])
-    g = int(np.argmax(per_strategy)) if len(per_strategy) else 0
-    return {"variable": best[0], "situation": best[1], "share": best[2],
-            "strategy": names[g] if names else None}  # fmt: skip
+    best["strategy"] = names[int(np.argmax(per_strategy))] if len(per_strategy) else None
+    return best
 
 
 def paired_p(before: np.ndarray, after: np.ndarray) -> float:

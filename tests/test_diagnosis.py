@@ -132,3 +132,34 @@ def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -
     again = json.loads(capsys.readouterr().out)["verdict"]
     assert again["effects"] == [] and not again["remaining_gap"]["significant"] and not again["significant_gap"]
     assert main(["diagnose", "normal", "--candidates", "drag,wind"]) == 2
+
+
+def test_two_candidates_the_data_cannot_tell_apart_are_reported_with_what_would_separate_them() -> None:
+    from anytime_learning.monitor.diagnosis import DiagnosisConfig, _Candidate, _inseparable
+    from anytime_learning.monitor.fitting import Fit
+    from anytime_learning.monitor.replay import LEVELS, VARIABLES
+
+    rng = np.random.default_rng(0)
+    t_n, n = 20, 40
+    res_a = rng.normal(0, 1.0, (len(VARIABLES), t_n, n))
+    res_b = res_a.copy()
+    res_b[1, 15:, :] += 0.1  # b differs from a only in tracker cross-track, late in the episodes
+    sit = {f: np.zeros((t_n, 2, n), np.int64) for f in LEVELS}
+    sit["time"][15:] = 2  # "late"
+    eps = lambda r: (r[:8] ** 2).sum(axis=(0, 1))
+    a = _Candidate("drag", Fit({"drag": np.array([0.2])}), res_a, float(eps(res_a).sum()), eps(res_a))
+    b = _Candidate("speed_lag", Fit({"speed_lag": np.array([1.3, 0.6])}), res_b, float(eps(res_b).sum()), eps(res_b))
+    cur = 3.0 * a.gap  # both close two thirds of the current gap
+    strategy = np.arange(n) % 2
+    (rec,) = _inseparable(a, [b], cur, 0.0, DiagnosisConfig(), _Log(strategy), sit, ["pursue", "random-0"], rng)
+    assert rec["pair"] == ["drag", "speed_lag"] and rec["p_value"] >= 0.01
+    lo, hi = rec["difference_ci"]
+    assert lo <= b.gap - a.gap <= hi
+    assert rec["separated_by"]["variable"] == "tracker.cross_track" and rec["separated_by"]["situation"] == "time=late"
+    far = _Candidate("drag", Fit({"drag": np.array([0.2])}), res_a, a.gap * 2.5, eps(res_a) * 2.5)
+    assert _inseparable(a, [far], cur, 0.0, DiagnosisConfig(), _Log(strategy), sit, ["x", "y"], rng) == []
+
+
+class _Log:
+    def __init__(self, strategy: np.ndarray) -> None:
+        self.strategy = strategy
