@@ -4,6 +4,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .fitting import CANDIDATES
+
+
+@dataclass(frozen=True)
+class ModelMonitorConfig:
+    """The model monitor (condition ``anytime_model``): does the learner's model still agree with the
+    executed physics episodes, and if not, which catalogue effects bring it back."""
+
+    window: int = field(default=40, metadata={"min": 4, "max": 100_000, "doc": "executed episodes kept"})
+    check_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "executed episodes between checks"})
+    min_episodes: int = field(default=24, metadata={"min": 4, "max": 100_000, "doc": "episodes after a change before fitting"})
+    calibrate_after: int = field(default=24, metadata={"min": 0, "max": 100_000, "doc": "initial calibration; 0: none"})
+    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
+    performance_window: int = field(default=30, metadata={"min": 3, "max": 100_000, "doc": "executed payoffs tested"})
+    performance_alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0})
+
 
 @dataclass(frozen=True)
 class MonitorConfig:
@@ -12,3 +28,4 @@ class MonitorConfig:
     test_every: int = field(default=25, metadata={"min": 1, "max": 100_000, "doc": "samples between tests"})
     speed: bool = True
     turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
+    model: ModelMonitorConfig = ModelMonitorConfig()

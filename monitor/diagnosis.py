@@ -251,6 +251,7 @@ def diagnose(
             "params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items() if nm in chosen},
             "model_params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items()},
             "intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in chosen},
+            "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in sel["values"]},
             "unidentifiable": sel["unidentifiable"],
             "dropped": sel["dropped"],
             "explained": bool(chosen or sel["dropped"]) and not remaining["significant"],

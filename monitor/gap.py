@@ -120,11 +120,19 @@ def separating_cells(res_a: np.ndarray, res_b: np.ndarray, sit: dict[str, np.nda
 
 
 def paired_p(before: np.ndarray, after: np.ndarray) -> float:
-    """One-sided paired t-test over episodes that ``after`` has smaller gaps than ``before``."""
-    d = before - after
-    if np.ptp(d) == 0:
-        return 1.0 if d.mean() <= 0 else 0.0
-    return float(stats.ttest_1samp(d, 0.0, alternative="greater").pvalue)
+    """One-sided Wilcoxon signed-rank test over episodes that ``after`` has smaller gaps than
+    ``before``. Ranks, not means: an effect shows strongly in some episodes and hardly in others
+    (a turn limit only where the strategy turns hard), and with the few episodes a monitor has, a
+    t-test on such heavy tails has little power. Exact for small samples.
+
+    >>> round(paired_p(np.arange(1.0, 11.0), np.zeros(10)), 6)  # 10 of 10 improve: 2^-10
+    0.000977
+    """
+    d = np.asarray(before, float) - np.asarray(after, float)
+    d = d[d != 0]
+    if len(d) == 0:
+        return 1.0
+    return float(stats.wilcoxon(d, alternative="greater").pvalue)
 
 
 def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,

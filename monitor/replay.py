@@ -6,6 +6,7 @@ agents) and the task's definition; never the physics world's configuration.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,16 @@ class EpisodeLog:
     @property
     def n(self) -> int:
         return self.act_turn.shape[1]
+
+    @classmethod
+    def concat(cls, logs: list[EpisodeLog]) -> EpisodeLog:
+        """Episodes of several logs side by side (in order)."""
+        kw = {}
+        for f in dataclasses.fields(cls):
+            parts = [getattr(lg, f.name) for lg in logs]
+            axis = 0 if f.name in ("payoff", "strategy", "noise_u") else (1 if parts[0].ndim == 2 else 2)  # the episode axis
+            kw[f.name] = np.concatenate(parts, axis=axis)
+        return cls(**kw)
 
     def subset(self, idx: np.ndarray) -> EpisodeLog:
         return EpisodeLog(

@@ -176,7 +176,11 @@ def test_the_worlds_never_import_the_learner_and_the_learner_never_imports_pymun
 
 
 def test_a_regular_install_puts_only_anytime_learning_on_the_path(tmp_path) -> None:
-    src = ROOT
+    import shutil
+
+    src = tmp_path / "src"  # a copy: building writes a build/ folder next to the sources
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", "build", "out", "*.egg-info", "__pycache__", "results"))
+    tmp_path = tmp_path / "wheel"
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path),
                         str(src)], capture_output=True, text=True, timeout=300)  # fmt: skip
     assert r.returncode == 0, r.stderr

@@ -55,3 +55,14 @@ def test_detection_floor_lets_a_still_tracker_be_seen() -> None:
     det, at, tracked = np.zeros(2, bool), np.full(2, -1), np.zeros((2, 1), bool)
     T.detect_and_track(T.constants(task), z, np.arange(2), 0, pos, np.zeros(2), det, at, tracked)
     assert det.tolist() == [True, False]
+
+
+def test_drawing_the_steps_never_changes_the_uniforms_even_for_one_episode() -> None:
+    """A single episode's transposed draws are contiguous already: they must still be a copy."""
+    for n in (1, 3):
+        noise = T.draw_noise(np.random.default_rng(0), n, 20)
+        u = noise.u
+        assert ((0 < u) & (u < 1)).all()
+        again = T.EpisodeNoise(u.copy())
+        np.testing.assert_array_equal(again.steps, noise.steps)
+        np.testing.assert_array_equal(again.u, u)

@@ -89,7 +89,7 @@ class EpisodeNoise:
         self._u = u
         if steps is None:
             n = u.shape[0]
-            steps = np.ascontiguousarray(u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0))  # (T, k, N)
+            steps = u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0).copy()  # (T, k, N); a copy, never a view of u
             steps[:, _NORMAL, :] = ndtri(steps[:, _NORMAL, :])
         self._steps = steps
         self.rows = np.arange(u.shape[0]) if rows is None else np.asarray(rows, np.int64)

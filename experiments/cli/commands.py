@@ -17,6 +17,7 @@ from ...agents import rules
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy, StrategyError
 from ..config import scenario as sc
+from ..config.anytime import CONDITIONS
 from ..config.schema import ConfigError
 from ..runtime.seeding import generator
 
@@ -121,7 +122,14 @@ def cmd_run(a: argparse.Namespace) -> int:
     from ..studies.lesion import quick, run_study  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
-    sc.require_anytime(scenario, a.scenario)
+    ac = sc.require_anytime(scenario, a.scenario)
+    if a.conditions:
+        conds = tuple(c.strip() for c in a.conditions.split(","))
+        bad = [c for c in conds if c not in CONDITIONS] or ([] if len(set(conds)) == len(conds) else [conds[0]])
+        if bad or not conds:
+            raise ConfigError(f"--conditions: {bad[0] if bad else ''!r} is not allowed; allowed: each of "
+                              f"{', '.join(CONDITIONS)} at most once, comma-separated")  # fmt: skip
+        scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(ac, conditions=conds))
     if a.quick:
         scenario = quick(scenario)
     if a.no_record:
@@ -129,10 +137,14 @@ def cmd_run(a: argparse.Namespace) -> int:
     out = Path(a.out)
     res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
     blocks = res["blocks"]
-    sig = sum(1 for b in blocks if b["p_value"] is not None and b["p_value"] < 0.05)
-    better = sum(1 for b in blocks if b["anytime"]["mean"] > b["baseline"]["mean"])
-    print(f"{len(blocks)} blocks: anytime ahead in {better}, p < 0.05 in {sig}; "
-          f"wall {res['wall_s']:.1f} s; results in {out}")  # fmt: skip
+    parts = []
+    for pair in blocks[0]["p_values"] if blocks else []:
+        a_, z_ = pair.split(" vs ")
+        ahead = sum(1 for b in blocks if b[a_]["mean"] > b[z_]["mean"])
+        sig = sum(1 for b in blocks if b["p_values"][pair] is not None and b["p_values"][pair] < 0.05 and
+                  b[a_]["mean"] > b[z_]["mean"])  # fmt: skip
+        parts.append(f"{a_} ahead of {z_} in {ahead} (p < 0.05 in {sig})")
+    print(f"{len(blocks)} blocks: {'; '.join(parts) or 'one condition'}; wall {res['wall_s']:.1f} s; results in {out}")
     return 0
 
 
@@ -197,6 +209,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
     r.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
     r.add_argument("--no-record", action="store_true", help="no Rerun recordings")
+    r.add_argument("--conditions", default=None, help=f"comma-separated, from {', '.join(CONDITIONS)} (default: the scenario's)")
     r.set_defaults(fn=cmd_run)
     n = sub.add_parser("learn", help="run SAMUEL on the kinematic model")
     n.add_argument("--scenario", default="normal")

@@ -5,15 +5,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ...world.effects import Effects
+
+CONDITIONS = ("baseline", "anytime", "anytime_model")
+
 
 @dataclass(frozen=True)
 class Segment:
-    """Executed episodes ``first``..``last`` (1-based, inclusive) see target speed N(mean, sd)."""
+    """Executed episodes ``first``..``last`` (1-based, inclusive) see target speed N(mean, sd) and, if
+    given, these physics effects instead of ``world.physics.effects`` (no monitor is told them)."""
 
     first: int = field(default=1, metadata={"min": 1})
     last: int = field(default=1, metadata={"min": 1})
     mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
     sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
+    effects: Effects | None = None
 
 
 @dataclass(frozen=True)
@@ -28,6 +34,7 @@ class AnytimeConfig:
     seeds: int = field(default=5, metadata={"min": 1, "max": 10_000})
     record: bool = True
     record_every: int = field(default=1, metadata={"min": 1, "max": 1_000_000, "doc": "episodes drawn in Rerun"})
+    conditions: tuple[str, ...] = field(default=("anytime", "baseline"), metadata={"choices": CONDITIONS})
 
     def segment(self, episode: int) -> Segment:
         for s in self.schedule:
@@ -48,4 +55,6 @@ class AnytimeConfig:
             expect = s.last + 1
         if expect - 1 != self.episodes:
             return f"the schedule ends at episode {expect - 1}, but episodes is {self.episodes}"
+        if not self.conditions or len(set(self.conditions)) != len(self.conditions):
+            return f"conditions {list(self.conditions)}: list each of {', '.join(CONDITIONS)} at most once"
         return None

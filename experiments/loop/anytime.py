@@ -16,8 +16,10 @@ from pathlib import Path
 
 from ...agents.defaults import default_strategies
 from ...agents.rules import to_dict
+from ...monitor.model_monitor import ModelMonitor
 from ...world.physics import PhysicsWorld
 from ...world.task import TargetSpeed, draw_noise
+from ..config.anytime import CONDITIONS
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
@@ -25,8 +27,6 @@ from ..runtime.seeding import generator
 from .clock import LearningClock
 from .execution import ExecutionSystem, SpeedMonitor
 from .recording import record_run
-
-CONDITIONS = ("anytime", "baseline")
 
 
 def run(
@@ -43,18 +43,22 @@ def run(
     t0 = time.perf_counter()
     ac, task = scenario.anytime, scenario.world.task
     learner = new_learner(scenario, seed)
-    monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition == "anytime" else None
+    monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition != "baseline" else None
+    model_monitor = None
+    if condition == "anytime_model":
+        model_monitor = ModelMonitor(scenario.monitor.model, scenario.diagnosis, task, learner.model,
+                                     scenario.learning.decision, generator(seed, "monitor", 3))  # fmt: skip
     initial = {d.name: d for d in default_strategies()}[ac.initial_strategy].copy()
     system = ExecutionSystem(scenario, initial, learner, generator(seed, "execution"), generator(seed, "monitor", 1),
-                             monitor)  # fmt: skip
+                             monitor, model_monitor, generator(seed, "monitor", 2))  # fmt: skip
     clock = LearningClock(ac.learning_episodes_per_executed, learner.config.population * learner.config.episodes)
     blocks: list[int] = []
     for k in range(1, ac.episodes + 1):
         seg = ac.segment(k)
-        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd))
+        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects)
         notice = system.check(obs)
         if notice is not None:
-            learner.restart(notice.target, task=notice.task)
+            learner.restart(notice.target, model=notice.model, task=notice.task)
         system.note_model()
         for _ in range(clock.tick()):
             learner.step()
@@ -75,6 +79,10 @@ def run(
         "block_strategy": blocks,
         "restarts": log.restarts,
         "adoptions": log.adoptions,
+        "model_fits": log.model_fits,
+        "disagreements": log.disagreements,
+        "performance_checks": log.performance,
+        "model_check_s": model_monitor.seconds if model_monitor is not None else 0.0,
         "episode_payoff": log.payoff,
         "generations": learner.generation,
         "learn_s": learn_s,
@@ -92,12 +100,21 @@ def run(
 def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int], seed: int) -> list[float]:
     """Each block's strategy on fresh physics episodes under the block's environment."""
     ac, task = scenario.anytime, scenario.world.task
-    world = PhysicsWorld(scenario.world.physics)
-    scores = []
+    scores: list[float] = []
+    worlds: dict = {}
     for b, sid in enumerate(blocks):
         seg = ac.segment(b * ac.block + 1)
-        sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd)))
+        effects = scenario.world.physics.effects if seg.effects is None else seg.effects
+        phys = replace(scenario.world.physics, effects=effects)
+        sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd), physics=phys))
         noise = draw_noise(generator(seed, "evaluation", b), ac.block_eval_episodes, task.steps)
         scores.append(ev.evaluate([system.strategies[sid]], sc, "physics", ac.block_eval_episodes, seed, noise=noise,
-                                  mover=world).mean)  # fmt: skip
+                                  mover=_world(worlds, phys)).mean)  # fmt: skip
     return scores
+
+
+def _world(cache: dict, physics: object) -> PhysicsWorld:
+    """One physics world per setting, reused across blocks (building the space is the slow part)."""
+    if physics not in cache:
+        cache[physics] = PhysicsWorld(physics)
+    return cache[physics]

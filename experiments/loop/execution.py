@@ -1,8 +1,9 @@
 """The execution system of the paper's Figure 1: it plays the current strategy in the physics
 world, keeps what it saw, runs the monitors, and adopts a better strategy from the learner.
 
-Nothing here learns and nothing here knows the world's settings: the monitors see only what a
-tracker can observe (speed and turn samples), and the adoption rule scores on the learner's model.
+Nothing here learns and nothing here knows the world's settings: the monitors see only what the
+execution system logs (speed and turn samples, whole episodes), and the adoption rule scores on
+the learner's model.
 """
 
 from __future__ import annotations
@@ -11,12 +12,18 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import stats
 
 from ...agents.rules import Strategy
 from ...learning.samuel import Hypothesis, Learner
 from ...monitor.config import MonitorConfig
 from ...monitor.drift import GaussianMonitor
+from ...monitor.fitting import effect_summary
+from ...monitor.model_monitor import ModelMonitor
 from ...monitor.observe import target_samples
+from ...monitor.replay import EpisodeLog
+from ...world.effects import Effects
+from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
 from ...world.rollout import rollout
 from ...world.task import TargetSpeed, TaskParams, draw_noise
@@ -33,15 +40,18 @@ class Observation:
     speeds: np.ndarray  # target speed samples
     turns: np.ndarray  # target turn samples (deg)
     trace: dict[str, np.ndarray]  # Trace.arrays() of the episode
+    log: EpisodeLog  # the same episode in the form the diagnosis reads
 
 
 @dataclass(frozen=True)
 class RestartNotice:
-    """What the monitor sends the learner: the model's new parameters."""
+    """What the monitors send the learner: the model's new parameters (None: unchanged)."""
 
     episode: int
     target: TargetSpeed
     task: TaskParams | None = None
+    model: ModelParams | None = None
+    reason: str = "speed"
 
 
 @dataclass
@@ -57,6 +67,11 @@ class RunLog:
     p_var: list[float] = field(default_factory=list)
     restarts: list[dict] = field(default_factory=list)
     adoptions: list[dict] = field(default_factory=list)
+    model_fits: list[dict] = field(default_factory=list)
+    disagreements: list[dict] = field(default_factory=list)
+    performance: list[dict] = field(default_factory=list)  # performance-triggered checks
+    model_effects: list[dict] = field(default_factory=list)  # the learner's model, per episode
+    physics_effects: list[dict] = field(default_factory=list)  # the world's settings, per episode (observer only)
     traces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (episode, positions (T+1, agent, xy))
 
 
@@ -86,6 +101,17 @@ class SpeedMonitor:
         return RestartNotice(obs.episode, TargetSpeed(self.speed.mean, max(self.speed.sd, 0.0)), new_task)
 
 
+def physics_settings(scenario: Scenario, effects: Effects) -> dict:
+    """The physics world's settings in the catalogue's terms (for the recording and results only)."""
+    p = scenario.world.physics
+    out = {"speed_lag": [p.tracker.speed_time_constant, p.target.speed_time_constant],
+           "turn_rate_limit": [p.tracker.max_turn_rate_deg, p.target.max_turn_rate_deg]}  # fmt: skip
+    for name in effects.active():
+        e = getattr(effects, name)
+        out[name] = [float(x) for x in (e.velocity if name == "current" else [getattr(e, f) for f in vars(e)])]
+    return out
+
+
 class ExecutionSystem:
     """Holds the current strategy's decision maker, the monitors and the adoption rule, and logs
     every executed episode in ``log``. ``strategies`` lists every strategy ever in use; ids index it."""
@@ -98,48 +124,112 @@ class ExecutionSystem:
         rng: np.random.Generator,
         adopt_rng: np.random.Generator,
         monitor: SpeedMonitor | None,
+        model_monitor: ModelMonitor | None = None,
+        perf_rng: np.random.Generator | None = None,
     ) -> None:
         self.scenario = scenario
-        self.physics = PhysicsWorld(scenario.world.physics)
+        self._worlds: dict[Effects, PhysicsWorld] = {}
         self.learner = learner
         self.rng = rng
         self.adopt_rng = adopt_rng
         self.monitor = monitor
+        self.model_monitor = model_monitor
+        self.perf_rng = perf_rng
         self.strategies: list[Strategy] = [strategy]
         self.current_id = 0
         self._dm = decision_maker(scenario, [strategy])
+        self._since = 0  # the last restart: the performance test looks at episodes after it
+        self._predictions: dict[tuple[int, int], float] = {}  # (strategy id, model epoch) -> predicted payoff
+        self._expected: list[float] = []  # per executed episode: the model's prediction for the strategy that played
         self.log = RunLog()
 
     @property
     def current(self) -> Strategy:
         return self.strategies[self.current_id]
 
-    def execute(self, episode: int, env: TargetSpeed) -> Observation:
+    def world(self, effects: Effects) -> PhysicsWorld:
+        if effects not in self._worlds:
+            self._worlds[effects] = PhysicsWorld(replace(self.scenario.world.physics, effects=effects))
+        return self._worlds[effects]
+
+    def execute(self, episode: int, env: TargetSpeed, effects: Effects | None = None) -> Observation:
         """Play one episode of the physics world with the current strategy, under ``env``."""
         task = self.scenario.world.task
+        effects = self.scenario.world.physics.effects if effects is None else effects
         noise = draw_noise(self.rng, 1, task.steps)
         rng = self.rng if self._dm.needs_rng else None
-        out = rollout(self.physics, self._dm.policy(np.zeros(1, np.int64), task.steps, rng), task, env, noise, trace=True)
+        out = rollout(self.world(effects), self._dm.policy(np.zeros(1, np.int64), task.steps, rng), task, env, noise,
+                      trace=True)  # fmt: skip
         arrays = out.trace.arrays()
         speeds, turns = target_samples(arrays)
-        obs = Observation(episode, float(out.payoff[0]), speeds, turns, arrays)
+        obs = Observation(episode, float(out.payoff[0]), speeds, turns, arrays,
+                          EpisodeLog.from_rollout(out, np.array([self.current_id]), noise.u))  # fmt: skip
         log, ac = self.log, self.scenario.anytime
         log.payoff.append(obs.payoff)
         log.strategy_id.append(self.current_id)
         log.env.append((env.mean, env.sd))
         log.samples.append(speeds)
+        log.physics_effects.append(physics_settings(self.scenario, effects))
         if ac.record and (episode - 1) % ac.record_every == 0:
             log.traces.append((episode, arrays["pos"][:, :, 0, :]))  # (T+1, agent, xy)
         return obs
 
     def check(self, obs: Observation) -> RestartNotice | None:
-        """Run the monitors on what was seen; a notice when the model's parameters must change."""
-        notice = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
-        if notice is not None:
-            t = notice.task or self.learner.task
-            self.log.restarts.append({"episode": notice.episode, "mean": notice.target.mean, "sd": notice.target.sd,
-                                      "max_turn_deg": t.target_max_turn_deg})  # fmt: skip
+        """Run the monitors on what was seen; a notice when the learner's model must change."""
+        speed = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
+        model, reason = None, None
+        mm = self.model_monitor
+        if mm is not None:
+            mm.update(obs.episode, obs.log, self.strategies, self.learner.target)
+            model, reason = mm.changed, "model"
+            drop = self._performance_drop(obs.episode)  # always: it keeps the per-episode predictions
+            if speed is None and model is None and drop:
+                mm.check_now(obs.episode, self.strategies, self.learner.target)
+                model, reason = mm.changed, "performance"
+                self.log.performance.append({"episode": obs.episode, "model_changed": model is not None,
+                                             "disagreement": mm.disagreement is not None})  # fmt: skip
+                if model is None:  # nothing to fit: restart learning on the model it has
+                    model = mm.model
+            self._note_model_monitor(mm)
+        if speed is None and model is None:
+            return None
+        notice = RestartNotice(obs.episode, speed.target if speed else self.learner.target, speed.task if speed else None,
+                               model, "speed" if speed and model is None else (reason or "speed"))  # fmt: skip
+        t = notice.task or self.learner.task
+        self.log.restarts.append({"episode": notice.episode, "mean": notice.target.mean, "sd": notice.target.sd,
+                                  "max_turn_deg": t.target_max_turn_deg, "reason": notice.reason,
+                                  "model": effect_summary(model) if model is not None else None})  # fmt: skip
+        self._since = obs.episode
         return notice
+
+    def _note_model_monitor(self, mm: ModelMonitor) -> None:
+        if len(mm.fits) > len(self.log.model_fits):
+            self.log.model_fits += mm.fits[len(self.log.model_fits) :]
+        if mm.disagreement is not None:
+            self.log.disagreements.append(mm.disagreement)
+
+    def _performance_drop(self, episode: int) -> bool:
+        """The executed payoffs of the last window significantly below what the model predicted for
+        the strategies that played them (a one-sided t-test of the differences), all since the last restart."""
+        cfg = self.scenario.monitor.model
+        w = cfg.performance_window
+        if self.perf_rng is None:
+            return False
+        key = (self.current_id, self.learner.epoch)
+        if key not in self._predictions:
+            noise = draw_noise(self.perf_rng, 100, self.scenario.world.task.steps)
+            pay, _ = self.learner.play([self.current], noise)
+            self._predictions[key] = float(pay.mean())
+        self._expected.append(self._predictions[key])
+        if episode - self._since < w:
+            return False
+        d = np.asarray(self.log.payoff[-w:]) - np.asarray(self._expected[-w:])
+        drop = (
+            bool(d.mean() < 0) if np.ptp(d) == 0 else stats.ttest_1samp(d, 0.0, alternative="less").pvalue < cfg.performance_alpha
+        )
+        if drop:
+            self._since = episode  # one trigger per window
+        return drop
 
     def note_model(self) -> None:
         """Log the monitor's statistics and the model's parameters after this episode."""
@@ -147,6 +237,7 @@ class ExecutionSystem:
         self.log.p_mean.append(speed.p_mean if speed else float("nan"))
         self.log.p_var.append(speed.p_var if speed else float("nan"))
         self.log.model.append((self.learner.target.mean, self.learner.target.sd))
+        self.log.model_effects.append(effect_summary(self.learner.model))
 
     def consider(self, hypothesis: Hypothesis, episode: int) -> bool:
         """The adoption rule: the hypothesis replaces the current strategy if it scores higher on the
@@ -159,6 +250,7 @@ class ExecutionSystem:
         self.strategies.append(hypothesis.strategy.copy())
         self.current_id = len(self.strategies) - 1
         self._dm = decision_maker(self.scenario, [self.current])
+        self._since = episode
         self.log.adoptions.append({"episode": episode, "generation": self.learner.generation, "strategy": self.current_id,
                                    "hypothesis": hyp_score, "current": cur_score})  # fmt: skip
         return True

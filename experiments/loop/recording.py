@@ -25,6 +25,7 @@ def run_blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="execution", name="payoff and strategy per executed episode"),
                 rrb.TimeSeriesView(origin="monitor", name="monitor: samples and p-values"),
                 rrb.TimeSeriesView(origin="model", name="model parameters vs environment"),
+                rrb.TimeSeriesView(origin="effects", name="model effects: fitted vs physics"),
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="learning/score", name="learner per generation"),
@@ -66,7 +67,15 @@ def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, histor
     if len(flat):
         rec.send_columns("monitor/speed_samples", indexes=[rr.TimeColumn("executed_episode", sequence=np.repeat(
             np.arange(1, n + 1), counts))], columns=rr.Scalars.columns(scalars=flat))  # fmt: skip
-    events = [(e["episode"], f"restart: model speed -> N({e['mean']:.1f}, {e['sd']:.1f})", "WARN") for e in log.restarts]
+    _effect_series(rec, ep, log)
+    events = [(e["episode"], f"restart ({e.get('reason', 'speed')}): model speed -> N({e['mean']:.1f}, {e['sd']:.1f})"
+               + (f", effects {e['model']}" if e.get("model") else ""), "WARN") for e in log.restarts]  # fmt: skip
+    events += [(f["episode"], f"model fit ({f['reason']}): {f['effects']} {f['params']}, "
+                f"{'explained' if f['explained'] else 'not explained'}, RMS {f['one_step_rms']:.2f} vs floor {f['floor']:.2f}",
+                "INFO") for f in log.model_fits]  # fmt: skip
+    events += [(d["episode"], f"disagreement: no model of the catalogue agrees (RMS {d['one_step_rms']:.1f} vs floor "
+                f"{d['floor']:.2f}); discovered {[x['formula'] for x in d['discovered']]}", "ERROR")
+               for d in log.disagreements]  # fmt: skip
     events += [(a["episode"], f"adopted strategy {a['strategy']} (generation {a['generation']}): "
                 f"{a['hypothesis']:.3f} vs {a['current']:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
     events.sort(key=lambda e: e[0])
@@ -79,3 +88,19 @@ def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, histor
             rr.TimeColumn("block", sequence=np.arange(len(result["blocks"])))]  # fmt: skip
     rec.send_columns("blocks/score", indexes=bidx, columns=rr.Scalars.columns(scalars=result["blocks"]))
     r.close()
+
+
+def _effect_series(rec: rr.RecordingStream, ep: list, log: RunLog) -> None:
+    """Each effect parameter of the learner's model against the physics world's setting, per episode
+    (absent: NaN). The physics values come from the scenario, which only this observer reads."""
+    n = len(log.payoff)
+    names = sorted({k for d in log.model_effects + log.physics_effects for k in d})
+    for nm in names:
+        width = max(len(d[nm]) for d in log.model_effects + log.physics_effects if nm in d)
+        for src, rows in (("model", log.model_effects), ("physics", log.physics_effects)):
+            vals = np.full((n, width), np.nan)
+            for i, d in enumerate(rows[:n]):
+                if nm in d:
+                    vals[i, : len(d[nm])] = d[nm]
+            for j in range(width):
+                rec.send_columns(f"effects/{nm}/{j}/{src}", indexes=ep, columns=rr.Scalars.columns(scalars=vals[:, j]))

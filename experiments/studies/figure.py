@@ -1,4 +1,4 @@
-"""Figure 4 of the paper: block scores of anytime learning vs the baseline."""
+"""Figure 4 of the paper: block scores of every condition of a study, with the schedule's changes marked."""
 
 from __future__ import annotations
 
@@ -17,26 +17,33 @@ def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
     x = np.array([b["block"] + 1 for b in blocks])
     fig = Figure(figsize=(11, 4.5), dpi=120)
     ax = fig.subplots()
-    for c, color in (("anytime", "tab:blue"), ("baseline", "tab:red")):
+    colors = {"anytime_model": "tab:green", "anytime": "tab:blue", "baseline": "tab:red"}
+    for c in summary.get("conditions", ["anytime", "baseline"]):
+        color = colors[c]
         runs = np.array([b[c]["runs"] for b in blocks])
         m = runs.mean(axis=1)
         sd = runs.std(axis=1, ddof=1) if runs.shape[1] > 1 else np.zeros_like(m)
         ax.plot(x, m, color=color, label=f"{c} (mean of {runs.shape[1]} runs)")
         ax.fill_between(x, m - sd, m + sd, color=color, alpha=0.15, lw=0)
-    sig = [b["block"] + 1 for b in blocks if b["p_value"] is not None and b["p_value"] < 0.05]
-    if sig:
-        ax.scatter(sig, np.full(len(sig), 1.03), marker="v", color="k", s=14, label="p < 0.05 (Welch)")
+    pairs = list(blocks[0].get("p_values", {})) if blocks else []
+    for i, pair in enumerate(pairs):  # one row of markers per pair of conditions
+        sig = [b["block"] + 1 for b in blocks if b["p_values"][pair] is not None and b["p_values"][pair] < 0.05]
+        if sig:
+            ax.scatter(sig, np.full(len(sig), 1.03 + 0.03 * i), marker="v", color=colors[pair.split(" vs ")[0]], s=12,
+                       label=f"p < 0.05, {pair} (Welch)")  # fmt: skip
     ac = scenario.anytime
     for s in ac.schedule:
         b0 = (s.first - 1) / ac.block + 0.5
         if s.first > 1:
             ax.axvline(b0, color="gray", ls="--", lw=0.8)
-        ax.text(min(b0 + 0.3, len(summary["blocks"]) - 3.5), 0.02, f"({s.mean:g}, {s.sd:g})", color="gray", fontsize=8)
+        fx = "+".join(s.effects.active()) if s.effects is not None and s.effects.active() else ""
+        ax.text(min(b0 + 0.3, len(summary["blocks"]) - 3.5), 0.02, f"({s.mean:g}, {s.sd:g}){chr(10) + fx if fx else ''}",
+                color="gray", fontsize=8)  # fmt: skip
     ax.set_xlim(0.5, len(blocks) + 0.5)
-    ax.set_ylim(0.0, 1.07)
+    ax.set_ylim(0.0, 1.04 + 0.03 * max(len(pairs), 1))
     ax.set_xlabel(f"block of {ac.block} executed episodes")
     ax.set_ylabel(f"score of the block's strategy ({ac.block_eval_episodes} physics episodes)")
-    ax.set_title("Anytime learning vs baseline (monitor off) under the Table 1 schedule")
+    ax.set_title(f"{scenario.name}: " + " vs ".join(summary.get("conditions", ["anytime", "baseline"])))
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     buf = io.BytesIO()

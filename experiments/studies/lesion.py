@@ -11,6 +11,7 @@ import csv
 import dataclasses
 import hashlib
 import io
+import itertools
 import json
 import multiprocessing
 import queue
@@ -23,9 +24,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..config.anytime import Segment
 from ..config.scenario import Scenario, dump
-from ..loop.anytime import CONDITIONS, run
+from ..loop.anytime import run
 from ..runtime.files import write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from .figure import figure4
@@ -38,7 +38,7 @@ def quick(scenario: Scenario) -> Scenario:
     sched = []
     for s in scenario.anytime.schedule:
         first = (s.first - 1) // 5 + 1
-        sched.append(Segment(first, s.last // 5, s.mean, s.sd))
+        sched.append(dataclasses.replace(s, first=first, last=s.last // 5))
     ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
                              block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
     return dataclasses.replace(scenario, anytime=ac)
@@ -91,7 +91,8 @@ def run_study(
     (out / "runs").mkdir(exist_ok=True)
     write_text_atomic(out / "config.yaml", dump(scenario))
     h = config_hash(scenario)
-    jobs = [(c, s) for s in range(seeds) for c in CONDITIONS]
+    conditions = scenario.anytime.conditions
+    jobs = [(c, s) for s in range(seeds) for c in conditions]
     results: dict[tuple[str, int], dict] = {}
     todo = []
     for c, s in jobs:
@@ -169,51 +170,58 @@ def _close(pool: Executor, handle: Any) -> None:
 
 def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
     ac = scenario.anytime
-    n_blocks = len(results[("anytime", 0)]["blocks"])
+    conditions = ac.conditions
+    n_blocks = len(results[(conditions[0], 0)]["blocks"])
     blocks = []
     for b in range(n_blocks):
         first = b * ac.block + 1
         seg = ac.segment(first)
+        fx = seg.effects if seg.effects is not None else scenario.world.physics.effects
         entry = {"block": b, "first_episode": first, "last_episode": min((b + 1) * ac.block, ac.episodes),
-                 "env": {"mean": seg.mean, "sd": seg.sd}}  # fmt: skip
-        for c in CONDITIONS:
+                 "env": {"mean": seg.mean, "sd": seg.sd}, "effects": fx.active()}  # fmt: skip
+        for c in conditions:
             runs = [results[(c, s)]["blocks"][b] for s in range(seeds)]
             entry[c] = {"mean": float(np.mean(runs)), "runs": runs}
-        a, z = entry["anytime"]["runs"], entry["baseline"]["runs"]
-        if seeds > 1 and (np.var(a) > 0 or np.var(z) > 0):
-            p = float(stats.ttest_ind(a, z, equal_var=False).pvalue)
-        else:
-            p = None  # one seed, or no variance: no test
-        entry["p_value"] = p
+        entry["p_values"] = {f"{a} vs {z}": welch(entry[a]["runs"], entry[z]["runs"])
+                             for a, z in itertools.combinations(_ordered(conditions), 2)}  # fmt: skip
+        entry["p_value"] = entry["p_values"].get("anytime vs baseline")
         blocks.append(entry)
+    keyed = lambda k: {f"{c}-seed{s}": results[(c, s)].get(k, []) for c in conditions for s in range(seeds)}
     return {
+        "conditions": list(conditions),
         "blocks": blocks,
-        "restarts": {f"{c}-seed{s}": results[(c, s)]["restarts"] for c in CONDITIONS for s in range(seeds)},
-        "adoptions": {f"{c}-seed{s}": results[(c, s)]["adoptions"] for c in CONDITIONS for s in range(seeds)},
+        "restarts": keyed("restarts"),
+        "adoptions": keyed("adoptions"),
+        "model_fits": keyed("model_fits"),
+        "disagreements": keyed("disagreements"),
+        "performance_checks": keyed("performance_checks"),
         "seeds": seeds,
     }
 
 
+def _ordered(conditions: tuple[str, ...]) -> list[str]:
+    """Conditions with the fuller monitor first, so each pair reads "more vs less"."""
+    rank = {"anytime_model": 0, "anytime": 1, "baseline": 2}
+    return sorted(conditions, key=lambda c: rank[c])
+
+
+def welch(a: list[float], z: list[float]) -> float | None:
+    """Welch's t-test p-value, or None with one seed or no variance."""
+    if len(a) > 1 and (np.var(a) > 0 or np.var(z) > 0):
+        return float(stats.ttest_ind(a, z, equal_var=False).pvalue)
+    return None
+
+
 def blocks_csv(summary: dict) -> str:
-    seeds = summary["seeds"]
+    seeds, conditions = summary["seeds"], summary["conditions"]
+    pairs = list(summary["blocks"][0]["p_values"]) if summary["blocks"] else []
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(
-        [
-            "block",
-            "first_episode",
-            "last_episode",
-            "env_mean",
-            "env_sd",
-            "anytime_mean",
-            "baseline_mean",
-            "p_value",
-            *[f"anytime_seed{s}" for s in range(seeds)],
-            *[f"baseline_seed{s}" for s in range(seeds)],
-        ]
-    )
+    w.writerow(["block", "first_episode", "last_episode", "env_mean", "env_sd", "effects",
+                *[f"{c}_mean" for c in conditions], *[f"p {p}" for p in pairs],
+                *[f"{c}_seed{s}" for c in conditions for s in range(seeds)]])  # fmt: skip
     for b in summary["blocks"]:
-        w.writerow([b["block"], b["first_episode"], b["last_episode"], b["env"]["mean"], b["env"]["sd"],
-                    b["anytime"]["mean"], b["baseline"]["mean"], b["p_value"], *b["anytime"]["runs"],
-                    *b["baseline"]["runs"]])  # fmt: skip
+        w.writerow([b["block"], b["first_episode"], b["last_episode"], b["env"]["mean"], b["env"]["sd"], "+".join(b["effects"]),
+                    *[b[c]["mean"] for c in conditions], *[b["p_values"][p] for p in pairs],
+                    *[x for c in conditions for x in b[c]["runs"]]])  # fmt: skip
     return buf.getvalue()
