@@ -30,7 +30,18 @@ from ..agents.rules import Strategy
 from ..world.model import ModelParams
 from ..world.task import TargetSpeed, TaskParams
 from .discovery import discover
-from .fitting import CANDIDATES, SPACE, Fit, bounded_nulls, effect_params, effect_summary, fit, with_effects, without
+from .fitting import (
+    CANDIDATES,
+    SPACE,
+    Fit,
+    bounded_nulls,
+    effect_params,
+    effect_summary,
+    fit,
+    model_with,
+    with_effects,
+    without,
+)  # fmt: skip
 from .gap import (
     by_variable,
     episode_gaps,
@@ -183,17 +194,20 @@ def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: D
         remaining.remove(best.name)
     inseparable = [d for d in inseparable if d["pair"][1] not in chosen]  # both chosen: both are needed
     dropped = []
-    for nm in refit_base:  # an effect of the base model that no longer earns its place
-        if nm in chosen:
-            continue
-        trial = without(with_effects(base, current), [nm])
-        res = residuals(log_ho, trial)
-        g = gap(res)
-        worse = (g - cur_gap) / (g - floor) if g > floor else 0.0
-        if worse < config.min_closure or paired_p(episode_gaps(res), cur_eps) >= config.alpha:
-            dropped.append(nm)
-            current = {k: v for k, v in current.items() if k != nm}
-            cur_gap, cur_eps, cur_res = g, episode_gaps(res), res
+    while current:  # backward: an effect that no longer earns its place (gone from the world, or fitted to nothing)
+        trials = []
+        for nm in current:
+            res = residuals(log_ho, model_with(base, {k: v for k, v in current.items() if k != nm}))
+            g = gap(res)
+            trials.append(((g - cur_gap) / (g - floor) if g > floor else 0.0, nm, g, res))
+        worse, nm, g, res = min(trials, key=lambda x: x[0])
+        if worse >= config.min_closure and paired_p(episode_gaps(res), cur_eps) < config.alpha:
+            break
+        dropped.append(nm)
+        current = {k: v for k, v in current.items() if k != nm}
+        cur_gap, cur_eps, cur_res = g, episode_gaps(res), res
+    chosen = [c for c in chosen if c not in dropped]
+    dropped = [d for d in dropped if d in refit_base]  # what the diagnosis removed from the model it was given
     final = with_effects(without(base, refit_base), current)
     return {"final": final, "chosen": chosen, "dropped": dropped, "values": current, "gap": cur_gap, "res": cur_res,
             "rounds": rounds, "first": first, "inseparable": inseparable, "intervals": intervals,

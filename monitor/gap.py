@@ -132,7 +132,8 @@ def paired_p(before: np.ndarray, after: np.ndarray) -> float:
     d = d[d != 0]
     if len(d) == 0:
         return 1.0
-    return float(stats.wilcoxon(d, alternative="greater").pvalue)
+    exact = len(d) <= 25 and len(np.unique(np.abs(d))) == len(d)  # scipy would resample with ties: slow
+    return float(stats.wilcoxon(d, alternative="greater", method="exact" if exact else "approx").pvalue)
 
 
 def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,

@@ -81,8 +81,22 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
 
 def test_killed_study_resumes_to_identical_results(uninterrupted, tmp_path) -> None:
     _, want = uninterrupted
-    out = tmp_path / "killed"
-    p = anytime("run", "--quick", "--out", str(out))
+    _kill_and_resume(tmp_path / "killed", want, [])
+
+
+def test_killed_study_with_the_model_monitor_resumes_to_identical_results(tmp_path) -> None:
+    args = ["--conditions", "anytime_model,baseline", "--no-record"]
+    full = tmp_path / "full"
+    p = anytime("run", "--quick", "--out", str(full), *args)
+    _, err = p.communicate(timeout=300)
+    assert p.returncode == 0, err
+    want = json.loads((full / "results.json").read_text())
+    assert any(want["model_fits"][f"anytime_model-seed{s}"] for s in (0, 1))
+    _kill_and_resume(tmp_path / "killed", want, args, keys=(*KEYS, "model_fits", "disagreements"))
+
+
+def _kill_and_resume(out: Path, want: dict, args: list[str], keys: tuple = KEYS) -> None:
+    p = anytime("run", "--quick", "--out", str(out), *args)
     deadline = time.time() + 300
     while time.time() < deadline and p.poll() is None:
         if len(list((out / "runs").glob("*.json"))) >= 1:
@@ -93,11 +107,12 @@ def test_killed_study_resumes_to_identical_results(uninterrupted, tmp_path) -> N
     p.wait()
     done = len(list((out / "runs").glob("*.json")))
     assert 1 <= done < 4 and not (out / "results.json").exists()
-    q = anytime("run", "--quick", "--out", str(out))
+    q = anytime("run", "--quick", "--out", str(out), *args)
     _, err = q.communicate(timeout=300)
     assert q.returncode == 0, err
     assert f"{done} done before, {4 - done} to run" in err
-    assert comparable(json.loads((out / "results.json").read_text())) == comparable(want)
+    got = json.loads((out / "results.json").read_text())
+    assert {k: got[k] for k in keys} == {k: want[k] for k in keys}
 
 
 def test_dask_local_cluster_gives_the_same_runs(tmp_path) -> None:

@@ -11,6 +11,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import time
 from pathlib import Path
 
 from ...agents import rules
@@ -75,13 +76,15 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
 
 
 def cmd_learn(a: argparse.Namespace) -> int:
-    from ..studies.learn import learn  # lazy: see the module's docstring
+    from ..studies.learn import learn, with_model  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
     seed = scenario.seed if a.seed is None else a.seed
     out = Path(a.out) if a.out else None
+    t0 = time.perf_counter()
+    scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
     r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
-              progress=not a.quiet)  # fmt: skip
+              progress=not a.quiet, info={"learned_on": model_info})  # fmt: skip
     h = r.learner.hypothesis
     res = {
         "generations": r.learner.generation,
@@ -91,14 +94,16 @@ def cmd_learn(a: argparse.Namespace) -> int:
         "gap": r.model_score - r.physics_score,
         "hypothesis_score": h.score if h else None,
         "rules": len(h.strategy) if h else None,
-        "wall_s": r.wall_s,
+        "wall_s": time.perf_counter() - t0,  # the calibration included
+        "learn_s": r.wall_s,
+        "learned_on": model_info,
         "out": str(out) if out else None,
     }
     if a.json:
         print(json.dumps(res))
     else:
-        print(f"after {res['generations']} generations: model {r.model_score:.3f}, physics {r.physics_score:.3f} "
-              f"(1000 episodes each), {res['rules']} rules, {r.wall_s:.1f} s")  # fmt: skip
+        print(f"after {res['generations']} generations on the {a.model} model: model {r.model_score:.3f}, physics "
+              f"{r.physics_score:.3f} (1000 episodes each), {res['rules']} rules, {res['wall_s']:.1f} s")  # fmt: skip
     return 0
 
 
@@ -218,6 +223,9 @@ def parser() -> argparse.ArgumentParser:
     n.add_argument("--out", default=None, help="folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
     n.add_argument("--resume", action="store_true", help="continue from OUT/state.npz if it exists")
     n.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
+    n.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
+                   "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
+    n.add_argument("--calibration-episodes", type=_positive, default=100, help="physics episodes logged to calibrate")
     n.add_argument("--json", action="store_true")
     n.add_argument("--quiet", action="store_true", help="no progress lines")
     n.set_defaults(fn=cmd_learn)

@@ -78,6 +78,13 @@ def run_diagnosis(
     return result, ho_set, strategies
 
 
+def calibrated(scenario: Scenario, episodes: int = 100, seed: int = 0) -> tuple[ModelParams, dict]:
+    """The scenario's model, diagnosed against logged physics episodes: what the execution system's
+    model monitor does at the start of a run, done once before learning. Returns the model and the verdict."""
+    r, _, _ = run_diagnosis(scenario, scenario.world.model, episodes=episodes, seed=seed, bootstrap=0)
+    return final_model(r, scenario.world.model), r["verdict"]
+
+
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "diagnosis.json", result)

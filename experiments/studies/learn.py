@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import time
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from ..runtime.build import new_learner
 from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from ..runtime.recording import record_curves
+from .diagnose import calibrated, load_model
 
 CURVE_KEYS = ("generation", "epoch", "best", "mean", "hypothesis", "rules")
 
@@ -30,6 +32,24 @@ class LearnResult:
     wall_s: float
 
 
+MODELS = ("calibrate", "plain")
+
+
+def with_model(scenario: Scenario, spec: str, episodes: int = 100, seed: int = 0) -> tuple[Scenario, dict]:
+    """The scenario with the model the learner trains on: ``calibrate`` (the scenario's model fitted to
+    logged physics episodes by the gap diagnosis), ``plain`` (the scenario's model as it is) or a
+    MODEL.yaml file (``world.model`` form, as ``anytime diagnose`` writes it)."""
+    if spec == "plain":
+        return scenario, {"model": "plain"}
+    if spec == "calibrate":
+        model, verdict = calibrated(scenario, episodes, seed)
+        info = {"model": "calibrate", "effects": verdict["model_params"], "explained": verdict["explained"],
+                "calibration_episodes": episodes}  # fmt: skip
+    else:
+        model, info = load_model(spec), {"model": spec}
+    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info
+
+
 def learn(
     scenario: Scenario,
     generations: int,
@@ -40,6 +60,7 @@ def learn(
     progress: bool = False,
     score_episodes: int = 1000,
     learner: Learner | None = None,
+    info: dict | None = None,
 ) -> LearnResult:
     """Run (or continue: from ``OUT/state.npz`` with ``resume``, or a given ``learner``) to ``generations``
     generations; score the final hypothesis in both worlds."""
@@ -82,6 +103,7 @@ def learn(
                 "physics_score": physics,
                 "gap": model - physics,
                 "wall_s": wall,
+                **(info or {}),
                 "curve": learner.history,
             },  # fmt: skip
         )

@@ -114,6 +114,9 @@ def run_study(
     summary = aggregate(scenario, results, seeds)
     summary["wall_s"] = time.perf_counter() - t0
     summary["runs_wall_s"] = {f"{c}-seed{s}": results[(c, s)]["wall_s"] for c, s in jobs}
+    checks = sum(results[j].get("model_check_s", 0.0) for j in jobs)
+    summary["model_check_s"] = checks
+    summary["model_check_share"] = checks / max(sum(summary["runs_wall_s"].values()), 1e-9)  # of the runs' total time
     write_json_atomic(out / "results.json", summary)
     write_text_atomic(out / "blocks.csv", blocks_csv(summary))
     figure4(summary, scenario, out / "figure4.png")
