@@ -54,8 +54,10 @@ class OperatorConfig:
 class LearnerConfig:
     population: int = field(default=50, metadata={"min": 2, "max": 10_000, "doc": "the paper: 50"})
     episodes: int = field(default=20, metadata={"min": 1, "max": 100_000, "doc": "the paper: 20 per generation"})
-    selection: str = field(default="sus", metadata={"choices": ("sus", "rank")})
+    selection: str = field(default="sus", metadata={"choices": ("sus", "rank", "threshold")})
     rank_pressure: float = field(default=1.6, metadata={"min": 1.0, "max": 2.0, "doc": "linear ranking"})
+    threshold_share: float = field(default=0.25, metadata={"min": 0.01, "max": 1.0, "doc": "S97: the top 25% reproduce"})
+    baseline_rate: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "S97's moving baseline; 0: none"})
     elitism: int = field(default=1, metadata={"min": 0, "max": 10_000})
     max_rules: int = field(default=64, metadata={"min": 1, "max": 64})
     random_rules: int = field(default=16, metadata={"min": 1, "max": 64})

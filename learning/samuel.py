@@ -57,6 +57,7 @@ class Learner:
     hypothesis: Hypothesis | None = None
     history: list[dict] = field(default_factory=list)
     fitness: np.ndarray | None = None  # of the last evaluated population
+    baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
 
     def __post_init__(self) -> None:
         self._world = KinematicModel(self.model)
@@ -210,7 +211,11 @@ class Learner:
         p = len(pop)
         ranked = np.argsort(-fitness, kind="stable")
         out = [pop[i].copy() for i in ranked[: min(c.elitism, p)]]
-        parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure)
+        if c.baseline_rate > 0:  # S97: fitness less a moving baseline of the population's mean
+            m = float(fitness.mean())
+            self.baseline = m if self.baseline is None else (1 - c.baseline_rate) * self.baseline + c.baseline_rate * m
+        parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure, c.threshold_share,
+                         self.baseline if c.baseline_rate > 0 else 0.0)  # fmt: skip
         parents = parents[self.rng.permutation(len(parents))]
         children: list[Strategy] = []
         for k in range(0, len(parents), 2):

@@ -35,6 +35,25 @@ def rank_weights(fitness: np.ndarray, pressure: float) -> np.ndarray:
     return (2.0 - pressure) / n + 2.0 * ranks * (pressure - 1.0) / (n * (n - 1))
 
 
-def select(rng: np.random.Generator, fitness: np.ndarray, n: int, method: str, pressure: float) -> np.ndarray:
-    w = fitness if method == "sus" else rank_weights(fitness, pressure)
+def threshold_weights(fitness: np.ndarray, share: float) -> np.ndarray:
+    """Equal chances for the top ``share`` of the population, none for the rest (S97's threshold).
+
+    >>> threshold_weights(np.array([0.1, 0.9, 0.5, 0.7]), 0.5).tolist()
+    [0.0, 1.0, 0.0, 1.0]
+    """
+    k = max(1, int(np.ceil(share * len(fitness))))
+    w = np.zeros(len(fitness))
+    w[np.argsort(-fitness, kind="stable")[:k]] = 1.0
+    return w
+
+
+def select(rng: np.random.Generator, fitness: np.ndarray, n: int, method: str, pressure: float,
+           share: float = 0.25, baseline: float = 0.0) -> np.ndarray:  # fmt: skip
+    """``n`` parents by SUS over fitness less ``baseline`` (S97's moving baseline), linear ranks or the threshold."""
+    if method == "sus":
+        w = np.maximum(fitness - baseline, 0.0)
+    elif method == "rank":
+        w = rank_weights(fitness, pressure)
+    else:
+        w = threshold_weights(fitness, share)
     return sus(rng, w, n)

@@ -62,6 +62,7 @@ def dumps(learner: Learner) -> bytes:
         "rng": learner.rng.bit_generator.state,
         "hypothesis": {"score": h.score, "generation": h.generation} if h else None,
         "history": learner.history,
+        "baseline": learner.baseline,
     }
     arrays["meta"] = np.array(json.dumps(meta))
     buf = io.BytesIO()
@@ -95,5 +96,6 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         hypothesis=Hypothesis(hyp[0], meta["hypothesis"]["score"], meta["hypothesis"]["generation"]) if hyp else None,
         history=meta["history"],
         fitness=z.get("fitness"),
+        baseline=meta.get("baseline"),
     )
     return learner

@@ -97,22 +97,62 @@ def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep
             px, py = pos[a, i, 0], pos[a, i, 1]
             u = turn_rate[a, i] * h  # the turn of one sub-step
             goal = cmd_s[a, i]
-            last = np.nan
+            err = T.wrap(cmd_h[a, i] - hd)  # what is left of the commanded turn; only ever shrinks toward 0
             c, s = 0.0, 0.0
-            for _ in range(k):
+            mid, step_c, step_s, step = np.nan, 1.0, 0.0, 0.0
+            for j in range(k):
+                if abs(u) <= 1e-12 and abs(err) <= 1e-12:
+                    # the heading holds for the rest of the step: speed and sideways velocity decay
+                    # geometrically, so the remaining sub-steps have a closed form
+                    px, py, vx, vy = _straight(px, py, vx, vy, hd, goal, gain, lost, slip, k - j, h, cx, cy)
+                    u = 0.0
+                    break
                 px += (vx + cx) * h
                 py += (vy + cy) * h
-                hd = T.wrap(hd + u)
-                u = min(max(T.wrap(cmd_h[a, i] - hd), -max_turn[a]), max_turn[a])
-                mid = hd + 0.5 * u
-                if mid != last:  # no new trigonometry while the heading holds
-                    c, s, last = np.cos(mid), np.sin(mid), mid
+                hd += u
+                err -= u
+                u_new = min(max(err, -max_turn[a]), max_turn[a])
+                if np.isnan(mid):
+                    mid = hd + 0.5 * u_new
+                    c, s = np.cos(mid), np.sin(mid)
+                else:  # the frame turns by the mean of two sub-steps' turns: rotate, no new trigonometry
+                    d = 0.5 * (u + u_new)
+                    if d != 0.0:
+                        if d != step:
+                            step, step_c, step_s = d, np.cos(d), np.sin(d)
+                        c, s = c * step_c - s * step_s, s * step_c + c * step_s
+                u = u_new
                 fwd = vx * c + vy * s
                 lat = -vx * s + vy * c
                 fwd += gain * (goal - fwd) - lost * fwd
                 lat = lat * slip - lost * lat
                 vx, vy = fwd * c - lat * s, fwd * s + lat * c
-            heading[a, i], vrel[a, i, 0], vrel[a, i, 1] = hd, vx, vy
+            heading[a, i], vrel[a, i, 0], vrel[a, i, 1] = T.wrap(hd), vx, vy
             turn_rate[a, i] = u / h
             pos[a, i, 0], pos[a, i, 1] = px, py
             speed[a, i] = np.sqrt(vx * vx + vy * vy)
+
+
+@T.jit
+def _straight(px, py, vx, vy, hd, goal, gain, lost, slip, m, h, cx, cy):
+    """``m`` sub-steps at a fixed heading, summed in closed form: forward speed follows
+    f' = r f + gain goal with r = 1 - gain - lost, sideways velocity l' = q l with q = slip - lost,
+    and positions move with each sub-step's starting velocity."""
+    c, s = np.cos(hd), np.sin(hd)
+    f0 = vx * c + vy * s
+    l0 = -vx * s + vy * c
+    r = 1.0 - gain - lost
+    q = slip - lost
+    if abs(1.0 - r) > 1e-12:
+        f_inf = gain * goal / (1.0 - r)
+        rm = r**m
+        f_sum = m * f_inf + (f0 - f_inf) * (1.0 - rm) / (1.0 - r)
+        f_m = f_inf + (f0 - f_inf) * rm
+    else:
+        f_sum, f_m = m * f0, f0
+    qm = q**m
+    l_sum = l0 * (1.0 - qm) / (1.0 - q) if abs(1.0 - q) > 1e-12 else m * l0
+    l_m = l0 * qm
+    px += h * (f_sum * c - l_sum * s + m * cx)
+    py += h * (f_sum * s + l_sum * c + m * cy)
+    return px, py, f_m * c - l_m * s, f_m * s + l_m * c

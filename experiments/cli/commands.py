@@ -109,15 +109,23 @@ def cmd_learn(a: argparse.Namespace) -> int:
 
 def cmd_study_learning(a: argparse.Namespace) -> int:
     from ..studies import learning as ls  # lazy: see the module's docstring
+    from ..studies.learn import with_model
 
     scenario = sc.load(a.scenario)
-    gens = [int(g) for g in a.generations.split(",")]
+    scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
+    try:
+        gens = [int(g) for g in a.generations.split(",")]
+    except ValueError:
+        raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)") from None
+    if not gens or min(gens) < 1:
+        raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
     if a.kind == "curve":
         res = ls.curve_study(scenario, a.seeds, gens, a.workers)
     elif a.kind == "ablation":
         res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
     else:
         res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
+    res["learned_on"] = model_info
     ls.write(Path(a.out) if a.out else None, a.kind, res)
     print(json.dumps(res, indent=1))
     return 0
@@ -236,6 +244,8 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
     t.add_argument("--workers", type=_positive, default=2)
     t.add_argument("--out", default=None)
+    t.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
+    t.add_argument("--calibration-episodes", type=_positive, default=100)
     t.set_defaults(fn=cmd_study_learning)
     d = sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks")
     d.add_argument("scenario", help="its world.physics configures the physics world that is logged")

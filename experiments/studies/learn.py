@@ -30,6 +30,7 @@ class LearnResult:
     model_score: float
     physics_score: float
     wall_s: float
+    learn_s: float = 0.0  # in generations only (no scoring, no files)
 
 
 MODELS = ("calibrate", "plain")
@@ -74,6 +75,7 @@ def learn(
     if out:
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
+    t_learn = time.perf_counter()
     while learner.generation < generations:
         rec = learner.step()
         g = learner.generation
@@ -84,6 +86,7 @@ def learn(
         if sfile is not None and checkpoint_every and g % checkpoint_every == 0:
             write_bytes_atomic(sfile, state.dumps(learner))
     display.close()
+    learn_s = time.perf_counter() - t_learn
     hyp = learner.extract_hypothesis()
     best = hyp.strategy
     best.name = best.name or "learned"
@@ -108,7 +111,7 @@ def learn(
             },  # fmt: skip
         )
         record_curves(out / "learn.rrd", learner.history)
-    return LearnResult(learner, model, physics, wall)
+    return LearnResult(learner, model, physics, wall, learn_s)
 
 
 def curve_csv(history: list[dict]) -> str:

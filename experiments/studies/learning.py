@@ -44,12 +44,15 @@ def ablated(scenario: Scenario, name: str) -> Scenario:
 def _learn_one(args: tuple) -> dict:
     scenario, generations, seed, checkpoints = args
     marks: dict[int, float] = {}
-    r = None
+    physics: dict[int, float] = {}
+    seconds: dict[int, float] = {}
+    r, spent = None, 0.0
     for g in checkpoints:
         r = learn(scenario, g, seed, score_episodes=1000, learner=None if r is None else r.learner)
-        marks[g] = r.model_score
+        spent += r.learn_s
+        marks[g], physics[g], seconds[g] = r.model_score, r.physics_score, spent
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
-            "strategy": r.learner.hypothesis.strategy}  # fmt: skip
+            "physics_at": physics, "learn_s_at": seconds, "strategy": r.learner.hypothesis.strategy}  # fmt: skip
 
 
 def run_many(jobs: list[tuple], workers: int, progress: bool = True) -> list[dict]:
@@ -80,6 +83,8 @@ def curve_study(scenario: Scenario, seeds: int, generations: list[int], workers:
     return {
         "defaults_model": {d.name: m for d, (m, _) in zip(default_strategies(), defaults, strict=True)},
         "model_score": {str(g): summary([r["at"][g] for r in res]) for g in sorted(generations)},
+        "physics_score_at": {str(g): summary([r["physics_at"][g] for r in res]) for g in sorted(generations)},
+        "learn_s_at": {str(g): summary([r["learn_s_at"][g] for r in res]) for g in sorted(generations)},
         "physics_score": summary([r["physics_score"] for r in res]),
     }
 
