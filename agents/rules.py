@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -146,9 +145,9 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
 
     if not isinstance(data, dict) or not isinstance(data.get("rules"), list):
         raise fail("rules", "expected a mapping with a list 'rules'")
-    unknown = set(data) - {"name", "rules"}
+    unknown = [k for k in data if k not in ("name", "rules")]
     if unknown:
-        raise fail(sorted(unknown)[0], "unknown key; allowed: name, rules")
+        raise fail(str(unknown[0])[:40], "unknown key; allowed: name, rules")
     rules = data["rules"]
     if not 1 <= len(rules) <= MAX_RULES:
         raise fail("rules", f"expected 1 to {MAX_RULES} rules, got {len(rules)}")
@@ -161,18 +160,20 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
         key = f"rules[{j}]"
         if not isinstance(rule, dict):
             raise fail(key, "expected a mapping with 'if' and 'then'")
-        extra = set(rule) - {"if", "then", "strength", "sd", "default"}
+        extra = [k for k in rule if k not in ("if", "then", "strength", "sd", "default")]
         if extra:
-            raise fail(f"{key}.{sorted(extra)[0]}", "unknown key; allowed: if, then, strength, sd, default")
+            raise fail(f"{key}.{str(extra[0])[:40]}", "unknown key; allowed: if, then, strength, sd, default")
         cond = rule.get("if") or {}
         if not isinstance(cond, dict):
             raise fail(f"{key}.if", "expected a mapping of sensor: [low, high]")
         for name, iv in cond.items():
             if name not in SENSOR_INDEX:
-                raise fail(f"{key}.if.{name}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
+                raise fail(f"{key}.if.{str(name)[:40]}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
             k = SENSOR_INDEX[name]
-            if not (isinstance(iv, list) and len(iv) == 2 and all(isinstance(x, (int, float)) for x in iv)):
-                raise fail(f"{key}.if.{name}", "expected [low, high] in world units")
+            if not (isinstance(iv, list) and len(iv) == 2 and all(_is_number(x) for x in iv)):
+                raise fail(f"{key}.if.{name}", "expected [low, high], two finite numbers in world units")
+            if SENSORS[k].cyclic and abs(iv[1] - iv[0]) >= 360:  # the whole circle, e.g. [0, 360]
+                continue
             try:
                 a, b = SENSORS[k].index(iv[0]), SENSORS[k].index(iv[1])
             except ValueError as e:
@@ -183,14 +184,14 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
         then = rule.get("then")
         if not isinstance(then, dict) or set(then) != {"turn", "speed"}:
             raise fail(f"{key}.then", "expected {turn: deg, speed: units}")
-        if then["turn"] not in TURNS_DEG:
+        if not _is_number(then["turn"]) or then["turn"] not in TURNS_DEG:
             raise fail(f"{key}.then.turn", f"allowed: {[_num(t) for t in TURNS_DEG]}")
-        if then["speed"] not in SPEEDS:
+        if not _is_number(then["speed"]) or then["speed"] not in SPEEDS:
             raise fail(f"{key}.then.speed", f"allowed: {[_num(s) for s in SPEEDS]}")
         turn[j], speed[j] = TURNS_DEG.index(then["turn"]), SPEEDS.index(then["speed"])
         for k_, lim in (("strength", (-1.0, 2.0)), ("sd", (0.0, 2.0))):
             x = rule.get(k_, mean[j] if k_ == "strength" else 0.0)
-            if not isinstance(x, (int, float)) or not lim[0] <= x <= lim[1]:
+            if not _is_number(x) or not lim[0] <= x <= lim[1]:
                 raise fail(f"{key}.{k_}", f"expected a number in [{lim[0]}, {lim[1]}]")
         mean[j] = rule.get("strength", 0.5)
         var[j] = float(rule.get("sd", 0.0)) ** 2
@@ -199,20 +200,14 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
             raise fail(f"{key}.default", "expected true or false")
         default[j] = d
     name = data.get("name", "")
+    if not isinstance(name, (str, int, float)) or isinstance(name, bool) or len(str(name)) > 200:
+        raise fail("name", "expected a short string (at most 200 characters)")
     return Strategy(lo, hi, turn, speed, mean, var, default, None, str(name))
 
 
-def load(path: str | Path) -> Strategy:
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise StrategyError(f"{path}: cannot read: {e.strerror}") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else "?"
-        raise StrategyError(f"{path}: {where}: not valid YAML") from None
-    return from_dict(data, str(path))
+def _is_number(x: object) -> bool:
+    """A finite int or float; never a bool (YAML's false is not speed 0)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def dump(strategy: Strategy) -> str:

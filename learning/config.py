@@ -65,7 +65,7 @@ class LearnerConfig:
         default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "S97's psprate is 0.01; 0.05 adapts within a run"}
     )
     sd_weight: float = field(default=0.1, metadata={"min": 0.0, "max": 10.0, "doc": "S97: strength = m - 0.1 sd"})
-    bid_bias: float = field(default=float("inf"), metadata={"min": 0.0, "doc": "inf: the strongest wins [G91]"})
+    bid_bias: float = field(default=float("inf"), metadata={"min": 0.0, "inf": True, "doc": "inf: the strongest wins [G91]"})
     strength_conflict: bool = True
     activity_rate: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     initial: Shares = Shares()

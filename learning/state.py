@@ -2,25 +2,36 @@
 
 Population, strengths, ages and activities, the case memory, the hypothesis, the history and
 the generator's state all go in; a resumed learner continues exactly as if it had never stopped.
+A state file is user input like any other: :func:`load` checks its schema version, the tag of the
+configuration it was made for, and every array's shape, type and range before anything reaches
+the compiled kernels, and says what is wrong in one line.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import math
+import zipfile
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..agents.rules import Strategy
+from ..agents.rules import MAX_RULES, SIZES, Strategy
+from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.model import ModelParams
 from ..world.task import TargetSpeed, TaskParams
 from .config import LearnerConfig
 from .samuel import Case, Hypothesis, Learner
 
 _FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
-FORMAT = 1
+FORMAT = 2
+
+
+class StateError(ValueError):
+    """A state file that cannot be resumed; ``str(e)`` is the one line a user sees."""
 
 
 def _pack(prefix: str, strategies: list[Strategy], out: dict[str, np.ndarray]) -> None:
@@ -31,30 +42,62 @@ def _pack(prefix: str, strategies: list[Strategy], out: dict[str, np.ndarray]) -
     out[f"{prefix}names"] = np.array([s.name for s in strategies], dtype=str)
 
 
-def _unpack(prefix: str, z: dict[str, np.ndarray]) -> list[Strategy]:
-    counts = z[f"{prefix}counts"]
+def _unpack(prefix: str, z: dict[str, np.ndarray], fail: Any) -> list[Strategy]:
+    counts = _array(z, f"{prefix}counts", np.integer, fail)
+    if counts.ndim != 1 or (counts < 1).any() or (counts > MAX_RULES).any():
+        raise fail(f"{prefix}counts", f"expected 1 to {MAX_RULES} rules per strategy")
+    total = int(counts.sum())
+    cols = {}
+    for f, kind, shape in (("lo", np.integer, (total, N_SENSORS)), ("hi", np.integer, (total, N_SENSORS)),
+                           ("turn", np.integer, (total,)), ("speed", np.integer, (total,)),
+                           ("mean", np.floating, (total,)), ("var", np.floating, (total,)),
+                           ("default", np.bool_, (total,)), ("age", np.integer, (total,)),
+                           ("activity", np.floating, (total,))):  # fmt: skip
+        a = _array(z, f"{prefix}{f}", kind, fail)
+        if a.shape != shape:
+            raise fail(f"{prefix}{f}", f"shape {a.shape}, expected {shape}")
+        cols[f] = a
+    if ((cols["lo"] < 0) | (cols["lo"] >= SIZES) | (cols["hi"] < 0) | (cols["hi"] >= SIZES)).any():
+        raise fail(f"{prefix}lo/hi", f"condition bounds outside the sensors' scales {SIZES.tolist()}")
+    if ((cols["turn"] < 0) | (cols["turn"] >= len(TURNS_DEG)) | (cols["speed"] < 0) | (cols["speed"] >= len(SPEEDS))).any():
+        raise fail(f"{prefix}turn/speed", "action index outside the action set")
+    for f in ("mean", "var", "activity"):
+        if not np.isfinite(cols[f]).all() or (f == "var" and (cols[f] < 0).any()) or np.abs(cols[f]).max(initial=0) > 1e6:
+            raise fail(f"{prefix}{f}", "values must be finite (and var >= 0)")
+    if (cols["age"] < 0).any():
+        raise fail(f"{prefix}age", "ages must be >= 0")
+    names = _array(z, f"{prefix}names", np.str_, fail)
+    if names.shape != counts.shape:
+        raise fail(f"{prefix}names", "one name per strategy expected")
     bounds = np.concatenate([[0], np.cumsum(counts)])
-    out = []
-    for k in range(len(counts)):
-        sl = slice(bounds[k], bounds[k + 1])
-        kw = {f: z[f"{prefix}{f}"][sl] for f in _FIELDS}
-        out.append(Strategy(name=str(z[f"{prefix}names"][k]), **kw))
-    return out
+    return [Strategy(name=str(names[k])[:200], **{f: cols[f][bounds[k] : bounds[k + 1]].copy() for f in _FIELDS})
+            for k in range(len(counts))]  # fmt: skip
 
 
-def dumps(learner: Learner) -> bytes:
-    """The state as the bytes of an ``.npz`` file (write them atomically)."""
+def _array(z: dict[str, np.ndarray], key: str, kind: type, fail: Any) -> np.ndarray:
+    if key not in z:
+        raise fail(key, "missing")
+    a = z[key]
+    if not np.issubdtype(a.dtype, kind) and not (kind is np.floating and a.size == 0):
+        raise fail(key, f"dtype {a.dtype}, expected {kind.__name__}")
+    return a
+
+
+def dumps(learner: Learner, tag: str = "") -> bytes:
+    """The state as the bytes of an ``.npz`` file (write them atomically). ``tag`` names the
+    configuration the learner runs under; :func:`load` refuses a state made under another."""
     arrays: dict[str, np.ndarray] = {}
     _pack("pop_", learner.population, arrays)
     _pack("case_", [c.strategy for c in learner.cases], arrays)
-    arrays["case_keys"] = np.array([c.key for c in learner.cases]).reshape(len(learner.cases), 3)
-    arrays["case_scores"] = np.array([c.score for c in learner.cases])
+    arrays["case_keys"] = np.array([c.key for c in learner.cases], float).reshape(len(learner.cases), 3)
+    arrays["case_scores"] = np.array([c.score for c in learner.cases], float)
     h = learner.hypothesis
     _pack("hyp_", [h.strategy] if h else [], arrays)
     if learner.fitness is not None:
         arrays["fitness"] = learner.fitness
     meta = {
         "format": FORMAT,
+        "tag": tag,
         "generation": learner.generation,
         "epoch": learner.epoch,
         "target": [learner.target.mean, learner.target.sd],
@@ -70,32 +113,78 @@ def dumps(learner: Learner) -> bytes:
     return buf.getvalue()
 
 
-def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams) -> Learner:
+def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams, tag: str = "") -> Learner:
     """A learner from a saved state; the configuration comes from the scenario, as before."""
-    with np.load(Path(path), allow_pickle=False) as f:
-        z = {k: f[k] for k in f.files}
-    meta = json.loads(str(z["meta"]))
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"{path}: learner state format {meta.get('format')}; this version reads {FORMAT}")
+    path = Path(path)
+
+    def fail(key: str, msg: str) -> StateError:
+        return StateError(f"{path}: {key}: {msg}")
+
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            z = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as e:
+        raise fail("<file>", f"not a learner state ({type(e).__name__}); remove it or start a new --out") from None
+    try:
+        meta = json.loads(str(z["meta"]))
+    except (KeyError, ValueError):
+        raise fail("meta", "missing or not JSON") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        found = str(meta.get("format") if isinstance(meta, dict) else meta)[:20]
+        raise fail("meta.format", f"{found}; this version reads {FORMAT}")
+    if meta.get("tag") != tag:
+        raise fail("meta.tag", "made for another scenario, seed or configuration; use a new --out (or remove the state)")
+    gen, epoch = meta.get("generation"), meta.get("epoch")
+    if not (isinstance(gen, int) and 0 <= gen <= 10_000_000 and isinstance(epoch, int) and 0 <= epoch <= gen + 1):
+        raise fail("meta.generation", "expected whole numbers 0 <= epoch <= generation <= 10,000,000")
+    tgt = meta.get("target")
+    if not (isinstance(tgt, list) and len(tgt) == 2 and all(_finite(x) and 0 <= x <= 2000 for x in tgt)):
+        raise fail("meta.target", "expected [mean, sd], finite and in [0, 2000]")
+    turn = meta.get("target_max_turn_deg")
+    if not (_finite(turn) and 0 <= turn <= 180):
+        raise fail("meta.target_max_turn_deg", "expected a number in [0, 180]")
     rng = np.random.Generator(np.random.PCG64())
-    rng.bit_generator.state = meta["rng"]
-    hyp = _unpack("hyp_", z)
-    task = replace(task, target_max_turn_deg=meta["target_max_turn_deg"])
-    learner = Learner(
+    try:
+        rng.bit_generator.state = meta["rng"]
+    except (KeyError, TypeError, ValueError):
+        raise fail("meta.rng", "not the state of a PCG64 generator") from None
+    population = _unpack("pop_", z, fail)
+    if len(population) != config.population:
+        raise fail("pop_counts", f"{len(population)} strategies; the configuration has population {config.population}")
+    hyp = _unpack("hyp_", z, fail) if len(z.get("hyp_counts", [])) else []
+    h_meta = meta.get("hypothesis")
+    if bool(hyp) != bool(h_meta) or (h_meta and not (_finite(h_meta.get("score")) and isinstance(h_meta.get("generation"), int))):
+        raise fail("meta.hypothesis", "does not match the stored hypothesis")
+    cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
+    keys = z.get("case_keys", np.zeros((0, 3)))
+    scores = z.get("case_scores", np.zeros(0))
+    shapes_ok = keys.shape == (len(cases), 3) and scores.shape == (len(cases),)
+    if not shapes_ok or not np.isfinite(keys).all() or not np.isfinite(scores).all():
+        raise fail("case_keys", "the case memory's keys and scores do not match its strategies")
+    fitness = z.get("fitness")
+    if fitness is not None and (fitness.shape != (len(population),) or not np.isfinite(fitness).all()):
+        raise fail("fitness", "expected one finite fitness per strategy")
+    base = meta.get("baseline")
+    if base is not None and not _finite(base):
+        raise fail("meta.baseline", "expected a finite number or null")
+    if not isinstance(meta.get("history"), list):
+        raise fail("meta.history", "expected a list")
+    return Learner(
         config=config,
-        task=task,
-        target=TargetSpeed(*meta["target"]),
+        task=replace(task, target_max_turn_deg=float(turn)),
+        target=TargetSpeed(*(float(x) for x in tgt)),
         model=model,
         rng=rng,
-        population=_unpack("pop_", z),
-        generation=meta["generation"],
-        epoch=meta["epoch"],
-        cases=[
-            Case(k, s, float(sc)) for k, s, sc in zip(z["case_keys"], _unpack("case_", z), z["case_scores"], strict=True)
-        ],  # fmt: skip
-        hypothesis=Hypothesis(hyp[0], meta["hypothesis"]["score"], meta["hypothesis"]["generation"]) if hyp else None,
+        population=population,
+        generation=gen,
+        epoch=epoch,
+        cases=[Case(k, s, float(sc)) for k, s, sc in zip(keys, cases, scores, strict=True)],
+        hypothesis=Hypothesis(hyp[0], float(h_meta["score"]), int(h_meta["generation"])) if hyp else None,
         history=meta["history"],
-        fitness=z.get("fitness"),
-        baseline=meta.get("baseline"),
+        fitness=fitness,
+        baseline=base,
     )
-    return learner
+
+
+def _finite(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -16,8 +16,8 @@ from scipy import optimize
 
 from ..world import effects as E
 from ..world.model import ModelParams
-from .gap import gap
-from .replay import EpisodeLog, residuals
+from .gap import gap, transitions
+from .replay import VARIABLES, EpisodeLog, residuals
 
 
 @dataclass(frozen=True)
@@ -98,6 +98,7 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     it has them (a grid for a new delay; a delay already chosen stays as it is in ``fixed``)."""
     names = list(names)
     delays: list[int | None] = [None]
+    screen: np.ndarray | None = None
     if "actuation_delay" in names:
         names.remove("actuation_delay")
         if "actuation_delay" not in fixed:  # screen the grid at the starting values, then fit the two best
@@ -105,6 +106,7 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
             cost = [gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid]
             delays = [int(d) for d in np.argsort(cost)[:2]]
+            screen = np.array(cost)
     best: Fit | None = None
     best_cost = np.inf
     for d in delays:
@@ -138,19 +140,32 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             )  # fmt: skip
             values = unpack(r.x)
             cost = gap(residuals(log, with_effects(base, values)))
-            ci = _intervals(r, names)
+            ci = _intervals(r, names, len(VARIABLES))
             result = Fit(values, ci, _unidentifiable(ci))
         if cost < best_cost:
             best_cost, best = cost, result
     assert best is not None
+    if screen is not None:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
+        d = int(round(best.values["actuation_delay"][0]))
+        tol = 3.84 * best_cost / max(transitions(residuals(log, with_effects(base, best.values))), 1)
+        ok = np.nonzero(screen <= screen[d] + tol)[0]
+        best.ci["actuation_delay"] = np.array([[float(min(ok.min(), d)), float(max(ok.max(), d))]])
     return best
 
 
-def _intervals(r: optimize.OptimizeResult, names: list[str]) -> dict[str, np.ndarray]:
-    """95% intervals from the Jacobian at the optimum (residuals treated as Gaussian)."""
-    j = r.jac
-    dof = max(len(r.fun) - len(r.x), 1)
-    s2 = float(r.fun @ r.fun) / dof
+def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1) -> dict[str, np.ndarray]:
+    """95% intervals from the Jacobian at the optimum. The residual vector is ``blocks`` equal blocks
+    (one per variable) with a noise level of their own: a motion residual a right model leaves at
+    rounding, a range reading its sensor noise. Each block is weighted by its own variance."""
+    j, f = np.asarray(r.jac, float), np.asarray(r.fun, float)
+    dof = max(len(f) - len(r.x), 1)
+    if blocks > 1 and len(f) % blocks == 0:
+        size = len(f) // blocks
+        var = np.array([max(float(np.mean(b**2)), 1e-18) for b in f.reshape(blocks, size)])
+        w = np.repeat(1.0 / np.sqrt(var), size)
+        j, s2 = j * w[:, None], float(np.sum((f * w) ** 2)) / dof
+    else:
+        s2 = float(f @ f) / dof
     try:
         cov = np.linalg.pinv(j.T @ j) * s2
         sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))

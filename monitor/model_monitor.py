@@ -128,6 +128,8 @@ class ModelMonitor:
         excess = episode_gaps(residuals(both, self._model)) - episode_gaps(
             floor_residuals(both, strategies, self.task, target, self._model, self.decision, self.rng))  # fmt: skip
         start = change_point(excess)
+        if start > 0:
+            start = min(start + 1, len(excess))  # a margin: the split can land one episode early
         recent = list(self._window)[start:]
         if len(recent) < self.config.min_episodes:  # too few episodes since the change: look again soon
             self._since = self.config.check_every - (self.config.min_episodes - len(recent))

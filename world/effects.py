@@ -16,7 +16,7 @@ import numpy as np
 class Current:
     """A uniform drift of both agents, in distance per step."""
 
-    velocity: tuple[float, float] = field(default=(0.0, 0.0), metadata={"doc": "[vx, vy] per step"})
+    velocity: tuple[float, float] = field(default=(0.0, 0.0), metadata={"min": -1000.0, "max": 1000.0, "doc": "[vx, vy] per step"})
 
 
 @dataclass(frozen=True)

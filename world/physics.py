@@ -26,10 +26,10 @@ _TWO_PI = 2.0 * np.pi
 class BodyParams:
     """One agent's body and actuators. Time is in decision steps, distance in task units."""
 
-    mass: float = field(default=1.0, metadata={"min": 1e-6})
-    moment: float = field(default=1.0, metadata={"min": 1e-6})
-    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "doc": "force; accel = thrust / mass"})
-    max_torque: float = field(default=60.0, metadata={"min": 0.0, "doc": "rad/step^2 times moment"})
+    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
+    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
+    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "max": 1e9, "doc": "force; accel = thrust / mass"})
+    max_torque: float = field(default=60.0, metadata={"min": 0.0, "max": 1e9, "doc": "rad/step^2 times moment"})
     speed_time_constant: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
     max_turn_rate_deg: float = field(default=45.0, metadata={"min": 1.0, "max": 3600.0})
 

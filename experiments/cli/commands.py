@@ -8,8 +8,8 @@ flag should answer at once.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -17,17 +17,25 @@ from pathlib import Path
 from ...agents import rules
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy, StrategyError
+from ...learning.state import StateError
 from ..config import scenario as sc
 from ..config.anytime import CONDITIONS
-from ..config.schema import ConfigError
+from ..config.schema import ConfigError, read_yaml
+from ..runtime.files import claim, dumps, require_memory
 from ..runtime.seeding import generator
 
 WORLDS = ("physics", "model")
 
 
+def load_strategy(path: str) -> Strategy:
+    """A strategy file, read through the one boundary for user files."""
+    return rules.from_dict(read_yaml(Path(path)), path)
+
+
 def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bool]:
     """``default`` (all), ``default:NAME``, ``random`` (a fresh one per episode) or a YAML file."""
     if spec == "random":
+        require_memory(episodes * 12_000.0, f"--episodes {episodes:,} random strategies")  # rules, tables, draws
         rng = generator(seed, "strategies")
         return [random_strategy(rng) for _ in range(episodes)], True
     if spec == "default" or spec.startswith("default:"):
@@ -39,7 +47,7 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
         if not chosen:
             raise ConfigError(f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}")
         return chosen, False
-    return [rules.load(spec)], False
+    return [load_strategy(spec)], False
 
 
 def cmd_evaluate(a: argparse.Namespace) -> int:
@@ -64,7 +72,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
         "strategies": [{"name": s.name, "mean_payoff": m, "stderr": e} for s, (m, e) in zip(strategies, per, strict=False)],
     }
     if a.json:
-        print(json.dumps(out))
+        print(dumps(out))
     else:
         print(f"{a.strategy} in the {a.world} world, {episodes} episodes, seed {seed}:")
         for s in out["strategies"]:
@@ -82,9 +90,10 @@ def cmd_learn(a: argparse.Namespace) -> int:
     seed = scenario.seed if a.seed is None else a.seed
     out = Path(a.out) if a.out else None
     t0 = time.perf_counter()
-    scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
-    r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
-              progress=not a.quiet, info={"learned_on": model_info})  # fmt: skip
+    with claim(out, a.force) if out else contextlib.nullcontext():
+        scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
+        r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
+                  progress=not a.quiet, info={"learned_on": model_info})  # fmt: skip
     h = r.learner.hypothesis
     res = {
         "generations": r.learner.generation,
@@ -100,7 +109,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
         "out": str(out) if out else None,
     }
     if a.json:
-        print(json.dumps(res))
+        print(dumps(res))
     else:
         print(f"after {res['generations']} generations on the {a.model} model: model {r.model_score:.3f}, physics "
               f"{r.physics_score:.3f} (1000 episodes each), {res['rules']} rules, {res['wall_s']:.1f} s")  # fmt: skip
@@ -126,8 +135,9 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     else:
         res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
     res["learned_on"] = model_info
-    ls.write(Path(a.out) if a.out else None, a.kind, res)
-    print(json.dumps(res, indent=1))
+    with claim(Path(a.out), a.force) if a.out else contextlib.nullcontext():
+        ls.write(Path(a.out) if a.out else None, a.kind, res)
+    print(dumps(res, indent=1))
     return 0
 
 
@@ -148,7 +158,8 @@ def cmd_run(a: argparse.Namespace) -> int:
     if a.no_record:
         scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(scenario.anytime, record=False))
     out = Path(a.out)
-    res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
+    with claim(out, a.force):
+        res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
     blocks = res["blocks"]
     parts = []
     for pair in blocks[0]["p_values"] if blocks else []:
@@ -172,13 +183,14 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
     if bad:
         raise ConfigError(f"--candidates: {bad[0]!r} is not an effect; allowed: {', '.join(CANDIDATES)}")
     seed = scenario.seed if a.seed is None else a.seed
-    extra = [rules.load(f) for f in a.strategy]
-    result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
-    if a.out:
-        write_outputs(Path(a.out), result, log, scenario, model)
+    extra = [load_strategy(f) for f in a.strategy]
+    with claim(Path(a.out), a.force) if a.out else contextlib.nullcontext():
+        result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
+        if a.out:
+            write_outputs(Path(a.out), result, log, scenario, model)
     v = result["verdict"]
     if a.json:
-        print(json.dumps({"verdict": v, "where": result["where"][:10], "candidates": result["candidates"],
+        print(dumps({"verdict": v, "where": result["where"][:10], "candidates": result["candidates"],
                           "inseparable": result["inseparable"], "wall_s": result["wall_s"]}))  # fmt: skip
     else:
         top = result["where"][0]
@@ -193,16 +205,24 @@ def cmd_bench(a: argparse.Namespace) -> int:
 
     out = bench(sc.load(a.scenario))
     if a.json:
-        print(json.dumps(out))
+        print(dumps(out))
     else:
         for k, v in out.items():
             print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """Argument errors in one line (no usage block), exit code 2, like every other bad input."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message[:300]} (see {self.prog.split()[0]} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="anytime", description="Anytime learning with SAMUEL in a Pymunk world.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="anytime", description="Anytime learning with SAMUEL in a Pymunk world.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     e = sub.add_parser("evaluate", help="score a strategy in the physics world or the model")
     e.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
     e.add_argument("--scenario", default="normal", help="scenario YAML (or the name of a shipped one)")
@@ -222,6 +242,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
     r.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
     r.add_argument("--no-record", action="store_true", help="no Rerun recordings")
+    r.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     r.add_argument("--conditions", default=None, help=f"comma-separated, from {', '.join(CONDITIONS)} (default: the scenario's)")
     r.set_defaults(fn=cmd_run)
     n = sub.add_parser("learn", help="run SAMUEL on the kinematic model")
@@ -235,6 +256,7 @@ def parser() -> argparse.ArgumentParser:
                    "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
     n.add_argument("--calibration-episodes", type=_positive, default=100, help="physics episodes logged to calibrate")
     n.add_argument("--json", action="store_true")
+    n.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     n.add_argument("--quiet", action="store_true", help="no progress lines")
     n.set_defaults(fn=cmd_learn)
     t = sub.add_parser("study-learning", help="learner studies over seeds: curve, ablation, specialisation")
@@ -245,17 +267,20 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--workers", type=_positive, default=2)
     t.add_argument("--out", default=None)
     t.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
+    t.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     t.add_argument("--calibration-episodes", type=_positive, default=100)
     t.set_defaults(fn=cmd_study_learning)
     d = sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks")
     d.add_argument("scenario", help="its world.physics configures the physics world that is logged")
     d.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")
     d.add_argument("--candidates", default=None, help="comma-separated effects (default: the whole catalogue)")
-    d.add_argument("--episodes", type=_positive, default=None, help="default: the scenario's diagnosis.episodes")
+    d.add_argument("--episodes", type=lambda s: _whole(s, 8, 100_000), default=None,
+                   help="default: the scenario's diagnosis.episodes (8 to 100,000)")  # fmt: skip
     d.add_argument("--seed", type=_nonneg, default=None)
     d.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
     d.add_argument("--out", default=None)
     d.add_argument("--json", action="store_true")
+    d.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     d.set_defaults(fn=cmd_diagnose)
     b = sub.add_parser("bench", help="throughput of strategy evaluation")
     b.add_argument("--scenario", default="normal")
@@ -264,30 +289,37 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _positive(s: str) -> int:
-    v = int(s)
-    if v < 1:
-        raise argparse.ArgumentTypeError("must be >= 1")
+def _whole(s: str, lo: int, hi: int) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a whole number") from None
+    if not lo <= v <= hi:
+        raise argparse.ArgumentTypeError(f"{v} is out of range; allowed: {lo} to {hi:,}")
     return v
+
+
+def _positive(s: str) -> int:
+    return _whole(s, 1, 10_000_000)
 
 
 def _nonneg(s: str) -> int:
-    v = int(s)
-    if v < 0:
-        raise argparse.ArgumentTypeError("must be >= 0")
-    return v
+    return _whole(s, 0, 2**63 - 1)
 
 
 def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     try:
         return a.fn(a)
-    except (ConfigError, StrategyError) as e:
+    except (ConfigError, StrategyError, StateError) as e:
         print(f"anytime: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("anytime: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (| head): nothing left to say
+        sys.stderr.close()
+        return 141
 
 
 if __name__ == "__main__":

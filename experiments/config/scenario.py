@@ -8,6 +8,7 @@ normal case, ``scenarios/normal.yaml``; a test keeps the two equal.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -117,3 +118,9 @@ def require_anytime(scenario: Scenario, path: str | Path) -> AnytimeConfig:
 
 def dump(scenario: Scenario) -> str:
     return yaml.safe_dump(to_dict(scenario), sort_keys=False)
+
+
+def config_hash(scenario: Scenario, *extra: object) -> str:
+    """A short fingerprint of the resolved scenario (and e.g. a seed): results and states carry it,
+    and are reused only under the same one."""
+    return hashlib.sha256((dump(scenario) + "|" + "|".join(map(str, extra))).encode()).hexdigest()[:16]

@@ -1,7 +1,11 @@
 """Typed configuration loaded from YAML, with one-line errors that name the file and the key.
 
-Every section is a frozen dataclass; a field's ``metadata`` may give ``min``, ``max`` and
-``choices``. Unknown keys, wrong types and out-of-range values raise :class:`ConfigError`.
+Every section is a frozen dataclass; a field's ``metadata`` may give ``min``, ``max``,
+``choices`` and ``inf`` (infinity allowed). Unknown keys, wrong types, non-finite numbers and
+out-of-range values raise :class:`ConfigError`. This is the one boundary for user files:
+:func:`read_yaml` decodes strictly, refuses aliases, duplicate keys and deep nesting, and bounds
+the file's size, before anything reaches the simulators; error messages quote at most a short
+excerpt of the offending value.
 """
 
 from __future__ import annotations
@@ -20,8 +24,24 @@ class ConfigError(ValueError):
     """Bad input; ``str(e)`` is the one line a user sees."""
 
 
+MAX_BYTES = 1 << 20  # a scenario, strategy or model file of more than 1 MiB is not one of ours
+MAX_DEPTH = 32
+
+
 def _fail(file: str, key: str, msg: str) -> ConfigError:
+    key = key if len(key) <= 120 else key[:117] + "..."
     return ConfigError(f"{file}: {key or '<top>'}: {msg}")
+
+
+def short(v: Any, n: int = 40) -> str:
+    """A value for an error message: its repr, cut to ``n`` characters (never the whole of a hostile input)."""
+    if isinstance(v, str):
+        text = repr(v[: n + 1])
+    elif isinstance(v, (dict, list, tuple, set)):
+        text = f"<{type(v).__name__} of {len(v)}>"
+    else:
+        text = repr(v)
+    return text if len(text) <= n else text[: n - 3] + "..."
 
 
 def _type_name(tp: Any) -> str:
@@ -38,7 +58,7 @@ def build(cls: type, data: Any, file: str = "<config>", key: str = "") -> Any:
     names = {f.name: f for f in dataclasses.fields(cls)}
     for k in data:
         if k not in names:
-            raise _fail(file, _join(key, str(k)), f"unknown key; allowed: {', '.join(names)}")
+            raise _fail(file, _join(key, short(k, 60)), f"unknown key; allowed: {', '.join(names)}")
     kwargs = {}
     for name, f in names.items():
         if name in data:
@@ -46,7 +66,7 @@ def build(cls: type, data: Any, file: str = "<config>", key: str = "") -> Any:
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as e:
-        raise _fail(file, key, str(e)) from None
+        raise _fail(file, key, short(str(e), 200)) from None
 
 
 def _join(key: str, name: str) -> str:
@@ -71,8 +91,8 @@ def _value(tp: Any, v: Any, meta: Any, file: str, key: str) -> Any:
         args = typing.get_args(tp)
         n = len(args)
         if not isinstance(v, list) or len(v) != n:
-            raise _fail(file, key, f"expected a list of {n} numbers")
-        return tuple(_value(a, x, {}, file, f"{key}[{i}]") for i, (a, x) in enumerate(zip(args, v, strict=True)))
+            raise _fail(file, key, f"expected a list of {n} numbers, got {short(v)}")
+        return tuple(_value(a, x, meta, file, f"{key}[{i}]") for i, (a, x) in enumerate(zip(args, v, strict=True)))
     if origin is list:
         (a,) = typing.get_args(tp)
         if not isinstance(v, list):
@@ -80,27 +100,31 @@ def _value(tp: Any, v: Any, meta: Any, file: str, key: str) -> Any:
         return tuple(_value(a, x, meta, file, f"{key}[{i}]") for i, x in enumerate(v))
     if tp is bool:
         if not isinstance(v, bool):
-            raise _fail(file, key, f"expected true or false, got {v!r}")
+            raise _fail(file, key, f"expected true or false, got {short(v)}")
         return v
     if tp is int:
         if isinstance(v, bool) or not isinstance(v, int):
-            raise _fail(file, key, f"expected an integer, got {v!r}")
+            raise _fail(file, key, f"expected an integer, got {short(v)}")
     elif tp is float:
-        if isinstance(v, str) and v.strip().lower() in ("inf", "infinity", ".inf"):
+        if isinstance(v, str) and v.strip().lower() in ("inf", "infinity", ".inf") and meta.get("inf"):
             v = math.inf
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
-            raise _fail(file, key, f"expected a number, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise _fail(file, key, f"expected a number, got {short(v)}")
         v = float(v)
+        if math.isnan(v) or (math.isinf(v) and not meta.get("inf")):
+            raise _fail(file, key, f"expected a finite number, got {short(v)}")
     elif tp is str:
         if not isinstance(v, str):
-            raise _fail(file, key, f"expected a string, got {v!r}")
+            raise _fail(file, key, f"expected a string, got {short(v)}")
+        if len(v) > 200:
+            raise _fail(file, key, f"{short(v)} is longer than 200 characters")
     choices = meta.get("choices")
     if choices is not None and v not in choices:
-        raise _fail(file, key, f"{v!r} is not allowed; allowed: {', '.join(map(str, choices))}")
+        raise _fail(file, key, f"{short(v)} is not allowed; allowed: {', '.join(map(str, choices))}")
     lo, hi = meta.get("min"), meta.get("max")
     if (lo is not None and v < lo) or (hi is not None and v > hi):
         rng = f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}]"
-        raise _fail(file, key, f"{v!r} is out of range; allowed: {rng}")
+        raise _fail(file, key, f"{short(v)} is out of range; allowed: {rng}")
     return v
 
 
@@ -115,14 +139,62 @@ def to_dict(obj: Any) -> Any:
     return obj
 
 
-def read_yaml(path: Path) -> Any:
+class _Loader(yaml.SafeLoader):
+    """Safe YAML with no aliases (no "billion laughs"), no duplicate keys and bounded nesting."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            mark = self.peek_event().start_mark
+            raise yaml.constructor.ConstructorError(None, None, "aliases (*name) are not allowed", mark)
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise yaml.constructor.ConstructorError(None, None, f"nested deeper than {MAX_DEPTH}",
+                                                        self.peek_event().start_mark)  # fmt: skip
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                dup = key in seen
+            except TypeError:
+                raise yaml.constructor.ConstructorError(None, None, "a key must be a plain value", key_node.start_mark) from None
+            if dup:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {short(key)}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def parse_yaml(text: str, source: str = "<yaml>") -> Any:
+    """Parse with :class:`_Loader`; any problem is one line naming ``source`` and the line."""
     try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
-    try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "<top>"
-        raise ConfigError(f"{path}: {where}: not valid YAML") from None
+        problem = str(getattr(e, "problem", None) or "not valid YAML")
+        raise ConfigError(f"{source}: {where}: {problem[:120]}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: <top>: nested too deeply") from None
+
+
+def read_yaml(path: Path) -> Any:
+    """A user's YAML file: at most 1 MiB, UTF-8, no aliases, no duplicate keys."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise ConfigError(f"{path}: cannot read: is a folder")
+        if path.stat().st_size > MAX_BYTES:
+            raise ConfigError(f"{path}: <top>: larger than {MAX_BYTES >> 20} MiB")
+        data = path.read_bytes()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: byte {e.start}: not UTF-8 text") from None
+    return parse_yaml(text, str(path))

@@ -12,6 +12,7 @@ from ...world.rollout import Mover, rollout
 from ...world.task import EpisodeNoise, draw_noise
 from ..config.scenario import Scenario
 from .build import decision_maker, make_world
+from .files import require_memory
 from .recording import Recording, episode_blueprint, log_episodes
 from .seeding import generator
 
@@ -35,7 +36,13 @@ class Evaluation:
         return [(float(m), float(s)) for m, s in zip(self.payoffs.mean(axis=1), se, strict=True)]
 
 
+def noise_bytes(episodes: int, steps: int) -> float:
+    """Memory for the draws of ``episodes`` episodes (the uniforms and their step-major copy)."""
+    return float(episodes) * (5 + 10 * steps) * 8 * 2
+
+
 def episode_noise(scenario: Scenario, episodes: int, seed: int) -> EpisodeNoise:
+    require_memory(noise_bytes(episodes, scenario.world.task.steps), f"{episodes:,} episodes")
     return draw_noise(generator(seed, "evaluation"), episodes, scenario.world.task.steps)
 
 

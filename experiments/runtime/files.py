@@ -1,12 +1,27 @@
-"""Atomic writes: a crashed or interrupted run never leaves a half-written file that looks complete."""
+"""Files a command writes: atomically (a crashed or interrupted run never leaves a half-written
+file that looks complete), as strict JSON, and only into an output folder it holds.
+
+An output folder is claimed with :func:`claim`: a lock makes a second process on the same folder
+stop at once, naming the holder; a manifest records what the project wrote there, so a folder
+holding anyone else's files (even under the same names) is refused unless ``--force`` is given.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
+import math
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from ..config.schema import ConfigError
+
+LOCK = ".anytime.lock"
+MANIFEST = ".anytime-manifest.json"
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
@@ -23,11 +38,142 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    _note(path)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
     write_bytes_atomic(path, text.encode())
 
 
+def strict(obj: Any) -> Any:
+    """``obj`` with every NaN or infinity replaced by None, so that it is JSON (not JavaScript)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    return obj
+
+
+def dumps(obj: Any, **kw: Any) -> str:
+    return json.dumps(strict(obj), allow_nan=False, **kw)
+
+
 def write_json_atomic(path: Path, obj: Any) -> None:
-    write_text_atomic(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    write_text_atomic(path, dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def temp_path(dest: Path) -> Path:
+    """A fresh, unguessable temporary file beside ``dest`` (created empty, never a planted link)."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp")
+    os.close(fd)
+    return Path(tmp)
+
+
+def finish(tmp: Path, dest: Path) -> None:
+    """Move a finished temporary file into place and note it in the folder's manifest."""
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, dest)
+    _note(dest)
+
+
+# ---------------------------------------------------------------- output folders
+
+_claimed: dict[Path, set[str]] = {}  # folder -> names in its manifest (this process holds the lock)
+
+
+def note(path: Path) -> None:
+    """Record in the claimed folder's manifest a file another process wrote there for this command."""
+    _note(path)
+
+
+def _note(path: Path) -> None:
+    """Add ``path`` to the manifest of the claimed folder it lies in (if any)."""
+    path = Path(path).resolve()
+    for root, names in _claimed.items():
+        if root == path.parent or root in path.parents:
+            rel = str(path.relative_to(root))
+            if rel not in names:
+                names.add(rel)
+                _save_manifest(root, names)
+            return
+
+
+def _save_manifest(root: Path, names: set[str]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=root, prefix=f"{MANIFEST}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(sorted(names), f)
+    os.replace(tmp, root / MANIFEST)
+
+
+@contextlib.contextmanager
+def claim(out: Path, force: bool = False) -> Iterator[Path]:
+    """Hold ``out`` for one command: create it, lock it, refuse foreign files (unless ``force``)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"--out: cannot create {out}: {e.strerror}") from None
+    root = out.resolve()
+    try:
+        fd = os.open(root / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    except OSError as e:
+        raise ConfigError(f"--out: cannot lock {out}: {e.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.read(fd, 64).decode(errors="replace").strip() or "unknown"
+        os.close(fd)
+        raise ConfigError(f"--out: {out} is in use by another anytime process (pid {holder}); wait for it or choose "
+                          f"another folder") from None  # fmt: skip
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
+        for stale in root.rglob(".*.tmp"):  # temporaries of a run that died; the lock says none is in use
+            stale.unlink(missing_ok=True)
+        names = _manifest(root)
+        foreign = sorted(_foreign(root, names))
+        if foreign and not force:
+            raise ConfigError(f"--out: {out} holds files this project did not write ({', '.join(foreign[:3])}"
+                              f"{', ...' if len(foreign) > 3 else ''}); choose an empty folder or pass --force")  # fmt: skip
+        _claimed[root] = names | set(foreign)  # with --force the user has handed them over
+        yield out
+    finally:
+        _claimed.pop(root, None)
+        os.close(fd)  # releases the lock
+
+
+def _manifest(root: Path) -> set[str]:
+    try:
+        data = json.loads((root / MANIFEST).read_text())
+        return {str(x) for x in data} if isinstance(data, list) else set()
+    except (OSError, ValueError):
+        return set()
+
+
+def _foreign(root: Path, names: set[str]) -> list[str]:
+    """Files under ``root`` that are not in its manifest (our lock, manifest and temporaries aside)."""
+    out = []
+    for dirpath, _dirs, filenames in os.walk(root):
+        for f in filenames:
+            rel = str((Path(dirpath) / f).relative_to(root))
+            if rel in (LOCK, MANIFEST) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
+                continue
+            out.append(rel)
+        if len(out) > 50:
+            break
+    return out
+
+
+def require_memory(nbytes: float, what: str) -> None:
+    """Refuse, in one line, an allocation that would not fit in half of this machine's free memory."""
+    try:
+        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return
+    if nbytes > 0.5 * free:
+        raise ConfigError(f"{what}: needs about {nbytes / 2**30:.1f} GiB; this machine has {free / 2**30:.1f} GiB free")

@@ -15,6 +15,7 @@ import rerun.blueprint as rrb
 from ...agents.rules import Strategy, to_dict
 from ...agents.sensors import SENSORS
 from ...world.rollout import Trace
+from .files import finish, temp_path
 
 _CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 49)), np.sin(np.linspace(0, 2 * np.pi, 49))], axis=1)
 TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
@@ -26,8 +27,7 @@ class Recording:
 
     def __init__(self, path: Path, app: str, blueprint: rrb.Blueprint | None = None) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.name}.tmp")
+        self._tmp = temp_path(self.path)  # unguessable, created afresh: never a planted link
         self.rec = rr.RecordingStream(app, recording_id=self.path.stem)
         self.rec.set_log_time_enabled(False)
         self.rec.save(str(self._tmp), default_blueprint=blueprint)
@@ -35,7 +35,7 @@ class Recording:
     def close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
-        self._tmp.replace(self.path)
+        finish(self._tmp, self.path)
 
 
 def episode_blueprint() -> rrb.Blueprint:

@@ -25,7 +25,7 @@ from ...world.task import draw_noise
 from ..config.scenario import Scenario
 from ..config.schema import build, read_yaml, to_dict
 from ..runtime.build import decision_maker
-from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..runtime.files import require_memory, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..runtime.recording import Recording
 from ..runtime.seeding import generator
 
@@ -64,6 +64,7 @@ def run_diagnosis(
     cfg = dataclasses.replace(cfg, **{k: v for k, v in (("episodes", episodes), ("candidates", candidates),
                                                        ("bootstrap", bootstrap)) if v is not None})  # fmt: skip
     episodes = cfg.episodes
+    require_memory(episodes * scenario.world.task.steps * 2 * 400.0, f"a diagnosis of {episodes:,} episodes")  # traces, replays
     rng = generator(seed, "strategies", 7)
     strategies = default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(cfg.random_strategies)]
     strategies += list(extra or [])

@@ -12,7 +12,7 @@ from pathlib import Path
 from ...agents.rules import dump
 from ...learning import state
 from ...learning.samuel import Learner
-from ..config.scenario import Scenario
+from ..config.scenario import Scenario, config_hash
 from ..config.scenario import dump as dump_scenario
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
@@ -67,9 +67,10 @@ def learn(
     generations; score the final hypothesis in both worlds."""
     t0 = time.perf_counter()
     sfile = out / "state.npz" if out else None
+    tag = config_hash(scenario, seed)
     if learner is None and resume and sfile is not None and sfile.exists():
         w = scenario.world
-        learner = state.load(sfile, scenario.learning, w.task, w.model)
+        learner = state.load(sfile, scenario.learning, w.task, w.model, tag)
     if learner is None:
         learner = new_learner(scenario, seed)
     if out:
@@ -84,7 +85,7 @@ def learn(
                                 f"{'-' if h is None else f'{h:.3f}'} rules {rec['rules']:.1f}", refresh=False)  # fmt: skip
         display.update(1)
         if sfile is not None and checkpoint_every and g % checkpoint_every == 0:
-            write_bytes_atomic(sfile, state.dumps(learner))
+            write_bytes_atomic(sfile, state.dumps(learner, tag))
     display.close()
     learn_s = time.perf_counter() - t_learn
     hyp = learner.extract_hypothesis()
@@ -94,7 +95,7 @@ def learn(
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
     wall = time.perf_counter() - t0
     if out:
-        write_bytes_atomic(sfile, state.dumps(learner))
+        write_bytes_atomic(sfile, state.dumps(learner, tag))
         write_text_atomic(out / "best.yaml", dump(best))
         write_text_atomic(out / "curve.csv", curve_csv(learner.history))
         write_json_atomic(

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -64,7 +65,7 @@ def run_many(jobs: list[tuple], workers: int, progress: bool = True) -> list[dic
                 out[i] = _learn_one(j)
                 display.update(1)
             return out  # type: ignore[return-value]
-        with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
+        with ProcessPoolExecutor(min(workers, len(jobs), os.cpu_count() or 1)) as pool:
             futures = {pool.submit(_learn_one, j): i for i, j in enumerate(jobs)}
             for f in as_completed(futures):
                 out[futures[f]] = f.result()

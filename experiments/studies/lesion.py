@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import io
 import itertools
 import json
+import math
 import multiprocessing
+import os
 import queue
 import sys
 import time
@@ -24,9 +25,9 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..config.scenario import Scenario, dump
+from ..config.scenario import Scenario, config_hash, dump
 from ..loop.anytime import run
-from ..runtime.files import write_json_atomic, write_text_atomic
+from ..runtime.files import note, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from .figure import figure4
 
@@ -42,10 +43,6 @@ def quick(scenario: Scenario) -> Scenario:
     ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
                              block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
     return dataclasses.replace(scenario, anytime=ac)
-
-
-def config_hash(scenario: Scenario) -> str:
-    return hashlib.sha256(dump(scenario).encode()).hexdigest()[:16]
 
 
 def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = None) -> dict:
@@ -95,16 +92,16 @@ def run_study(
     jobs = [(c, s) for s in range(seeds) for c in conditions]
     results: dict[tuple[str, int], dict] = {}
     todo = []
+    n_blocks = -(-scenario.anytime.episodes // scenario.anytime.block)
     for c, s in jobs:
         f = out / "runs" / f"{c}-seed{s}.json"
         if f.exists():
-            try:
-                r = json.loads(f.read_text())
-            except json.JSONDecodeError:
-                r = None
-            if r is not None and r.get("config_hash") == h:
+            r, why = cached_run(f, h, c, s, n_blocks)
+            if r is not None:
                 results[(c, s)] = r
                 continue
+            if progress and why:
+                print(f"{f}: {why}; running it again", file=sys.stderr, flush=True)
         todo.append((c, s))
     if progress:
         print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {workers} workers)",
@@ -126,7 +123,7 @@ def run_study(
 def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: int, h: str, workers: int, executor: str,
               scheduler: str | None, progress: bool) -> None:  # fmt: skip
     """Run the missing runs; write each one's result as soon as it is finished."""
-    workers = max(1, min(workers, len(todo)))
+    workers = max(1, min(workers, len(todo), os.cpu_count() or 1))  # never more processes than jobs or cores
     pool, handle = _executor(executor, workers, scheduler, out / "runs")
     manager = multiprocessing.Manager() if executor == "local" and progress else None
     ticks = manager.Queue() if manager is not None else None
@@ -145,6 +142,9 @@ def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: i
                 c, s = futures[fut]
                 r = fut.result()
                 r["config_hash"] = h
+                rrd = out / "runs" / f"{c}-seed{s}.rrd"
+                if rrd.exists():
+                    note(rrd)  # written by the worker
                 write_json_atomic(out / "runs" / f"{c}-seed{s}.json", r)
                 results[(c, s)] = r
                 if ticks is None:
@@ -158,6 +158,31 @@ def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: i
         _close(pool, handle)
         if manager is not None:
             manager.shutdown()
+
+
+def cached_run(f: Path, h: str, condition: str, seed: int, n_blocks: int) -> tuple[dict | None, str]:
+    """A finished run's result if it is whole and made under this configuration, else (None, why)."""
+    try:
+        r = json.loads(f.read_text())
+    except (OSError, ValueError):
+        return None, "not readable JSON"
+    if not isinstance(r, dict):
+        return None, "not a run result"
+    if r.get("config_hash") != h:
+        return None, ""  # another configuration: silently redone, as before
+    blocks = r.get("blocks")
+    ok_blocks = (isinstance(blocks, list) and len(blocks) == n_blocks
+                 and all(isinstance(x, (int, float)) and not isinstance(x, bool) and 0.0 <= x <= 1.0 for x in blocks))  # fmt: skip
+    if not ok_blocks:
+        return None, f"blocks are not {n_blocks} scores in [0, 1]"
+    if r.get("condition") != condition or r.get("seed") != seed:
+        return None, "made for another condition or seed"
+    for k in ("restarts", "adoptions", "model_fits", "disagreements", "performance_checks"):
+        if not isinstance(r.get(k, []), list):
+            return None, f"{k} is not a list"
+    if not isinstance(r.get("wall_s"), (int, float)) or not math.isfinite(r["wall_s"]):
+        return None, "wall_s is not a number"
+    return r, ""
 
 
 def _close(pool: Executor, handle: Any) -> None:
