@@ -140,7 +140,10 @@ def main(examples: int, seed: int) -> None:
             elif op == "drop":
                 del z[key]
             elif op == "dtype":
-                z[key] = z[key].astype(data.draw(st.sampled_from(["<U3", "int8", "float32", "bool"])))
+                try:
+                    z[key] = z[key].astype(data.draw(st.sampled_from(["<U3", "int8", "float32", "bool"])))
+                except (ValueError, OverflowError):  # names that are not numbers: no such file to test
+                    return
             elif op == "meta":
                 meta = json.loads(str(z["meta"]))
                 field = data.draw(st.sampled_from(sorted(meta)))

@@ -104,7 +104,8 @@ def run_study(
                 print(f"{f}: {why}; running it again", file=sys.stderr, flush=True)
         todo.append((c, s))
     if progress:
-        print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {workers} workers)",
+        used = max(1, min(workers, len(todo), os.cpu_count() or 1)) if executor == "local" else workers
+        print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {used} workers)",
               file=sys.stderr, flush=True)  # fmt: skip
     if todo:
         _run_jobs(scenario, out, todo, results, len(jobs), h, workers, executor, scheduler, progress)

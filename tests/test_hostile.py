@@ -1,0 +1,293 @@
+"""Hostile input, tampered state and shared folders: never a crash, never a traceback, nothing lost.
+One test per class of the review that found them; the crash-prone ones run in a subprocess, so a
+regression fails the test instead of killing the suite."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anytime_learning.agents.rules import StrategyError, from_dict
+from anytime_learning.experiments.cli.commands import main
+from anytime_learning.experiments.config.schema import ConfigError, parse_yaml
+
+EXE = os.path.join(os.path.dirname(sys.executable), "anytime")
+HERE = Path(__file__).parent
+
+
+def anytime(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([EXE, *map(str, args)], capture_output=True, text=True, timeout=timeout, cwd=cwd)
+
+
+class Ran:
+    """What an in-process call of the command returned (the shape of ``subprocess.CompletedProcess``)."""
+
+    def __init__(self, returncode: int, stdout: str, stderr: str) -> None:
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def cli(*args: object) -> Ran:
+    """The command run in this process: for inputs that cannot crash the interpreter (fast)."""
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = main([str(a) for a in args])
+        except SystemExit as e:  # argparse
+            rc = int(e.code or 0)
+    return Ran(rc, out.getvalue(), err.getvalue())
+
+
+def refused(r: subprocess.CompletedProcess | Ran, *words: str) -> None:
+    """Exit 2 with one line on stderr, no traceback, naming what is wrong."""
+    assert r.returncode == 2, (r.returncode, r.stderr[-500:])
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr[-500:]
+    for w in words:
+        assert w in r.stderr, (w, r.stderr)
+
+
+def scenario(tmp: Path, text: str, name: str = "s.yaml") -> Path:
+    f = tmp / name
+    f.write_text(text) if isinstance(text, str) else f.write_bytes(text)
+    return f
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("learned") / "run"
+    r = anytime("learn", "--generations", "6", "--out", out, "--quiet", "--model", "plain")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+# ---------------------------------------------------------------- memory corruption and native aborts
+
+
+def test_a_state_shifted_out_of_range_is_refused_not_run(learned, tmp_path) -> None:
+    z = dict(np.load(learned / "state.npz"))
+    for key, delta in (("pop_turn", 100), ("pop_lo", -50), ("pop_counts", 1000)):
+        out = tmp_path / key
+        out.mkdir()
+        bad = dict(z)
+        bad[key] = bad[key] + delta
+        np.savez(out / "state.npz", **bad)
+        (out / ".anytime-manifest.json").write_text('["state.npz"]')  # as if we had written it
+        refused(anytime("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"),
+                "state.npz", key.split("_")[0])  # fmt: skip
+
+
+@pytest.mark.parametrize("text,key", [
+    ("world:\n  physics:\n    tracker: {mass: .inf}\n", "world.physics.tracker.mass"),
+    ("world:\n  physics:\n    target: {moment: .inf}\n", "world.physics.target.moment"),
+    ("world:\n  physics:\n    effects: {current: {velocity: [.inf, 0]}}\n", "world.physics.effects.current.velocity[0]"),
+    ("world:\n  task: {placement_max: 1.0e+300}\n", "world.task.placement_max"),
+    ("world:\n  physics:\n    tracker: {max_thrust: .nan}\n", "world.physics.tracker.max_thrust"),
+])  # fmt: skip
+def test_infinite_or_absurd_physics_is_refused_before_chipmunk(tmp_path, text, key) -> None:
+    refused(anytime("evaluate", "--scenario", scenario(tmp_path, "extends: normal\n" + text), "--episodes", "4"), key)
+
+
+# ---------------------------------------------------------------- YAML bombs
+
+
+BOMB = "".join(f"{k}: &{k} [{', '.join([f'*{p}'] * 9)}]\n" for p, k in zip("abcde", "bcdef", strict=True))
+BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + BOMB  # nine to the sixth: about half a million strings
+
+
+def test_alias_bombs_are_refused_at_once(tmp_path) -> None:
+    t0 = time.perf_counter()
+    r = cli("evaluate", "--scenario", scenario(tmp_path, "extends: normal\n" + BOMB), "--episodes", "4")
+    refused(r, "aliases")
+    s = tmp_path / "strategy.yaml"
+    s.write_text(BOMB + "name: *f\nrules: [{then: {turn: 0, speed: 0}}]\n")
+    r2 = cli("evaluate", "--strategy", s, "--episodes", "4")
+    refused(r2, "aliases")
+    assert len(r.stderr) + len(r2.stderr) < 1000 and time.perf_counter() - t0 < 30
+
+
+# ---------------------------------------------------------------- one line, never a traceback
+
+
+@pytest.mark.parametrize("raw,words", [
+    (b"extends: normal\nname: \xff\xfe\n", ("not UTF-8",)),
+    ("extends: normal\nworld: " + "{a: " * 200 + "1" + "}" * 200 + "\n", ("nested",)),
+    ("extends: normal\nworld:\n  task: {detection_radius: 0}\n", ("world.task.detection_radius", "allowed")),
+    ("", ("empty scenario",)),
+])  # fmt: skip
+def test_bad_files_are_one_line(tmp_path, raw, words) -> None:
+    refused(cli("evaluate", "--scenario", scenario(tmp_path, raw), "--episodes", "4"), *words)
+
+
+def test_bad_numbers_on_the_command_line_are_one_line(tmp_path) -> None:
+    refused(cli("evaluate", "--episodes", "100000000"), "--episodes", "10,000,000")
+    refused(cli("evaluate", "--episodes", "ten"), "--episodes", "not a whole number")
+    refused(cli("diagnose", "normal", "--episodes", "1"), "--episodes")
+    f = tmp_path / "afile"
+    f.write_text("mine")
+    refused(cli("learn", "--generations", "2", "--out", f), "is a file")
+    assert f.read_text() == "mine"
+
+
+def test_a_strategy_interval_with_infinity_is_one_line() -> None:
+    with pytest.raises(StrategyError, match=r"rules\[0\]\.if\.range"):
+        from_dict({"rules": [{"if": {"range": [0, float("inf")]}, "then": {"turn": 0, "speed": 300}}]}, "s.yaml")
+
+
+def test_truncated_flipped_and_foreign_states_are_one_line(learned, tmp_path) -> None:
+    raw = (learned / "state.npz").read_bytes()
+    for name, data in (("truncated", raw[: len(raw) // 2]), ("flipped", raw[:100] + bytes([raw[100] ^ 0xFF]) + raw[101:]),
+                       ("header", b"PK\x03\x04" + b"\0" * 60)):  # fmt: skip
+        out = tmp_path / name
+        out.mkdir()
+        (out / "state.npz").write_bytes(data)
+        (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "state.npz")
+
+
+def test_the_diagnosis_runs_on_a_model_at_the_bounds_of_its_extensions(tmp_path, capsys) -> None:
+    m = tmp_path / "m.yaml"
+    m.write_text("extensions:\n  turn_rate_limit: {tracker_deg: 1.0, target_deg: 180.0}\n"
+                 "  speed_lag: {tracker: 20.0, target: 0.0}\n  lateral_slip: {slip: 0.99}\n  drag: {coefficient: 0.9}\n"
+                 "  actuation_delay: {steps: 10}\nsubsteps: 1\n")  # fmt: skip
+    assert main(["diagnose", "normal", "--episodes", "24", "--model", str(m), "--json"]) == 0
+    v = json.loads(capsys.readouterr().out)["verdict"]
+    assert np.isfinite(v["one_step_rms_after"]) and v["significant_gap"]
+
+
+# ---------------------------------------------------------------- silent misreadings
+
+
+def test_duplicate_keys_whole_circles_and_false_speeds_are_not_misread() -> None:
+    with pytest.raises(ConfigError, match="duplicate key"):
+        parse_yaml("seed: 1\nseed: 2\n", "s.yaml")
+    st = from_dict({"rules": [{"if": {"bearing": [0, 360]}, "then": {"turn": 0, "speed": 300}}]})
+    assert (st.lo[0, 2], st.hi[0, 2]) == (0, 7)  # every bearing, not "ahead only"
+    with pytest.raises(StrategyError, match="then.speed"):
+        from_dict({"rules": [{"then": {"turn": 0, "speed": False}}]})
+    with pytest.raises(StrategyError, match="then.turn"):
+        from_dict({"rules": [{"then": {"turn": True, "speed": 0}}]})
+
+
+def test_json_output_is_strict(capsys) -> None:
+    assert main(["diagnose", "normal", "--episodes", "16", "--json"]) == 0
+    json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+
+
+# ---------------------------------------------------------------- resume and reuse trust nothing
+
+
+def test_resume_refuses_another_seed_scenario_or_population(learned, tmp_path) -> None:
+    for extra, text in ((["--seed", "7"], None), ([], "extends: normal\nlearning: {population: 20}\n"),
+                        ([], "extends: normal\nworld: {target: {mean: 300.0}}\n")):  # fmt: skip
+        out = tmp_path / f"r{len(list(tmp_path.iterdir()))}"
+        out.mkdir()
+        (out / "state.npz").write_bytes((learned / "state.npz").read_bytes())
+        (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        args = ["learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain", *extra]
+        if text:
+            args += ["--scenario", scenario(tmp_path, text, f"{out.name}.yaml")]
+        refused(cli(*args), "meta.tag")
+
+
+def test_resume_refuses_nonsense_headers(learned, tmp_path) -> None:
+    z = dict(np.load(learned / "state.npz"))
+    for field, value in (("target", [float("nan"), 33.3]), ("generation", 10**9), ("epoch", -1), ("rng", "x")):
+        meta = json.loads(str(z["meta"]))
+        meta[field] = value
+        out = tmp_path / field
+        out.mkdir()
+        np.savez(out / "state.npz", **{**z, "meta": np.array(json.dumps(meta))})
+        (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "meta.")
+
+
+def test_edited_run_results_are_recomputed_not_reused(tmp_path) -> None:
+    out = tmp_path / "study"
+    args = ["run", "--quick", "--out", out, "--no-record", "--seeds", "1", "--conditions", "baseline", "--workers", "1"]
+    assert cli(*args).returncode == 0
+    f = out / "runs" / "baseline-seed0.json"
+    good = json.loads(f.read_text())
+    for bad in ({**good, "blocks": good["blocks"][:3]}, {**good, "blocks": ["x"] * len(good["blocks"])}):
+        f.write_text(json.dumps(bad))
+        r = cli(*args)
+        assert r.returncode == 0 and "running it again" in r.stderr and "0 done before, 1 to run" in r.stderr
+        res = json.loads((out / "results.json").read_text())
+        assert [b["baseline"]["runs"][0] for b in res["blocks"]] == good["blocks"]
+    f.write_text('{"blocks": [NaN]')
+    assert "not readable JSON" in cli(*args).stderr
+
+
+# ---------------------------------------------------------------- shared folders and resources
+
+
+def test_a_second_process_on_the_same_out_stops_naming_the_holder(tmp_path) -> None:
+    out = tmp_path / "shared"
+    first = subprocess.Popen([EXE, "run", "--quick", "--out", str(out), "--no-record"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.time() + 60
+    while not (out / ".anytime.lock").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    second = cli("run", "--quick", "--out", out, "--no-record")
+    first.communicate(timeout=600)
+    assert first.returncode == 0
+    refused(second, "in use by another anytime process", f"pid {first.pid}")
+    assert json.loads((out / "results.json").read_text())["blocks"]
+
+
+def test_a_folder_with_a_users_files_is_refused_unless_forced(tmp_path) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "best.yaml").write_text("my notes\n")
+    refused(cli("learn", "--generations", "3", "--out", out, "--quiet", "--model", "plain"), "best.yaml", "--force")
+    assert (out / "best.yaml").read_text() == "my notes\n"
+    assert cli("learn", "--generations", "3", "--out", out, "--quiet", "--model", "plain", "--force").returncode == 0
+    # once ours, the folder can be used again without --force
+    assert cli("learn", "--generations", "4", "--out", out, "--quiet", "--model", "plain", "--resume").returncode == 0
+
+
+def test_a_planted_link_at_a_temporary_name_is_never_followed(tmp_path) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    for name in (".learn.rrd.tmp", ".state.npz.tmp", ".best.yaml.tmp"):
+        (out / name).symlink_to(victim)
+    assert cli("learn", "--generations", "3", "--out", out, "--quiet", "--model", "plain").returncode == 0
+    assert victim.read_text() == "keep me" and (out / "learn.rrd").stat().st_size > 0
+
+
+def test_workers_are_capped_at_jobs_and_cores(tmp_path) -> None:
+    r = cli("run", "--quick", "--out", tmp_path / "w", "--no-record", "--seeds", "1", "--workers", "40")
+    assert r.returncode == 0
+    used = int(r.stderr.split("workers)")[0].rsplit("(local, ", 1)[1])
+    assert used <= min(2, os.cpu_count() or 1)
+
+
+# ---------------------------------------------------------------- fuzzing
+
+
+def _fuzz(examples: int, seed: int) -> dict:
+    r = subprocess.run([sys.executable, str(HERE / "hostile_fuzz.py"), str(examples), str(seed)], capture_output=True,
+                       text=True, timeout=7200)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_fuzzed_files_give_one_line_errors_or_finite_runs() -> None:
+    res = _fuzz(60, 1)
+    assert res["examples"] >= 60 and res["error"] > 0 and res["ran"] > 0
+
+
+@pytest.mark.slow
+def test_fuzz_5000_examples() -> None:
+    res = _fuzz(5000, 2)
+    assert res["examples"] >= 5000, res
+    print(res)
