@@ -267,22 +267,32 @@ def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
     return st.take(np.sort(order[:max_rules]))
 
 
-_HASH = np.random.default_rng(12345).integers(1, 2**62, size=2 * N_SENSORS + 2)
-
-
 def dedupe(st: Strategy, sd_weight: float) -> Strategy:
-    """Identical rules (same conditions and action) kept once, the strongest."""
-    key = np.concatenate([st.lo, st.hi, st.turn[:, None], st.speed[:, None]], axis=1)
-    h = key @ _HASH  # wraps around: a fast screen; equal rules always hash equal
-    if len(np.unique(h)) == len(h):
-        return st
-    order = np.lexsort((-st.strength(sd_weight), *key.T[::-1]))  # by key, strongest first within a key
-    k = key[order]
-    first = np.ones(len(k), bool)
-    first[1:] = np.any(k[1:] != k[:-1], axis=1)
-    if first.all():
-        return st
-    return st.take(np.sort(order[first]))
+    """Identical rules (same conditions and action) kept once, the strongest (the first of equals)."""
+    drop = _duplicates(st.lo, st.hi, st.turn, st.speed, st.strength(sd_weight))
+    return st.take(np.nonzero(~drop)[0]) if drop.any() else st
+
+
+@jit
+def _duplicates(lo, hi, turn, speed, s):
+    """Rules that equal a stronger rule, or an equally strong one listed earlier."""
+    r = lo.shape[0]
+    drop = np.zeros(r, np.bool_)
+    for i in range(r):
+        for j in range(i + 1, r):
+            if turn[i] != turn[j] or speed[i] != speed[j]:
+                continue
+            same = True
+            for k in range(lo.shape[1]):
+                if lo[i, k] != lo[j, k] or hi[i, k] != hi[j, k]:
+                    same = False
+                    break
+            if same:
+                if s[j] > s[i]:
+                    drop[i] = True
+                else:
+                    drop[j] = True
+    return drop
 
 
 # ---------------------------------------------------------------- genetic operators
