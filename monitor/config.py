@@ -26,6 +26,8 @@ class MonitorConfig:
     window: int = field(default=50, metadata={"min": 2, "max": 100_000, "doc": "the paper: 50 samples"})
     alpha: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
     test_every: int = field(default=25, metadata={"min": 1, "max": 100_000, "doc": "samples between tests"})
+    detector: str = field(default="paper", metadata={"choices": ("paper", "glr"), "doc": "paper: t- and F-tests on a window"})
+    glr_threshold: float = field(default=18.0, metadata={"min": 1.0, "max": 1000.0, "doc": "log-likelihood ratio to alarm"})
     speed: bool = True
     turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
     model: ModelMonitorConfig = ModelMonitorConfig()

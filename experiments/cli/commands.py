@@ -202,13 +202,22 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
 
 def cmd_bench(a: argparse.Namespace) -> int:
     from ..studies.bench import bench  # lazy: see the module's docstring
+    from ..studies.detectors import detector_benchmark
 
-    out = bench(sc.load(a.scenario))
+    out = detector_benchmark(a.streams) if a.monitor else bench(sc.load(a.scenario))
     if a.json:
         print(dumps(out))
     else:
-        for k, v in out.items():
-            print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")
+        rows = out.get("detectors") if a.monitor else None
+        if rows:
+            print(f"{out['streams']} streams of {out['samples_per_stream']:.0f} samples (Table 1 schedule)")
+            print(f"{'detector':<12} {'median delay':>12} {'p90':>6} {'missed':>7} {'false/1000':>10} {'restarts/change':>15}")
+            for k, v in rows.items():
+                print(f"{k:<12} {v['median_delay']!s:>12} {v['p90_delay']!s:>6} {v['missed']:>7} "
+                      f"{v['false_per_1000_settled']:>10.2f} {v['restarts_per_change']:>15.2f}")  # fmt: skip
+        else:
+            for k, v in out.items():
+                print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")
     return 0
 
 
@@ -284,6 +293,8 @@ def parser() -> argparse.ArgumentParser:
     d.set_defaults(fn=cmd_diagnose)
     b = sub.add_parser("bench", help="throughput of strategy evaluation")
     b.add_argument("--scenario", default="normal")
+    b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
+    b.add_argument("--streams", type=_positive, default=20)
     b.add_argument("--json", action="store_true")
     b.set_defaults(fn=cmd_bench)
     return p

@@ -82,6 +82,7 @@ def run(
         "model_fits": log.model_fits,
         "disagreements": log.disagreements,
         "performance_checks": log.performance,
+        "refinements": log.refinements,
         "model_check_s": model_monitor.seconds if model_monitor is not None else 0.0,
         "episode_payoff": log.payoff,
         "generations": learner.generation,

@@ -17,6 +17,7 @@ from scipy import stats
 from ...agents.rules import Strategy
 from ...learning.samuel import Hypothesis, Learner
 from ...monitor.config import MonitorConfig
+from ...monitor.detectors import GLRGaussian
 from ...monitor.drift import GaussianMonitor
 from ...monitor.fitting import effect_summary
 from ...monitor.model_monitor import ModelMonitor
@@ -70,6 +71,7 @@ class RunLog:
     model_fits: list[dict] = field(default_factory=list)
     disagreements: list[dict] = field(default_factory=list)
     performance: list[dict] = field(default_factory=list)  # performance-triggered checks
+    refinements: list[dict] = field(default_factory=list)  # speed-law refinements inside an epoch (no restart)
     model_effects: list[dict] = field(default_factory=list)  # the learner's model, per episode
     physics_effects: list[dict] = field(default_factory=list)  # the world's settings, per episode (observer only)
     traces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (episode, positions (T+1, agent, xy))
@@ -81,15 +83,24 @@ class SpeedMonitor:
 
     def __init__(self, config: MonitorConfig, target: TargetSpeed, task: TaskParams) -> None:
         self.config = config
-        self.speed = GaussianMonitor(target.mean, target.sd, config.window, config.alpha, config.test_every)
+        if config.detector == "glr":
+            self.speed = GLRGaussian(target.mean, target.sd, threshold=config.glr_threshold)
+        else:
+            self.speed = GaussianMonitor(target.mean, target.sd, config.window, config.alpha, config.test_every)
+        self.refinement: TargetSpeed | None = None  # set when an update refined the law without a change
         self.turn = GaussianMonitor(0.0, task.target_max_turn_deg / math.sqrt(3.0), config.window, config.alpha,
                                     config.test_every)  # fmt: skip
 
     def update(self, obs: Observation, task: TaskParams) -> RestartNotice | None:
         changed = False
+        self.refinement = None
+        refined = False
         if self.config.speed:
             for x in obs.speeds:
                 changed |= self.speed.update(x).change_detected
+                refined |= bool(getattr(self.speed, "refined", False))
+        if refined and not changed:
+            self.refinement = TargetSpeed(self.speed.mean, max(self.speed.sd, 0.0))
         if self.config.turn:
             for x in obs.turns:
                 changed |= self.turn.update(x).change_detected
@@ -175,8 +186,13 @@ class ExecutionSystem:
         return obs
 
     def check(self, obs: Observation) -> RestartNotice | None:
-        """Run the monitors on what was seen; a notice when the learner's model must change."""
+        """Run the monitors on what was seen; a notice when the learner's model must change. A
+        refinement of the parameters inside an epoch goes to the learner's model without a restart."""
         speed = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
+        if self.monitor is not None and self.monitor.refinement is not None:
+            self.learner.target = self.monitor.refinement
+            self.log.refinements.append({"episode": obs.episode, "mean": self.learner.target.mean,
+                                         "sd": self.learner.target.sd})  # fmt: skip
         model, reason = None, None
         mm = self.model_monitor
         if mm is not None:
@@ -234,8 +250,8 @@ class ExecutionSystem:
     def note_model(self) -> None:
         """Log the monitor's statistics and the model's parameters after this episode."""
         speed = self.monitor.speed if self.monitor is not None else None
-        self.log.p_mean.append(speed.p_mean if speed else float("nan"))
-        self.log.p_var.append(speed.p_var if speed else float("nan"))
+        self.log.p_mean.append(getattr(speed, "p_mean", float("nan")) if speed else float("nan"))
+        self.log.p_var.append(getattr(speed, "p_var", float("nan")) if speed else float("nan"))
         self.log.model.append((self.learner.target.mean, self.learner.target.sd))
         self.log.model_effects.append(effect_summary(self.learner.model))
 

@@ -219,6 +219,7 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
     return {
         "conditions": list(conditions),
         "blocks": blocks,
+        "recovery": recovery(scenario, results, seeds),
         "restarts": keyed("restarts"),
         "adoptions": keyed("adoptions"),
         "model_fits": keyed("model_fits"),
@@ -226,6 +227,38 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
         "performance_checks": keyed("performance_checks"),
         "seeds": seeds,
     }
+
+
+def recovery(scenario: Scenario, results: dict, seeds: int) -> list[dict]:
+    """Per schedule change and condition, averaged over runs:
+
+    - ``detection_delay``: executed episodes from the change to the first restart at or after it
+      (None for a condition that never restarts there);
+    - ``recovery_episodes``: executed episodes from the change to the end of the first block whose
+      score reaches 90% of the segment's final level (the mean of its last two blocks).
+    """
+    ac = scenario.anytime
+    out = []
+    for seg in ac.schedule[1:]:
+        b0, b1 = (seg.first - 1) // ac.block, (seg.last - 1) // ac.block  # the segment's blocks
+        entry = {"first_episode": seg.first, "env": {"mean": seg.mean, "sd": seg.sd},
+                 "effects": seg.effects.active() if seg.effects is not None else []}  # fmt: skip
+        for c in ac.conditions:
+            delays, recov = [], []
+            for s in range(seeds):
+                r = results[(c, s)]
+                eps = [e["episode"] for e in r["restarts"] if seg.first <= e["episode"] <= seg.last]
+                delays.append(eps[0] - seg.first if eps else None)
+                scores = r["blocks"][b0 : b1 + 1]
+                level = 0.9 * float(np.mean(scores[-2:]))
+                hit = next((i for i, x in enumerate(scores) if x >= level), len(scores) - 1)
+                recov.append(min((b0 + hit + 1) * ac.block, seg.last) - seg.first + 1)
+            seen = [d for d in delays if d is not None]
+            entry[c] = {"detection_delay": float(np.mean(seen)) if seen else None, "detected": f"{len(seen)}/{seeds}",
+                        "recovery_episodes": float(np.mean(recov)), "runs": {"detection_delay": delays,
+                                                                               "recovery_episodes": recov}}  # fmt: skip
+        out.append(entry)
+    return out
 
 
 def _ordered(conditions: tuple[str, ...]) -> list[str]:
