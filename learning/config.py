@@ -36,7 +36,7 @@ class OperatorConfig:
     clustering: bool = True
     mutation: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
     creep: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
-    lamarckian: bool = True
+    lamarckian: bool = False  # off: on this task they cost payoff and time (normal.yaml says how much)
     specialize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "per strategy per generation"})
     generalize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     avoid: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
@@ -58,7 +58,7 @@ class LearnerConfig:
     rank_pressure: float = field(default=1.6, metadata={"min": 1.0, "max": 2.0, "doc": "linear ranking"})
     threshold_share: float = field(default=0.25, metadata={"min": 0.01, "max": 1.0, "doc": "S97: the top 25% reproduce"})
     baseline_rate: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "S97's moving baseline; 0: none"})
-    elitism: int = field(default=1, metadata={"min": 0, "max": 10_000})
+    elitism: int = field(default=3, metadata={"min": 0, "max": 10_000, "doc": "fitness from 20 episodes is noisy"})
     max_rules: int = field(default=64, metadata={"min": 1, "max": 64})
     random_rules: int = field(default=16, metadata={"min": 1, "max": 64})
     strength_rate: float = field(

@@ -58,6 +58,7 @@ class Learner:
     history: list[dict] = field(default_factory=list)
     fitness: np.ndarray | None = None  # of the last evaluated population
     baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
+    best: Hypothesis | None = None  # the best hypothesis so far by the adoption rule (see keep_best)
 
     def __post_init__(self) -> None:
         self._world = KinematicModel(self.model)
@@ -144,6 +145,19 @@ class Learner:
         b = int(np.argmax(scores))
         self.hypothesis = Hypothesis(self.population[top[b]].copy(), float(scores[b]), self.generation)
         return self.hypothesis
+
+    def keep_best(self, episodes: int) -> Hypothesis:
+        """The adoption rule, offline: the latest hypothesis replaces the best so far if it scores
+        higher on the same fresh model episodes. A learner run alone answers with this one, so a
+        late unlucky extraction never throws away a better strategy found earlier."""
+        h = self.hypothesis or self.extract_hypothesis()
+        if self.best is None:
+            self.best = h
+        elif h.generation != self.best.generation:
+            pay, _ = self.play([h.strategy, self.best.strategy], draw_noise(self.rng, episodes, self.task.steps))
+            if pay[0].mean() > pay[1].mean():
+                self.best = Hypothesis(h.strategy.copy(), h.score, h.generation)
+        return self.best
 
     # ------------------------------------------------------------ one generation
 

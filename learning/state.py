@@ -93,6 +93,8 @@ def dumps(learner: Learner, tag: str = "") -> bytes:
     arrays["case_scores"] = np.array([c.score for c in learner.cases], float)
     h = learner.hypothesis
     _pack("hyp_", [h.strategy] if h else [], arrays)
+    b = learner.best
+    _pack("best_", [b.strategy] if b else [], arrays)
     if learner.fitness is not None:
         arrays["fitness"] = learner.fitness
     meta = {
@@ -104,6 +106,7 @@ def dumps(learner: Learner, tag: str = "") -> bytes:
         "target_max_turn_deg": learner.task.target_max_turn_deg,
         "rng": learner.rng.bit_generator.state,
         "hypothesis": {"score": h.score, "generation": h.generation} if h else None,
+        "best": {"score": b.score, "generation": b.generation} if b else None,
         "history": learner.history,
         "baseline": learner.baseline,
     }
@@ -155,6 +158,10 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     h_meta = meta.get("hypothesis")
     if bool(hyp) != bool(h_meta) or (h_meta and not (_finite(h_meta.get("score")) and isinstance(h_meta.get("generation"), int))):
         raise fail("meta.hypothesis", "does not match the stored hypothesis")
+    best = _unpack("best_", z, fail) if len(z.get("best_counts", [])) else []
+    b_meta = meta.get("best")
+    if bool(best) != bool(b_meta) or (b_meta and not (_finite(b_meta.get("score")) and isinstance(b_meta.get("generation"), int))):
+        raise fail("meta.best", "does not match the stored best hypothesis")
     cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
     keys = z.get("case_keys", np.zeros((0, 3)))
     scores = z.get("case_scores", np.zeros(0))
@@ -183,6 +190,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         history=meta["history"],
         fitness=fitness,
         baseline=base,
+        best=Hypothesis(best[0], float(b_meta["score"]), int(b_meta["generation"])) if best else None,
     )
 
 

@@ -67,10 +67,15 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
             text += [str(v[0]) for v in col.to_pylist()]
     episodes = load("table1").anytime.episodes // 5
     assert rows["/world/tracker"] == episodes * 21 and rows["/world/target_path"] == episodes
-    for e in ("/execution/payoff", "/monitor/p_mean", "/model/model_mean", "/model/environment_mean"):
+    for e in ("/execution/payoff/payoff", "/execution/strategy/id", "/monitor/p/p_mean", "/monitor/p/alpha",
+              "/monitor/speed/model_mean", "/monitor/speed/world_mean", "/monitor/spread/model_sd"):  # fmt: skip
         assert rows[e] == episodes, e
     assert rows["/blocks/score"] == len(res["blocks"])
-    assert rows["/learning/score/best"] == episodes  # one generation per executed episode
+    assert rows["/monitor/p/restart"] == len(res["restarts"]["anytime-seed0"])
+    assert rows["/execution/payoff/adoption"] == len(res["adoptions"]["anytime-seed0"])
+    # the learner's curves on both timelines: one generation per executed episode
+    assert rows["/learning/score/best"] == 2 * episodes
+    assert rows["/effects/speed_lag/0/physics"] == episodes
     assert sum("restart" in t for t in text) == len(res["restarts"]["anytime-seed0"])
     assert sum("adopted" in t for t in text) == len(res["adoptions"]["anytime-seed0"])
     env = {**os.environ, "HOME": str(tmp_path)}

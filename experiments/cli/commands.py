@@ -94,7 +94,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
         scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
                   progress=not a.quiet, info={"learned_on": model_info})  # fmt: skip
-    h = r.learner.hypothesis
+    h = r.learner.best or r.learner.hypothesis
     res = {
         "generations": r.learner.generation,
         "seed": seed,
@@ -295,9 +295,24 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="normal")
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
+    w = sub.add_parser("screenshot", help="a PNG of a recording in the Rerun web viewer (headless Chromium)")
+    w.add_argument("recording", help="FILE.rrd")
+    w.add_argument("png", help="OUT.png")
+    w.add_argument("--width", type=lambda s: _whole(s, 200, 8000), default=1800)
+    w.add_argument("--height", type=lambda s: _whole(s, 200, 8000), default=1000)
+    w.add_argument("--settle", type=float, default=20.0, help="seconds to let the viewer load and draw")
+    w.set_defaults(fn=cmd_screenshot)
     b.add_argument("--json", action="store_true")
     b.set_defaults(fn=cmd_bench)
     return p
+
+
+def cmd_screenshot(a: argparse.Namespace) -> int:
+    from ..runtime.screenshot import screenshot  # lazy: see the module's docstring
+
+    out = screenshot(Path(a.recording), Path(a.png), a.width, a.height, a.settle)
+    print(f"screenshot of {a.recording}: {out}")
+    return 0
 
 
 def _whole(s: str, lo: int, hi: int) -> int:

@@ -65,6 +65,7 @@ def run(
             h = learner.hypothesis
             if h is not None and h.generation == learner.generation - 1:  # extracted in this generation
                 system.consider(h, k)
+        system.log.generation.append(learner.generation)
         if k % ac.block == 0 or k == ac.episodes:
             blocks.append(system.current_id)
         if progress is not None:

@@ -73,6 +73,8 @@ class RunLog:
     performance: list[dict] = field(default_factory=list)  # performance-triggered checks
     refinements: list[dict] = field(default_factory=list)  # speed-law refinements inside an epoch (no restart)
     model_effects: list[dict] = field(default_factory=list)  # the learner's model, per episode
+    statistic: list[float] = field(default_factory=list)  # a sequential detector's statistic, per episode
+    generation: list[int] = field(default_factory=list)  # the learner's generations done, per episode
     physics_effects: list[dict] = field(default_factory=list)  # the world's settings, per episode (observer only)
     traces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (episode, positions (T+1, agent, xy))
 
@@ -254,6 +256,7 @@ class ExecutionSystem:
         self.log.p_var.append(getattr(speed, "p_var", float("nan")) if speed else float("nan"))
         self.log.model.append((self.learner.target.mean, self.learner.target.sd))
         self.log.model_effects.append(effect_summary(self.learner.model))
+        self.log.statistic.append(float(getattr(speed, "statistic", float("nan"))) if speed else float("nan"))
 
     def consider(self, hypothesis: Hypothesis, episode: int) -> bool:
         """The adoption rule: the hypothesis replaces the current strategy if it scores higher on the

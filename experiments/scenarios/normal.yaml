@@ -50,3 +50,19 @@ world:
 evaluation:
   episodes: 1000
   batch: 1000                 # episodes stepped together in one space / one numpy batch
+
+learning:                     # SAMUEL (learning/config.py holds every setting; these are the ones we chose against data)
+  population: 50              # the paper: 50 strategies x 20 episodes = 1000 model episodes per generation
+  episodes: 20
+  selection: sus              # proportional (G91); rank and S97's threshold are options, neither helped here
+  elitism: 3                  # the 3 best survive: fitness from 20 episodes is noisy (sd ~0.06), and one elite lost
+                              # good strategies; calibrated model, 10 seeds, 400 generations: 0.948 against 0.921
+  baseline_rate: 0.0          # S97's moving fitness baseline: better late (0.956 at 600 generations), worse early
+                              # (0.854 against 0.882 at 100), and Table 1's epochs are short
+  operators:
+    lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE off: on this task they cost payoff and time.
+                              # 5 seeds, calibrated model: 0.807 with them against 0.902 without at 100 generations,
+                              # 0.898 against 0.921 at 400, at three times the cost per generation. AVOID gives a rule
+                              # that fired in a bad episode a random action at strength 0.5, above its parent's, so it
+                              # takes over at once; GENERALIZE and MERGE widen rules with strengths they never earned.
+

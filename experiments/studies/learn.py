@@ -79,6 +79,8 @@ def learn(
     t_learn = time.perf_counter()
     while learner.generation < generations:
         rec = learner.step()
+        if learner.hypothesis is not None and learner.hypothesis.generation == learner.generation - 1:
+            learner.keep_best(learner.config.hypothesis_episodes)
         g = learner.generation
         h = rec["hypothesis"]
         display.set_postfix_str(f"best {rec['best']:.3f} mean {rec['mean']:.3f} hypothesis "
@@ -88,8 +90,8 @@ def learn(
             write_bytes_atomic(sfile, state.dumps(learner, tag))
     display.close()
     learn_s = time.perf_counter() - t_learn
-    hyp = learner.extract_hypothesis()
-    best = hyp.strategy
+    learner.extract_hypothesis()
+    best = learner.keep_best(learner.config.hypothesis_episodes).strategy.copy()
     best.name = best.name or "learned"
     model = ev.evaluate([best], scenario, "model", score_episodes, seed).mean
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
