@@ -36,7 +36,7 @@ class OperatorConfig:
     clustering: bool = True
     mutation: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
     creep: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
-    lamarckian: bool = False  # off: on this task they cost payoff and time (normal.yaml says how much)
+    lamarckian: bool = False  # off: they pay per generation only late, and cost time (normal.yaml gives the numbers)
     specialize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "per strategy per generation"})
     generalize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     avoid: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})

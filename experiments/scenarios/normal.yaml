@@ -60,9 +60,8 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
   baseline_rate: 0.0          # S97's moving fitness baseline: better late (0.956 at 600 generations), worse early
                               # (0.854 against 0.882 at 100), and Table 1's epochs are short
   operators:
-    lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE off: on this task they cost payoff and time.
-                              # 5 seeds, calibrated model: 0.807 with them against 0.902 without at 100 generations,
-                              # 0.898 against 0.921 at 400, at three times the cost per generation. AVOID gives a rule
-                              # that fired in a bad episode a random action at strength 0.5, above its parent's, so it
-                              # takes over at once; GENERALIZE and MERGE widen rules with strengths they never earned.
-
+    lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE (and DELETE) off, for their cost in time. Calibrated
+                              # model, elitism 3, 5 seeds: no gain at 100 generations (0.858 with, 0.859 without), more
+                              # at 400 (0.945 against 0.930) for 2.4 times the wall time: the rules they add (up to the
+                              # cap of 64) make every generation dearer. SPECIALIZE alone: 0.962 at 400, 5.6 times the
+                              # time. Turn them on where generations, not seconds, are scarce.
