@@ -55,7 +55,8 @@ def test_record_contains_the_episode(tmp_path) -> None:
     for chunk in store.stream():
         rows[str(chunk.entity_path)] = rows.get(str(chunk.entity_path), 0) + chunk.to_record_batch().num_rows
     for e in ("/world/tracker", "/world/target", "/world/tracker_path", "/world/detection_radius",
-              "/world/tracking_distance", "/sensors/raw/range", "/sensors/coarse/bearing", "/decision"):  # fmt: skip
+              "/world/tracking_distance", "/sensors/raw/range/range", "/sensors/raw/angles/bearing_deg",
+              "/sensors/coarse/bearing", "/decision"):  # fmt: skip
         assert e in rows, e
     # the first 3 episodes of each of the 3 default strategies
     assert rows["/world/tracker"] == 3 * 3 * 21 and rows["/decision"] == 3 * 3 * 20

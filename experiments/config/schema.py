@@ -58,7 +58,7 @@ def build(cls: type, data: Any, file: str = "<config>", key: str = "") -> Any:
     names = {f.name: f for f in dataclasses.fields(cls)}
     for k in data:
         if k not in names:
-            raise _fail(file, _join(key, short(k, 60)), f"unknown key; allowed: {', '.join(names)}")
+            raise _fail(file, _join(key, str(k)[:60]), f"unknown key; allowed: {', '.join(names)}")
     kwargs = {}
     for name, f in names.items():
         if name in data:

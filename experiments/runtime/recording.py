@@ -39,11 +39,15 @@ class Recording:
 
 
 def episode_blueprint() -> rrb.Blueprint:
+    """Episodes of ``evaluate --record``: each view one scale (distances, angles, speeds, sensor steps)."""
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial2DView(origin="world", name="world"),
+            rrb.Spatial2DView(origin="world", name="world (tracker blue, target red)"),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="sensors", name="sensor readings"),
+                rrb.TimeSeriesView(origin="sensors/raw/range", name="range reading (distance)"),
+                rrb.TimeSeriesView(origin="sensors/raw/angles", name="bearing and relative heading (deg)"),
+                rrb.TimeSeriesView(origin="sensors/raw/speed", name="target speed reading"),
+                rrb.TimeSeriesView(origin="sensors/coarse", name="coarse sensor values the rules see (steps)"),
                 rrb.TextLogView(origin="decision", name="rule fired"),
             ),
             column_shares=[2, 1],
@@ -117,8 +121,8 @@ def log_episodes(
     for i in episodes:
         t_idx = np.arange(step, step + steps + 1)
         sidx = [rr.TimeColumn("step", sequence=t_idx[:-1]), rr.TimeColumn("episode", sequence=np.full(steps, i))]
-        raw = {"range": a["read_range"], "bearing_deg": np.rad2deg(a["read_bearing"]),
-               "heading_deg": np.rad2deg(a["read_heading"]), "speed": a["read_speed"]}  # fmt: skip
+        raw = {"range/range": a["read_range"], "angles/bearing_deg": np.rad2deg(a["read_bearing"]),
+               "angles/heading_deg": np.rad2deg(a["read_heading"]), "speed/speed": a["read_speed"]}  # fmt: skip
         for k, v in raw.items():
             col = np.where(np.isfinite(v[:, i]), v[:, i], np.nan)
             rec.send_columns(f"sensors/raw/{k}", indexes=sidx, columns=rr.Scalars.columns(scalars=col))
