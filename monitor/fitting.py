@@ -166,12 +166,20 @@ def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1) ->
         j, s2 = j * w[:, None], float(np.sum((f * w) ** 2)) / dof
     else:
         s2 = float(f @ f) / dof
-    try:
-        cov = np.linalg.pinv(j.T @ j) * s2
-        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        sd[~np.isfinite(sd) | (np.abs(j).sum(axis=0) == 0)] = np.inf  # a parameter the residuals do not depend on
-    except np.linalg.LinAlgError:
-        sd = np.full(len(r.x), np.inf)
+    # Scale the columns first: an exactly determined parameter (a motion block at rounding) must not
+    # push a noisy one (the range bias) below the pseudo-inverse's cut-off and give it a zero width.
+    jtj = j.T @ j
+    scale = np.sqrt(np.clip(np.diag(jtj), 0.0, None))
+    sd = np.full(len(r.x), np.inf)
+    live = np.isfinite(scale) & (scale > 0)  # a parameter the residuals do not depend on stays unbounded
+    if live.any():
+        try:
+            corr = jtj[np.ix_(live, live)] / np.outer(scale[live], scale[live])
+            cov = np.linalg.pinv(corr) / np.outer(scale[live], scale[live]) * s2
+            sd[live] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        except np.linalg.LinAlgError:
+            pass
+    sd[~np.isfinite(sd)] = np.inf
     out, i = {}, 0
     for nm in names:
         k = len(SPACE[nm])

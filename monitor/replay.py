@@ -111,7 +111,7 @@ def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
 
     Position errors are split along and across the agent's true heading; the heading error is
     weighted by the true speed (the sideways distance it would cost in one step); the range
-    reading's residual is the reading minus the true range plus the model's bias.
+    reading's residual is the reading minus the model's reading (true range plus bias, at least 0).
     """
     p = one_step(log, model)
     true_pos = log.pos[1:]
@@ -125,7 +125,8 @@ def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     spd = p["speed"] - v1
     d = log.pos[:-1, TARGET] - log.pos[:-1, TRACKER]
     dist = np.hypot(d[..., 0], d[..., 1])
-    rr = np.where(np.isfinite(log.read_range), log.read_range - (dist + range_bias(model.extensions)), np.nan)
+    reading = np.maximum(dist + range_bias(model.extensions), 0.0)  # the sensor reads no less than 0
+    rr = np.where(np.isfinite(log.read_range), log.read_range - reading, np.nan)
     rows = [x[:, a] for a in range(2) for x in (along, cross, head, spd)]
     return np.stack([*rows, rr])
 

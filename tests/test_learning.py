@@ -81,8 +81,9 @@ def test_learn_command_writes_its_outputs(tmp_path, capsys) -> None:
     assert res["generations"] == 12 and 0 <= res["model_score"] <= 1 and 0 <= res["physics_score"] <= 1
     for f in ("best.yaml", "curve.csv", "learn.json", "learn.rrd", "config.yaml", "state.npz"):
         assert (out / f).exists(), f
-    assert main(["evaluate", "--strategy", str(out / "best.yaml"), "--episodes", "1000", "--world", "model",
-                 "--json"]) == 0  # fmt: skip
+    # the model score is on the model it learned against (calibrated by default), saved in config.yaml
+    assert main(["evaluate", "--strategy", str(out / "best.yaml"), "--scenario", str(out / "config.yaml"),
+                 "--episodes", "1000", "--world", "model", "--json"]) == 0  # fmt: skip
     assert json.loads(capsys.readouterr().out)["mean_payoff"] == res["model_score"]
     assert len((out / "curve.csv").read_text().splitlines()) == 13
     # resuming a finished run to a later generation continues from the saved state

@@ -61,7 +61,8 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
     for chunk in rr.chunk.RrdReader(str(f)).stream().collect().stream():
         e = str(chunk.entity_path)
         batch = chunk.to_record_batch()
-        rows[e] = rows.get(e, 0) + batch.num_rows
+        if not chunk.is_static:  # a series' style is logged once, statically
+            rows[e] = rows.get(e, 0) + batch.num_rows
         if e == "/events":
             col = batch.column(batch.schema.names.index("TextLog:text"))
             text += [str(v[0]) for v in col.to_pylist()]
