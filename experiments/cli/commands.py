@@ -295,6 +295,15 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="normal")
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
+    c = sub.add_parser("compare", help="one condition of two studies side by side, segment by segment")
+    c.add_argument("a", help="a study's --out folder (or its results.json)")
+    c.add_argument("b", help="another study's, with the same schedule and blocks")
+    c.add_argument("--condition", choices=CONDITIONS, default="anytime")
+    c.add_argument("--labels", default="a,b", help="two names for the studies, comma-separated")
+    c.add_argument("--tolerance", type=float, default=0.05, help="recovered: within this of the level before a change")
+    c.add_argument("--out", default=None, help="write the table (compare.md) and compare.json into this folder")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(fn=cmd_compare)
     w = sub.add_parser("screenshot", help="a PNG of a recording in the Rerun web viewer (headless Chromium)")
     w.add_argument("recording", help="FILE.rrd")
     w.add_argument("png", help="OUT.png")
@@ -305,6 +314,49 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.set_defaults(fn=cmd_bench)
     return p
+
+
+def _study(path: str, condition: str) -> dict:
+    import json
+
+    f = Path(path)
+    f = f / "results.json" if f.is_dir() else f
+    try:
+        r = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ConfigError(f"{f}: not a study's results.json ({str(e)[:120]})") from None
+    for key in ("schedule", "block", "blocks", "conditions"):
+        if not isinstance(r, dict) or key not in r:
+            raise ConfigError(f"{f}: {key}: missing; run the study again with this version of anytime run")
+    if condition not in r["conditions"]:
+        raise ConfigError(f"{f}: conditions: {condition} is not among them; allowed: {', '.join(r['conditions'])}")
+    return r
+
+
+def cmd_compare(a: argparse.Namespace) -> int:
+    import json
+
+    from ..runtime.files import write_json_atomic, write_text_atomic
+    from ..studies.segments import compare, table
+
+    labels = tuple(x.strip() for x in a.labels.split(","))
+    if len(labels) != 2 or not all(labels) or labels[0] == labels[1]:
+        raise ConfigError(f"--labels {a.labels[:60]!r}: give two different names, comma-separated")
+    ra, rb = _study(a.a, a.condition), _study(a.b, a.condition)
+    if ra["schedule"] != rb["schedule"] or ra["block"] != rb["block"] or len(ra["blocks"]) != len(rb["blocks"]):
+        raise ConfigError(f"{a.b}: schedule: differs from {a.a}'s; compare studies of the same schedule and blocks")
+    if len(ra["blocks"][0][a.condition]["runs"]) != len(rb["blocks"][0][a.condition]["runs"]):
+        raise ConfigError(f"{a.b}: seeds: differ from {a.a}'s")
+    rows = compare(ra, rb, a.condition, labels, a.tolerance)
+    text = table(rows, labels)
+    if a.out:
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out / "compare.md", f"{a.condition}: {labels[0]} = {a.a}, {labels[1]} = {a.b}\n\n{text}")
+        write_json_atomic(out / "compare.json", {"condition": a.condition, "labels": list(labels), "a": a.a, "b": a.b,
+                                                 "tolerance": a.tolerance, "segments": rows})  # fmt: skip
+    print(json.dumps(rows) if a.json else text, end="" if not a.json else "\n")
+    return 0
 
 
 def cmd_screenshot(a: argparse.Namespace) -> int:

@@ -3,9 +3,10 @@ adoption and block scoring. The schedule has no default: a scenario states it (`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ...world.effects import Effects
+from ...world.task import TaskParams
 
 CONDITIONS = ("baseline", "anytime", "anytime_model")
 
@@ -13,13 +14,20 @@ CONDITIONS = ("baseline", "anytime", "anytime_model")
 @dataclass(frozen=True)
 class Segment:
     """Executed episodes ``first``..``last`` (1-based, inclusive) see target speed N(mean, sd) and, if
-    given, these physics effects instead of ``world.physics.effects`` (no monitor is told them)."""
+    given, this turn range of the target and these physics effects instead of the task's and
+    ``world.physics.effects`` (no monitor is told them)."""
 
     first: int = field(default=1, metadata={"min": 1})
     last: int = field(default=1, metadata={"min": 1})
     mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
     sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
     effects: Effects | None = None
+    max_turn_deg: float | None = field(default=None, metadata={"min": 0.0, "max": 180.0,
+                                       "doc": "the target's turn range (task.target_max_turn_deg); none: the task's"})  # fmt: skip
+
+    def task(self, task: TaskParams) -> TaskParams:
+        """The task the physics world plays in this segment."""
+        return task if self.max_turn_deg is None else replace(task, target_max_turn_deg=self.max_turn_deg)
 
 
 @dataclass(frozen=True)

@@ -55,7 +55,7 @@ def run(
     blocks: list[int] = []
     for k in range(1, ac.episodes + 1):
         seg = ac.segment(k)
-        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects)
+        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects, seg.task(task))
         notice = system.check(obs)
         if notice is not None:
             learner.restart(notice.target, model=notice.model, task=notice.task)
@@ -108,7 +108,8 @@ def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int],
         seg = ac.segment(b * ac.block + 1)
         effects = scenario.world.physics.effects if seg.effects is None else seg.effects
         phys = replace(scenario.world.physics, effects=effects)
-        sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd), physics=phys))
+        sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd), physics=phys,
+                                             task=seg.task(task)))  # fmt: skip
         noise = draw_noise(generator(seed, "evaluation", b), ac.block_eval_episodes, task.steps)
         scores.append(ev.evaluate([system.strategies[sid]], sc, "physics", ac.block_eval_episodes, seed, noise=noise,
                                   mover=_world(worlds, phys)).mean)  # fmt: skip

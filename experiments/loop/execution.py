@@ -165,9 +165,11 @@ class ExecutionSystem:
             self._worlds[effects] = PhysicsWorld(replace(self.scenario.world.physics, effects=effects))
         return self._worlds[effects]
 
-    def execute(self, episode: int, env: TargetSpeed, effects: Effects | None = None) -> Observation:
-        """Play one episode of the physics world with the current strategy, under ``env``."""
-        task = self.scenario.world.task
+    def execute(self, episode: int, env: TargetSpeed, effects: Effects | None = None,
+                task: TaskParams | None = None) -> Observation:  # fmt: skip
+        """Play one episode of the physics world with the current strategy, under ``env`` (and, if
+        given, ``task``: a target that turns differently)."""
+        task = self.scenario.world.task if task is None else task
         effects = self.scenario.world.physics.effects if effects is None else effects
         noise = draw_noise(self.rng, 1, task.steps)
         rng = self.rng if self._dm.needs_rng else None

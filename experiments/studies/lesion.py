@@ -30,6 +30,7 @@ from ..loop.anytime import run
 from ..runtime.files import note, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from .figure import figure4
+from .segments import segments
 
 EXECUTORS = ("local", "dask")
 
@@ -207,7 +208,7 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
         seg = ac.segment(first)
         fx = seg.effects if seg.effects is not None else scenario.world.physics.effects
         entry = {"block": b, "first_episode": first, "last_episode": min((b + 1) * ac.block, ac.episodes),
-                 "env": {"mean": seg.mean, "sd": seg.sd}, "effects": fx.active()}  # fmt: skip
+                 "env": _env(seg), "effects": fx.active()}  # fmt: skip
         for c in conditions:
             runs = [results[(c, s)]["blocks"][b] for s in range(seeds)]
             entry[c] = {"mean": float(np.mean(runs)), "runs": runs}
@@ -216,9 +217,13 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
         entry["p_value"] = entry["p_values"].get("anytime vs baseline")
         blocks.append(entry)
     keyed = lambda k: {f"{c}-seed{s}": results[(c, s)].get(k, []) for c in conditions for s in range(seeds)}
+    schedule = [{"first": g.first, "last": g.last, **_env(g)} for g in ac.schedule]
     return {
         "conditions": list(conditions),
+        "block": ac.block,
+        "schedule": schedule,
         "blocks": blocks,
+        "segments": segments(schedule, ac.block, blocks, _ordered(conditions)),
         "recovery": recovery(scenario, results, seeds),
         "restarts": keyed("restarts"),
         "adoptions": keyed("adoptions"),
@@ -241,7 +246,7 @@ def recovery(scenario: Scenario, results: dict, seeds: int) -> list[dict]:
     out = []
     for seg in ac.schedule[1:]:
         b0, b1 = (seg.first - 1) // ac.block, (seg.last - 1) // ac.block  # the segment's blocks
-        entry = {"first_episode": seg.first, "env": {"mean": seg.mean, "sd": seg.sd},
+        entry = {"first_episode": seg.first, "env": _env(seg),
                  "effects": seg.effects.active() if seg.effects is not None else []}  # fmt: skip
         for c in ac.conditions:
             delays, recov = [], []
@@ -259,6 +264,12 @@ def recovery(scenario: Scenario, results: dict, seeds: int) -> list[dict]:
                                                                                "recovery_episodes": recov}}  # fmt: skip
         out.append(entry)
     return out
+
+
+def _env(seg: Any) -> dict:
+    """A segment's environment: the target's speed distribution and, if the segment sets it, its turn range."""
+    env = {"mean": seg.mean, "sd": seg.sd}
+    return env if seg.max_turn_deg is None else {**env, "max_turn_deg": seg.max_turn_deg}
 
 
 def _ordered(conditions: tuple[str, ...]) -> list[str]:

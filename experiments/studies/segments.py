@@ -1,0 +1,106 @@
+"""The paper's result per segment, and two studies compared segment by segment.
+
+The paper's claim is about each environment after a change: once learning has caught up (the
+second half of the segment), the anytime learner does better than the baseline. ``segments``
+counts, for every pair of conditions, the second-half blocks where the first is ahead and those
+where Welch's test says so at 0.05. ``compare`` sets one condition of two studies side by side
+(say the turn monitor on and off, or case-based restarts against the paper's): the mean score over
+each segment and its second half, with a p-value over the runs, and the blocks each needs to come
+back to within ``tolerance`` of its level before the change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+ALPHA = 0.05
+
+
+def _env(seg: dict) -> dict:
+    return {k: seg[k] for k in ("mean", "sd", "max_turn_deg") if seg.get(k) is not None}
+
+
+def segments(schedule: list[dict], block: int, blocks: list[dict], conditions: list[str]) -> list[dict]:
+    """Per segment of ``schedule`` (``anytime.schedule`` as data), its second half's blocks by pair."""
+    out = []
+    for seg in schedule:
+        own = [b for b in blocks if seg["first"] <= b["first_episode"] <= seg["last"]]
+        half = own[len(own) // 2 :]
+        entry: dict = {"first": seg["first"], "last": seg["last"], "env": _env(seg), "second_half_blocks": len(half)}
+        for c in conditions:
+            entry[c] = {"mean": _mean([b[c]["mean"] for b in own]), "second_half_mean": _mean([b[c]["mean"] for b in half])}
+        pairs = {}
+        for pair in half[0]["p_values"] if half else {}:
+            a, z = pair.split(" vs ")
+            ahead = sum(b[a]["mean"] > b[z]["mean"] for b in half)
+            sig = sum(b[a]["mean"] > b[z]["mean"] and (b["p_values"][pair] or 1.0) < ALPHA for b in half)
+            pairs[pair] = {"ahead": ahead, "significant": sig}
+        entry["second_half"] = pairs
+        out.append(entry)
+    return out
+
+
+def _mean(x: list[float]) -> float | None:
+    return float(np.mean(x)) if x else None
+
+
+def _runs(summary: dict, condition: str) -> np.ndarray:
+    """(runs, blocks) block scores of one condition."""
+    return np.array([b[condition]["runs"] for b in summary["blocks"]], float).T
+
+
+def recovery_blocks(scores: np.ndarray, before: slice, after: slice, tolerance: float) -> int | None:
+    """Blocks after a change until a block is within ``tolerance`` of the level before it (the
+    mean of the previous segment's last two blocks); None if the segment never gets there."""
+    level = float(np.mean(scores[before][-2:]))
+    seg = scores[after]
+    hit = np.nonzero(seg >= level - tolerance)[0]
+    return int(hit[0]) + 1 if len(hit) else None
+
+
+def compare(a: dict, b: dict, condition: str, labels: tuple[str, str], tolerance: float = 0.05) -> list[dict]:
+    """One condition of two studies with the same schedule and blocks (``results.json`` data plus
+    ``schedule`` and ``block``), per segment: means, p-values over runs and recovery."""
+    sa, sb = _runs(a, condition), _runs(b, condition)
+    block = a["block"]
+    out = []
+    prev: slice | None = None
+    for seg in a["schedule"]:
+        cur = slice((seg["first"] - 1) // block, (seg["last"] - 1) // block + 1)
+        n = cur.stop - cur.start
+        half = slice(cur.start + n // 2, cur.stop)
+        entry: dict = {"first": seg["first"], "last": seg["last"], "env": _env(seg)}
+        for key, part in (("segment", cur), ("second_half", half)):
+            xa, xb = sa[:, part].mean(axis=1), sb[:, part].mean(axis=1)
+            entry[key] = {labels[0]: float(xa.mean()), labels[1]: float(xb.mean()), "p_value": _welch(xa, xb)}
+        if prev is not None:
+            rec = {lab: [recovery_blocks(r, prev, cur, tolerance) for r in s] for lab, s in zip(labels, (sa, sb), strict=True)}
+            entry["recovery_blocks"] = {lab: {"runs": v, "mean": _mean([x for x in v if x is not None]),
+                                              "recovered": f"{sum(x is not None for x in v)}/{len(v)}"}
+                                        for lab, v in rec.items()}  # fmt: skip
+        out.append(entry)
+        prev = cur
+    return out
+
+
+def _welch(x: np.ndarray, z: np.ndarray) -> float | None:
+    if len(x) > 1 and (np.var(x) > 0 or np.var(z) > 0):
+        return float(stats.ttest_ind(x, z, equal_var=False).pvalue)
+    return None
+
+
+def table(rows: list[dict], labels: tuple[str, str]) -> str:
+    """``compare``'s rows as a Markdown table."""
+    a, z = labels
+    head = f"| segment | env | {a} | {z} | p | 2nd half {a} | 2nd half {z} | p | recovery blocks {a} | {z} |"
+    lines = [head, "|" + " --- |" * 10]
+    fmt = lambda x: "-" if x is None else f"{x:.3f}"
+    for r in rows:
+        rec = r.get("recovery_blocks", {})
+        rb = lambda lab, rec=rec: "-" if lab not in rec else f"{fmt(rec[lab]['mean'])} ({rec[lab]['recovered']})"
+        env = ", ".join(f"{k} {v:g}" for k, v in r["env"].items())
+        s, h = r["segment"], r["second_half"]
+        lines.append(f"| {r['first']}-{r['last']} | {env} | {fmt(s[a])} | {fmt(s[z])} | {fmt(s['p_value'])} | "
+                     f"{fmt(h[a])} | {fmt(h[z])} | {fmt(h['p_value'])} | {rb(a)} | {rb(z)} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
