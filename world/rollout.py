@@ -85,6 +85,101 @@ class Outcome:
     trace: Trace | None = None
 
 
+class Episodes:
+    """A batch of episodes stepped from outside: ``readings()``, then ``step(turn, speed)``, ``steps``
+    times. ``rollout`` drives it with a policy; an environment that hands the decision to a caller
+    (``world.envs``) drives the same object, so both run the same loop."""
+
+    def __init__(self, mover: Mover, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
+                 trace: bool = False) -> None:  # fmt: skip
+        n, steps = noise.n, task.steps
+        if noise.steps.shape[0] < steps:
+            raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")
+        self.mover, self.task, self.speed, self.n = mover, task, speed, n
+        self._c = T.constants(task)
+        self._z, self._rows = noise.steps, noise.rows
+        placement = T.place(task, speed, noise)
+        mover.reset(placement)
+        self.cmd_h = placement.heading.copy()
+        self.cmd_s = placement.speed.copy()
+        self.detected = np.zeros(n, dtype=bool)
+        self.detected_at = np.full(n, -1, dtype=np.int64)
+        self.tracked = np.zeros((n, steps), dtype=bool)
+        self._drawn = np.zeros(n, dtype=bool)
+        self._delay = delay_steps(mover.effects)
+        self._bias = range_bias(mover.effects)
+        self._queue: list[tuple[np.ndarray, np.ndarray]] = []
+        self.trace = Trace() if trace else None
+        self.t = 0
+        self._readings: T.Readings | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.t >= self.task.steps
+
+    def readings(self) -> T.Readings:
+        """The sensors at the start of the current step (read once per step)."""
+        if self.done:
+            raise RuntimeError("the episodes are over")
+        if self._readings is None:
+            mover, tr = self.mover, self.trace
+            if tr is not None:
+                tr.pos.append(mover.pos.copy())
+                tr.heading.append(mover.heading.copy())
+                tr.turn_rate.append(mover.turn_rate.copy())
+                tr.speed.append(mover.speed.copy())
+                tr.vel.append(mover.vel.copy())
+            values = np.empty((4, self.n))
+            T.read_sensors(self._c, self._z, self._rows, self.t, mover.pos, mover.heading, mover.speed[T.TARGET],
+                           self._bias, values)  # fmt: skip
+            self._readings = T.Readings(self.t, values)
+        return self._readings
+
+    def step(self, turn: np.ndarray, spd: np.ndarray) -> None:
+        """Apply the tracker's turn (radians, relative) and speed command; move, detect, track."""
+        readings = self.readings()
+        mover, tr, t, c, z, rows = self.mover, self.trace, self.t, self._c, self._z, self._rows
+        if tr is not None:
+            tr.act_turn.append(turn.copy())
+            tr.act_speed.append(spd.copy())
+        if self._delay:
+            self._queue.append((turn, spd))
+            if len(self._queue) > self._delay:
+                turn, spd = self._queue.pop(0)
+            else:
+                turn, spd = np.zeros(self.n), mover.speed[T.TRACKER].copy()
+        cmd_h, cmd_s = self.cmd_h, self.cmd_s
+        cmd_h[T.TRACKER] = T.wrap_angle(mover.heading[T.TRACKER] + turn)
+        cmd_s[T.TRACKER] = spd
+        T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos,
+                         self._drawn)  # fmt: skip
+        mover.move(cmd_h, cmd_s)
+        T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], self.detected, self.detected_at,
+                           self.tracked)  # fmt: skip
+        if tr is not None:
+            tr.cmd_heading.append(cmd_h.copy())
+            tr.cmd_speed.append(cmd_s.copy())
+            tr.readings.append(readings)
+            tr.detected.append(self.detected.copy())
+            tr.speed_drawn.append(self._drawn.copy())
+        self.t += 1
+        self._readings = None
+
+    def outcome(self) -> Outcome:
+        """The payoffs (once every step is played)."""
+        if not self.done:
+            raise RuntimeError(f"step {self.t} of {self.task.steps}: the episodes are not over")
+        tr, mover = self.trace, self.mover
+        if tr is not None and len(tr.pos) == self.task.steps:
+            tr.pos.append(mover.pos.copy())
+            tr.heading.append(mover.heading.copy())
+            tr.turn_rate.append(mover.turn_rate.copy())
+            tr.speed.append(mover.speed.copy())
+            tr.vel.append(mover.vel.copy())
+        return Outcome(payoff=T.payoff(self.task, self.tracked), tracked=self.tracked, detected_at=self.detected_at,
+                       trace=tr)  # fmt: skip
+
+
 def rollout(
     mover: Mover,
     policy: Policy,
@@ -94,59 +189,8 @@ def rollout(
     trace: bool = False,
 ) -> Outcome:
     """Run a batch of episodes in lock-step and score them."""
-    n, steps = noise.n, task.steps
-    if noise.steps.shape[0] < steps:
-        raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")
-    c = T.constants(task)
-    z, rows = noise.steps, noise.rows
-    placement = T.place(task, speed, noise)
-    mover.reset(placement)
-    policy.reset(n)
-    cmd_h = placement.heading.copy()
-    cmd_s = placement.speed.copy()
-    detected = np.zeros(n, dtype=bool)
-    detected_at = np.full(n, -1, dtype=np.int64)
-    tracked = np.zeros((n, steps), dtype=bool)
-    drawn = np.zeros(n, dtype=bool)
-    delay = delay_steps(mover.effects)
-    bias = range_bias(mover.effects)
-    queue: list[tuple[np.ndarray, np.ndarray]] = []
-    tr = Trace() if trace else None
-    for t in range(steps):
-        if tr is not None:
-            tr.pos.append(mover.pos.copy())
-            tr.heading.append(mover.heading.copy())
-            tr.turn_rate.append(mover.turn_rate.copy())
-            tr.speed.append(mover.speed.copy())
-            tr.vel.append(mover.vel.copy())
-        values = np.empty((4, n))
-        T.read_sensors(c, z, rows, t, mover.pos, mover.heading, mover.speed[T.TARGET], bias, values)
-        readings = T.Readings(t, values)
-        turn, spd = policy.act(readings)
-        if tr is not None:
-            tr.act_turn.append(turn.copy())
-            tr.act_speed.append(spd.copy())
-        if delay:
-            queue.append((turn, spd))
-            if len(queue) > delay:
-                turn, spd = queue.pop(0)
-            else:
-                turn, spd = np.zeros(n), mover.speed[T.TRACKER].copy()
-        cmd_h[T.TRACKER] = T.wrap_angle(mover.heading[T.TRACKER] + turn)
-        cmd_s[T.TRACKER] = spd
-        T.target_command(c, speed.mean, speed.sd, z, rows, t, cmd_h, cmd_s, detected, mover.pos, drawn)
-        mover.move(cmd_h, cmd_s)
-        T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], detected, detected_at, tracked)
-        if tr is not None:
-            tr.cmd_heading.append(cmd_h.copy())
-            tr.cmd_speed.append(cmd_s.copy())
-            tr.readings.append(readings)
-            tr.detected.append(detected.copy())
-            tr.speed_drawn.append(drawn.copy())
-    if tr is not None:
-        tr.pos.append(mover.pos.copy())
-        tr.heading.append(mover.heading.copy())
-        tr.turn_rate.append(mover.turn_rate.copy())
-        tr.speed.append(mover.speed.copy())
-        tr.vel.append(mover.vel.copy())
-    return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at, trace=tr)
+    ep = Episodes(mover, task, speed, noise, trace)
+    policy.reset(ep.n)
+    while not ep.done:
+        ep.step(*policy.act(ep.readings()))
+    return ep.outcome()
