@@ -1,0 +1,59 @@
+"""The Gymnasium environments: the checker, determinism, and agreement with ``anytime evaluate``."""
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from anytime_learning.agents.decision import DecisionMaker
+from anytime_learning.agents.defaults import default_strategies
+from anytime_learning.experiments.config.scenario import load
+from anytime_learning.experiments.peer.env import SPEED_VALUES, TURN_RAD, TrackingEnv, TrackingVecEnv, action_of
+from anytime_learning.experiments.runtime.evaluate import evaluate
+
+
+@pytest.mark.parametrize("world", ["model", "physics"])
+def test_gymnasium_env_checker_passes(world) -> None:
+    check_env(TrackingEnv(load("normal"), world), skip_render_check=True)
+
+
+@pytest.mark.parametrize("world", ["model", "physics"])
+def test_same_seed_same_rollout(world) -> None:
+    def play(seed: int) -> list:
+        env = TrackingVecEnv(load("normal"), world, num_envs=8)
+        rng = np.random.default_rng(5)
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(2 * 20):  # two batches of episodes, through the autoreset
+            obs, r, term, trunc, _ = env.step(rng.integers(0, 35, 8))
+            out += [obs, r, term]
+        return out
+
+    a, b, c = play(3), play(3), play(4)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+
+
+@pytest.mark.parametrize("world", ["model", "physics"])
+def test_a_rule_strategy_played_through_the_env_earns_what_evaluate_gives(world) -> None:
+    sc, n, seed = load("normal"), 50, 7
+    strategy = default_strategies()[0]
+    env = TrackingVecEnv(sc, world, num_envs=n)
+    policy = DecisionMaker([strategy], sc.learning.decision).policy(np.zeros(n, np.int64), sc.world.task.steps, record=True)
+    obs, _ = env.reset(seed=seed)
+    policy.reset(n)
+    seen = []
+    for t in range(sc.world.task.steps):
+        seen.append(obs)
+        turn, speed = policy.act(env.episodes.readings())
+        a = action_of(np.abs(turn[:, None] - TURN_RAD).argmin(1), np.abs(speed[:, None] - SPEED_VALUES).argmin(1))
+        obs, reward, done, _, info = env.step(a)
+        assert done.all() == (t == sc.world.task.steps - 1)
+    np.testing.assert_array_equal(reward, evaluate([strategy], sc, world, n, seed).payoffs[0])
+    np.testing.assert_array_equal(np.stack(seen), np.stack(policy.sensed).transpose(0, 2, 1))  # what the rules saw
+
+
+def test_bad_actions_are_refused() -> None:
+    env = TrackingVecEnv(load("normal"), "model", num_envs=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="0..34"):
+        env.step(np.array([0, 35]))
