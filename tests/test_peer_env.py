@@ -57,3 +57,21 @@ def test_bad_actions_are_refused() -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="0..34"):
         env.step(np.array([0, 35]))
+
+
+def test_stable_baselines3_env_checker_passes_where_it_is_installed() -> None:
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3.check_env(TrackingEnv(load("normal"), "model"), warn=False)
+
+
+def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_path, capsys) -> None:
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    from anytime_learning.experiments.cli.commands import main
+
+    assert main(["peer", "--budget-s", "2", "--eval-every-s", "1", "--envs", "8", "--out", str(tmp_path), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    peer = json.loads((tmp_path / "peer.json").read_text())
+    assert res["final"] == peer["curve"][-1] and 0 <= res["final"]["physics"] <= 1 and res["final"]["train_s"] >= 2
+    assert main(["peer", "--budget-s", "nan", "--out", str(tmp_path)]) == 2

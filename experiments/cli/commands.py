@@ -295,6 +295,16 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="normal")
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
+    q = sub.add_parser("peer", help="PPO (Stable-Baselines3) on the same model and sensors, scored in both worlds")
+    q.add_argument("--scenario", default="normal")
+    q.add_argument("--budget-s", type=float, default=300.0, help="training wall time, seconds")
+    q.add_argument("--envs", type=lambda s: _whole(s, 1, 100_000), default=64)
+    q.add_argument("--eval-every-s", type=float, default=20.0, help="training seconds between scorings")
+    q.add_argument("--seed", type=_nonneg, default=0)
+    q.add_argument("--out", default="out/peer")
+    q.add_argument("--json", action="store_true")
+    q.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    q.set_defaults(fn=cmd_peer)
     c = sub.add_parser("compare", help="one condition of two studies side by side, segment by segment")
     c.add_argument("a", help="a study's --out folder (or its results.json)")
     c.add_argument("b", help="another study's, with the same schedule and blocks")
@@ -314,6 +324,34 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.set_defaults(fn=cmd_bench)
     return p
+
+
+def cmd_peer(a: argparse.Namespace) -> int:
+    import importlib.util
+    import json
+    import math
+
+    for mod in ("stable_baselines3", "torch"):
+        if importlib.util.find_spec(mod) is None:
+            print(f"anytime peer: {mod} is not installed; install the rl extra: pip install '.[rl]'", file=sys.stderr)
+            return 2
+    for flag, v in (("--budget-s", a.budget_s), ("--eval-every-s", a.eval_every_s)):
+        if not math.isfinite(v) or not 0 < v <= 86_400:
+            raise ConfigError(f"{flag} {v}: out of range; allowed: more than 0 to 86,400 seconds")
+    from ..peer.ppo import PeerConfig, train, write
+
+    scenario = sc.load(a.scenario)
+    out = Path(a.out)
+    config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
+                        eval_every_s=a.eval_every_s)  # fmt: skip
+    with claim(out, a.force):
+        result = train(scenario, config, a.seed, progress=not a.json)
+        write(out, result, scenario, config)
+    f = result["final"]
+    print(json.dumps({k: result[k] for k in ("seed", "final", "time_to", "wall_s")}) if a.json else
+          f"PPO after {f['train_s']:.0f} s of training ({f['timesteps']:,} steps): model {f['model']:.3f}, "
+          f"physics {f['physics']:.3f}; results in {out}")  # fmt: skip
+    return 0
 
 
 def _study(path: str, condition: str) -> dict:

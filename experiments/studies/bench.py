@@ -58,6 +58,7 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
     for _ in range(100):
         learner.step()
     hundred = time.perf_counter() - t0
+    env_s = _env_steps(sc, repeats)
     steps = 1000 * task.steps
     return {
         "cores": os.cpu_count() or 1,
@@ -70,4 +71,20 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "physics_substeps": sc.world.physics.substeps,
         "generation_s": hundred / 100,
         "hundred_generations_s": hundred,
+        "gym_vector_env_steps_per_s": 1000 * task.steps / env_s,
     }
+
+
+def _env_steps(sc: Scenario, repeats: int) -> float:
+    """Median seconds for one episode of 1000 model envs in ``TrackingVecEnv`` with random actions."""
+    from ..peer.env import N_ACTIONS, TrackingVecEnv
+
+    env = TrackingVecEnv(sc, "model", 1000)
+    env.reset(seed=0)
+    actions = generator(0, "bench-actions").integers(0, N_ACTIONS, (sc.world.task.steps, 1000))
+
+    def episode() -> None:
+        for a in actions:
+            env.step(a)
+
+    return _timed(episode, repeats)[0]

@@ -1,0 +1,168 @@
+"""PPO (Stable-Baselines3) on the same model and the same coarse sensors, as a yardstick for SAMUEL.
+
+PPO trains on the kinematic model only, like SAMUEL. At fixed steps of its training wall time the
+greedy policy is scored on the same 1000 evaluation episodes in both worlds that ``anytime
+evaluate`` uses, so the curve reads as "physics payoff after so many seconds of learning". The
+scoring time is not counted as training time. Needs ``pip install '.[rl]'``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...world.rollout import rollout
+from ...world.task import Readings
+from ..config.scenario import Scenario
+from ..runtime.build import make_world
+from ..runtime.evaluate import episode_noise
+from .env import STRAIGHT, TrackingVecEnv, command, observe
+
+
+@dataclass(frozen=True)
+class PeerConfig:
+    budget_s: float = 300.0  # training wall time
+    num_envs: int = 64
+    n_steps: int = 160  # per env and update: 8 episodes
+    batch_size: int = 2560
+    learning_rate: float = 3e-4
+    ent_coef: float = 0.01
+    gamma: float = 0.99
+    eval_every_s: float = 20.0
+    eval_episodes: int = 1000
+    torch_threads: int = 1
+
+
+class GreedyPolicy:
+    """A trained PPO model as a ``world.rollout.Policy``: coarse sensors in, its most likely action out."""
+
+    def __init__(self, model: Any, steps: int) -> None:
+        self.model, self.steps = model, steps
+
+    def reset(self, n: int) -> None:
+        self.last_turn = np.full(n, STRAIGHT, np.int64)
+
+    def act(self, readings: Readings) -> tuple[np.ndarray, np.ndarray]:
+        action, _ = self.model.predict(observe(readings, self.last_turn, self.steps), deterministic=True)
+        turn_i, turn, speed = command(action)
+        self.last_turn = turn_i
+        return turn, speed
+
+
+def score(model: Any, scenario: Scenario, worlds: dict, episodes: int, seed: int) -> dict[str, float]:
+    """Mean payoff of the greedy policy on ``anytime evaluate``'s episodes, per world."""
+    noise = episode_noise(scenario, episodes, seed)
+    w = scenario.world
+    return {name: float(rollout(m, GreedyPolicy(model, w.task.steps), w.task, w.target, noise).payoff.mean())
+            for name, m in worlds.items()}  # fmt: skip
+
+
+def sb3_env(env: TrackingVecEnv) -> Any:
+    """Stable-Baselines3's VecEnv interface over a ``TrackingVecEnv`` (its own API predates Gymnasium's)."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    class _Vec(VecEnv):
+        def __init__(self) -> None:
+            super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
+            self._seed: int | None = None
+
+        def reset(self) -> np.ndarray:
+            obs, _ = env.reset(seed=self._seed)
+            self._seed = None
+            return obs
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self._actions = actions
+
+        def step_wait(self) -> tuple:
+            obs, reward, done, _, info = env.step(self._actions)
+            infos: list[dict] = [{} for _ in range(env.num_envs)]
+            if done.any():
+                for i in range(env.num_envs):
+                    infos[i] = {"terminal_observation": info["final_obs"][i], "TimeLimit.truncated": False}
+            return obs, reward.astype(np.float32), done, infos
+
+        def seed(self, seed: int | None = None) -> list:
+            self._seed = seed
+            return [seed] * env.num_envs
+
+        def close(self) -> None:
+            env.close()
+
+        def get_attr(self, name: str, indices: Any = None) -> list:
+            return [getattr(env, name)] * env.num_envs
+
+        def set_attr(self, name: str, value: Any, indices: Any = None) -> None:
+            setattr(env, name, value)
+
+        def env_method(self, name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list:
+            return [getattr(env, name)(*args, **kwargs)]
+
+        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list:
+            return [False] * env.num_envs
+
+    return _Vec()
+
+
+def train(scenario: Scenario, config: PeerConfig, seed: int, progress: bool = False) -> dict:
+    """PPO for ``budget_s`` seconds of training; the curve of both worlds' scores against training time."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(config.torch_threads)
+    torch.manual_seed(seed)
+    venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
+    venv.seed(seed)
+    model = PPO("MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, learning_rate=config.learning_rate,
+                ent_coef=config.ent_coef, gamma=config.gamma, seed=seed, verbose=0, device="cpu")  # fmt: skip
+    worlds = {"model": make_world(scenario, "model"), "physics": make_world(scenario, "physics")}
+    curve: list[dict] = []
+
+    class Clock(BaseCallback):
+        """Stops at the budget and scores at fixed steps of training time (scoring not counted)."""
+
+        def _on_training_start(self) -> None:
+            self.trained, self.t0, self.next_eval = 0.0, time.perf_counter(), 0.0
+
+        def _on_step(self) -> bool:
+            now = time.perf_counter()
+            self.trained += now - self.t0
+            self.t0 = now
+            if self.trained >= self.next_eval or self.trained >= config.budget_s:
+                s = score(model, scenario, worlds, config.eval_episodes, seed)
+                curve.append({"train_s": self.trained, "timesteps": int(self.num_timesteps), **s})
+                if progress:
+                    print(f"peer: {self.trained:6.1f} s {self.num_timesteps:>9,} steps  model {s['model']:.3f}  "
+                          f"physics {s['physics']:.3f}", flush=True)  # fmt: skip
+                self.next_eval += config.eval_every_s
+                self.t0 = time.perf_counter()
+            return self.trained < config.budget_s
+
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=10**12, callback=Clock())
+    return {"seed": seed, "curve": curve, "wall_s": time.perf_counter() - t0, "final": curve[-1] if curve else None,
+            "time_to": {str(x): _first(curve, x) for x in (0.8, 0.9, 0.95)}}  # fmt: skip
+
+
+def _first(curve: list[dict], level: float) -> float | None:
+    """Training seconds to the first physics score at or above ``level``."""
+    return next((c["train_s"] for c in curve if c["physics"] >= level), None)
+
+
+def write(out: Path, result: dict, scenario: Scenario, config: PeerConfig) -> None:
+    from dataclasses import asdict
+
+    from ..config.scenario import dump
+    from ..runtime.files import write_json_atomic, write_text_atomic
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "config.yaml", dump(scenario))
+    write_json_atomic(out / "peer.json", {"config": asdict(config), **result})
+    rows = ["train_s,timesteps,model,physics"] + [f"{c['train_s']:.3f},{c['timesteps']},{c['model']},{c['physics']}"
+                                                  for c in result["curve"]]  # fmt: skip
+    write_text_atomic(out / "curve.csv", "\n".join(rows) + "\n")
