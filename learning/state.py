@@ -83,6 +83,16 @@ def _array(z: dict[str, np.ndarray], key: str, kind: type, fail: Any) -> np.ndar
     return a
 
 
+def _numbers(z: dict[str, np.ndarray], key: str, default: np.ndarray | None, fail: Any) -> np.ndarray | None:
+    """An optional array of real numbers (integers, floats or booleans read as numbers)."""
+    if key not in z:
+        return default
+    a = z[key]
+    if a.dtype.kind not in "fiu":
+        raise fail(key, f"dtype {a.dtype}, expected numbers")
+    return a.astype(np.float64)
+
+
 def dumps(learner: Learner, tag: str = "") -> bytes:
     """The state as the bytes of an ``.npz`` file (write them atomically). ``tag`` names the
     configuration the learner runs under; :func:`load` refuses a state made under another."""
@@ -163,12 +173,12 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     if bool(best) != bool(b_meta) or (b_meta and not (_finite(b_meta.get("score")) and isinstance(b_meta.get("generation"), int))):
         raise fail("meta.best", "does not match the stored best hypothesis")
     cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
-    keys = z.get("case_keys", np.zeros((0, 3)))
-    scores = z.get("case_scores", np.zeros(0))
+    keys = _numbers(z, "case_keys", np.zeros((0, 3)), fail)
+    scores = _numbers(z, "case_scores", np.zeros(0), fail)
     shapes_ok = keys.shape == (len(cases), 3) and scores.shape == (len(cases),)
     if not shapes_ok or not np.isfinite(keys).all() or not np.isfinite(scores).all():
         raise fail("case_keys", "the case memory's keys and scores do not match its strategies")
-    fitness = z.get("fitness")
+    fitness = _numbers(z, "fitness", None, fail)
     if fitness is not None and (fitness.shape != (len(population),) or not np.isfinite(fitness).all()):
         raise fail("fitness", "expected one finite fitness per strategy")
     base = meta.get("baseline")

@@ -19,7 +19,6 @@ from .effects import Effects, current_velocity, drag_keep, slip_keep
 
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
-_TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -109,9 +108,10 @@ class PhysicsWorld:
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         """Advance one decision step in ``substeps`` Pymunk steps."""
         cx, cy = self._current
+        goal = _goal(self._state, cmd_heading, self.heading)
         for _ in range(self.params.substeps):
             _control(
-                self._state, cmd_heading, cmd_speed, self._dt, self._mass[:, 0], self._moment[:, 0],
+                self._state, goal, cmd_speed, self._dt, self._mass[:, 0], self._moment[:, 0],
                 self._thrust[:, 0], self._torque[:, 0], self._rate[:, 0], self._alpha[:, 0],
                 self._lag_keep[:, 0], self._drag, self._slip, cx, cy, self._force,
             )  # fmt: skip
@@ -122,7 +122,19 @@ class PhysicsWorld:
 
 
 @T.jit
-def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
+def _goal(st, cmd_h, heading):
+    """The commanded heading in the bodies' unwrapped angles. The way round is chosen once per
+    decision, from the heading the sensors report, with the model's own wrap: a command almost
+    straight behind then turns the same way in both worlds (per sub-step, rounding could flip it)."""
+    out = np.empty(cmd_h.shape)
+    for a in range(cmd_h.shape[0]):
+        for i in range(cmd_h.shape[1]):
+            out[a, i] = st[a, i, 0] + T.wrap(cmd_h[a, i] - heading[a, i])
+    return out
+
+
+@T.jit
+def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
     """Forces and torques for one sub-step, from the bodies' state (2, N, 6).
 
     Chipmunk moves positions with the velocity from before the sub-step, so the forces are
@@ -139,8 +151,7 @@ def _control(st, cmd_h, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, la
         for i in range(st.shape[1]):
             ang, vx, vy, om = st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5]
             ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
-            err = cmd_h[a, i] - ahead
-            err -= _TWO_PI * np.round(err / _TWO_PI)
+            err = goal[a, i] - ahead
             mag = min(rate[a], abs(err) * inv_dt, np.sqrt(two_alpha * abs(err)))
             tq = min(max(moment[a] * (np.copysign(mag, err) - om) * inv_dt, -torque[a]), torque[a])
             mid = ahead + 0.5 * (om + tq / moment[a] * dt) * dt  # mid-way through the next sub-step
