@@ -207,7 +207,12 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
 
 def _is_number(x: object) -> bool:
     """A finite int or float; never a bool (YAML's false is not speed 0)."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 def dump(strategy: Strategy) -> str:

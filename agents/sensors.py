@@ -34,6 +34,10 @@ class Sensor:
 
     def index(self, v: float) -> int:
         """The bin of a world-unit value; raises ValueError for a value off the scale."""
+        try:
+            v = float(v)
+        except (OverflowError, TypeError, ValueError):
+            raise ValueError("allowed: finite numbers on the sensor's scale") from None
         if not np.isfinite(v) or abs(v) > 1e9:
             raise ValueError("allowed: finite numbers on the sensor's scale")
         if self.cyclic and not -360.0 <= v <= 360.0:

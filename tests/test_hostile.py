@@ -81,6 +81,12 @@ def test_a_state_shifted_out_of_range_is_refused_not_run(learned, tmp_path) -> N
         (out / ".anytime-manifest.json").write_text('["state.npz"]')  # as if we had written it
         refused(anytime("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"),
                 "state.npz", key.split("_")[0])  # fmt: skip
+    for key in ("fitness", "case_scores"):  # optional arrays of the wrong kind
+        out = tmp_path / f"{key}-text"
+        out.mkdir()
+        np.savez(out / "state.npz", **{**z, key: np.array(["abc"] * 50)})
+        (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "state.npz", key)
 
 
 @pytest.mark.parametrize("text,key", [
@@ -120,6 +126,8 @@ def test_alias_bombs_are_refused_at_once(tmp_path) -> None:
     ("extends: normal\nworld: " + "{a: " * 200 + "1" + "}" * 200 + "\n", ("nested",)),
     ("extends: normal\nworld:\n  task: {detection_radius: 0}\n", ("world.task.detection_radius", "allowed")),
     ("", ("empty scenario",)),
+    ("extends: normal\nworld:\n  task: {detection_radius: 1" + "0" * 5000 + "}\n", ("line 3", "5001 digits")),
+    ("extends: normal\nworld:\n  task: {detection_radius: 1" + "0" * 39 + "}\n", ("world.task.detection_radius",)),
 ])  # fmt: skip
 def test_bad_files_are_one_line(tmp_path, raw, words) -> None:
     refused(cli("evaluate", "--scenario", scenario(tmp_path, raw), "--episodes", "4"), *words)
@@ -135,9 +143,12 @@ def test_bad_numbers_on_the_command_line_are_one_line(tmp_path) -> None:
     assert f.read_text() == "mine"
 
 
-def test_a_strategy_interval_with_infinity_is_one_line() -> None:
+@pytest.mark.parametrize("bound", [float("inf"), -(2**63) - 1, 10**400])  # fmt: skip
+def test_a_strategy_interval_with_infinity_or_a_huge_integer_is_one_line(bound) -> None:
     with pytest.raises(StrategyError, match=r"rules\[0\]\.if\.range"):
-        from_dict({"rules": [{"if": {"range": [0, float("inf")]}, "then": {"turn": 0, "speed": 300}}]}, "s.yaml")
+        from_dict({"rules": [{"if": {"range": [0, bound]}, "then": {"turn": 0, "speed": 300}}]}, "s.yaml")
+    with pytest.raises(StrategyError, match=r"rules\[0\]\.if\.range"):
+        from_dict({"rules": [{"if": {"range": [bound, 1000]}, "then": {"turn": 0, "speed": 300}}]}, "s.yaml")
 
 
 def test_truncated_flipped_and_foreign_states_are_one_line(learned, tmp_path) -> None:

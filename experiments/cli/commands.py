@@ -141,6 +141,28 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study_diagnosis(a: argparse.Namespace) -> int:
+    import json
+
+    from ..runtime.files import write_json_atomic, write_text_atomic
+    from ..studies.diagnosis_matrix import MATRICES, run, summary
+
+    kinds = [k.strip() for k in a.matrices.split(",")]
+    bad = [k for k in kinds if k not in MATRICES]
+    if bad or not kinds:
+        raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: {', '.join(MATRICES)}")
+    out = Path(a.out)
+    with claim(out, a.force):
+        result = {}
+        for k in kinds:
+            rows = run(k, a.workers)
+            write_text_atomic(out / f"{k}.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
+            result[k] = summary(k, rows)
+            print(f"{k}: {json.dumps(result[k])}", flush=True)
+        write_json_atomic(out / "summary.json", result)
+    return 0
+
+
 def cmd_run(a: argparse.Namespace) -> int:
     from ..studies.lesion import quick, run_study  # lazy: see the module's docstring
 
@@ -279,6 +301,12 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     t.add_argument("--calibration-episodes", type=_positive, default=100)
     t.set_defaults(fn=cmd_study_learning)
+    m = sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices")
+    m.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")
+    m.add_argument("--workers", type=_positive, default=2)
+    m.add_argument("--out", default="out/diagnosis-matrix")
+    m.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    m.set_defaults(fn=cmd_study_diagnosis)
     d = sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks")
     d.add_argument("scenario", help="its world.physics configures the physics world that is logged")
     d.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")

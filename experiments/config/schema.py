@@ -110,7 +110,10 @@ def _value(tp: Any, v: Any, meta: Any, file: str, key: str) -> Any:
             v = math.inf
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise _fail(file, key, f"expected a number, got {short(v)}")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:
+            raise _fail(file, key, f"expected a finite number, got {short(v)}") from None
         if math.isnan(v) or (math.isinf(v) and not meta.get("inf")):
             raise _fail(file, key, f"expected a finite number, got {short(v)}")
     elif tp is str:
@@ -167,6 +170,17 @@ class _Loader(yaml.SafeLoader):
                 raise yaml.constructor.ConstructorError(None, None, f"duplicate key {short(key)}", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
+
+
+def _int(loader: _Loader, node: Any) -> int:
+    """YAML integers of at most 40 digits (Python refuses to convert more than 4300, with a traceback)."""
+    digits = sum(ch.isdigit() for ch in str(node.value))
+    if digits > 40:
+        raise yaml.constructor.ConstructorError(None, None, f"an integer of {digits} digits", node.start_mark)
+    return yaml.constructor.SafeConstructor.construct_yaml_int(loader, node)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _int)
 
 
 def parse_yaml(text: str, source: str = "<yaml>") -> Any:
