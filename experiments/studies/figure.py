@@ -15,7 +15,7 @@ from ..runtime.files import write_bytes_atomic
 def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
     blocks = summary["blocks"]
     x = np.array([b["block"] + 1 for b in blocks])
-    fig = Figure(figsize=(11, 4.5), dpi=120)
+    fig = Figure(figsize=(13, 4.5), dpi=120)
     ax = fig.subplots()
     colors = {"anytime_model": "tab:green", "anytime": "tab:blue", "baseline": "tab:red"}
     for c in summary.get("conditions", ["anytime", "baseline"]):
@@ -29,22 +29,23 @@ def figure4(summary: dict, scenario: Scenario, path: Path) -> None:
     for i, pair in enumerate(pairs):  # one row of markers per pair of conditions
         sig = [b["block"] + 1 for b in blocks if b["p_values"][pair] is not None and b["p_values"][pair] < 0.05]
         if sig:
-            ax.scatter(sig, np.full(len(sig), 1.03 + 0.03 * i), marker="v", color=colors[pair.split(" vs ")[0]], s=12,
-                       label=f"p < 0.05, {pair} (Welch)")  # fmt: skip
+            a, z = pair.split(" vs ")  # filled with the first of the pair, rimmed with the second (either way ahead)
+            ax.scatter(sig, np.full(len(sig), 1.03 + 0.03 * i), marker="v", facecolors=colors[a], edgecolors=colors[z],
+                       linewidths=1.2, s=22, label=f"p < 0.05, {pair} (Welch)")  # fmt: skip
     ac = scenario.anytime
     for s in ac.schedule:
         b0 = (s.first - 1) / ac.block + 0.5
         if s.first > 1:
             ax.axvline(b0, color="gray", ls="--", lw=0.8)
         fx = "+".join(s.effects.active()) if s.effects is not None and s.effects.active() else ""
-        ax.text(min(b0 + 0.3, len(summary["blocks"]) - 3.5), 0.02, f"({s.mean:g}, {s.sd:g}){chr(10) + fx if fx else ''}",
-                color="gray", fontsize=8)  # fmt: skip
+        turn = f", turns {s.max_turn_deg:g}" if s.max_turn_deg is not None else ""
+        ax.text(b0 + 0.3, 0.02, f"({s.mean:g}, {s.sd:g}{turn}){chr(10) + fx if fx else ''}", color="gray", fontsize=8)
     ax.set_xlim(0.5, len(blocks) + 0.5)
     ax.set_ylim(0.0, 1.04 + 0.03 * max(len(pairs), 1))
     ax.set_xlabel(f"block of {ac.block} executed episodes")
     ax.set_ylabel(f"score of the block's strategy ({ac.block_eval_episodes} physics episodes)")
     ax.set_title(f"{scenario.name}: " + " vs ".join(summary.get("conditions", ["anytime", "baseline"])))
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
