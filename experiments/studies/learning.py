@@ -21,9 +21,9 @@ from ..runtime.progress import bar
 from .learn import learn
 
 ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
-ABLATIONS = {
-    "full": {},
-    "no_lamarckian": {"lamarckian": False},
+ABLATIONS = {  # each against the scenario's settings (the defaults: Lamarckian operators off)
+    "defaults": {},
+    "with_lamarckian": {"lamarckian": True},
     "no_clustering": {"clustering": False},
     "no_strength_conflict": {"strength_conflict": False},
 }
