@@ -140,7 +140,8 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             )  # fmt: skip
             values = unpack(r.x)
             cost = gap(residuals(log, with_effects(base, values)))
-            ci = _intervals(r, names, len(VARIABLES))
+            mask = np.isfinite(residuals(log, with_effects(base, values))).reshape(-1)
+            ci = _intervals(r, names, len(VARIABLES), mask)
             result = Fit(values, ci, _unidentifiable(ci))
         if cost < best_cost:
             best_cost, best = cost, result
@@ -153,17 +154,24 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     return best
 
 
-def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1) -> dict[str, np.ndarray]:
+def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1,
+               mask: np.ndarray | None = None) -> dict[str, np.ndarray]:  # fmt: skip
     """95% intervals from the Jacobian at the optimum. The residual vector is ``blocks`` equal blocks
     (one per variable) with a noise level of their own: a motion residual a right model leaves at
-    rounding, a range reading its sensor noise. Each block is weighted by its own variance."""
+    rounding, a range reading its sensor noise. Each block is weighted by its own variance, taken
+    over the entries ``mask`` marks as defined (an out-of-range reading is a 0 in the vector, not data)."""
     j, f = np.asarray(r.jac, float), np.asarray(r.fun, float)
-    dof = max(len(f) - len(r.x), 1)
+    mask = np.ones(len(f), bool) if mask is None or len(mask) != len(f) else np.asarray(mask, bool)
+    dof = max(int(mask.sum()) - len(r.x), 1)
     if blocks > 1 and len(f) % blocks == 0:
         size = len(f) // blocks
-        var = np.array([max(float(np.mean(b**2)), 1e-18) for b in f.reshape(blocks, size)])
+        var = np.array([max(float(np.mean(b[m] ** 2)) if m.any() else 0.0, 1e-18)
+                        for b, m in zip(f.reshape(blocks, size), mask.reshape(blocks, size), strict=True)])  # fmt: skip
         w = np.repeat(1.0 / np.sqrt(var), size)
-        j, s2 = j * w[:, None], float(np.sum((f * w) ** 2)) / dof
+        # each block carries its own variance, so the scale is 1 (with the small-sample factor), counted over
+        # the blocks that have noise: a block at rounding (floored) would otherwise shrink every interval
+        noisy = int(sum(m.sum() for v, m in zip(var, mask.reshape(blocks, size), strict=True) if v > 1e-18))
+        j, s2 = j * w[:, None], noisy / max(noisy - len(r.x), 1) if noisy else float(np.sum((f * w) ** 2)) / dof
     else:
         s2 = float(f @ f) / dof
     # Scale the columns first: an exactly determined parameter (a motion block at rounding) must not
