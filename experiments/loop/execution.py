@@ -90,8 +90,9 @@ class SpeedMonitor:
         else:
             self.speed = GaussianMonitor(target.mean, target.sd, config.window, config.alpha, config.test_every)
         self.refinement: TargetSpeed | None = None  # set when an update refined the law without a change
-        self.turn = GaussianMonitor(0.0, task.target_max_turn_deg / math.sqrt(3.0), config.window, config.alpha,
-                                    config.test_every)  # fmt: skip
+        self._turn_noise = turn_noise_sd(task)
+        self.turn = GaussianMonitor(0.0, math.hypot(task.target_max_turn_deg / math.sqrt(3.0), self._turn_noise),
+                                    config.window, config.alpha, config.test_every)  # fmt: skip
 
     def update(self, obs: Observation, task: TaskParams) -> RestartNotice | None:
         changed = False
@@ -109,9 +110,21 @@ class SpeedMonitor:
         if not changed:
             return None
         new_task = None
-        if self.config.turn:  # a turn uniform in +- m has sd m / sqrt(3)
-            new_task = replace(task, target_max_turn_deg=min(180.0, self.turn.sd * math.sqrt(3.0)))
+        if self.config.turn:  # a turn uniform in +- m has sd m / sqrt(3), seen through the sensing noise
+            sd = math.sqrt(max(self.turn.sd**2 - self._turn_noise**2, 0.0))
+            new_task = replace(task, target_max_turn_deg=min(180.0, sd * math.sqrt(3.0)))
         return RestartNotice(obs.episode, TargetSpeed(self.speed.mean, max(self.speed.sd, 0.0)), new_task)
+
+
+def turn_noise_sd(task: TaskParams) -> float:
+    """The sd (deg) that sensing adds to a turn sample: the difference of two relative-heading readings,
+    each with Gaussian noise and, with probability ``sector_error_p``, a 45-degree sector error.
+
+    >>> round(turn_noise_sd(TaskParams()), 2)  # 3 deg noise, 5% sector errors
+    14.85
+    """
+    s = task.sensors
+    return math.sqrt(2.0 * (s.angle_sd_deg**2 + s.sector_error_p * 45.0**2))
 
 
 def physics_settings(scenario: Scenario, effects: Effects) -> dict:

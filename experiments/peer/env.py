@@ -11,7 +11,7 @@ before). Episodes last ``task.steps`` steps and end by the task, never by trunca
 >>> from anytime_learning.experiments.config.scenario import load
 >>> env = TrackingVecEnv(load("normal"), "model", num_envs=4)
 >>> obs, _ = env.reset(seed=0)
->>> obs.shape, env.single_action_space.n
+>>> obs.shape, int(env.single_action_space.n)
 ((4, 6), 35)
 """
 
