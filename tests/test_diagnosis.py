@@ -125,6 +125,16 @@ def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -
     for f in ("diagnosis.json", "report.md", "model.yaml", "residuals_by_situation.png", "candidate_ranking.png",
               "overlay_before_after.png", "diagnosis.rrd"):  # fmt: skip
         assert (out / f).stat().st_size > 0, f
+    import rerun as rr
+
+    rows: dict[str, int] = {}
+    for chunk in rr.chunk.RrdReader(str(out / "diagnosis.rrd")).stream().collect().stream():
+        if not chunk.is_static:
+            rows[str(chunk.entity_path)] = rows.get(str(chunk.entity_path), 0) + chunk.num_rows
+    for e in ("/overlay/physics/tracker", "/overlay/model_after/target", "/error/motion/before", "/error/motion/after",
+              "/error/range/after", "/verdict"):  # fmt: skip
+        assert rows.get(e, 0) > 0, (e, rows)
+    assert rows["/error/motion/before"] == 10 * 20  # every step of the 10 recorded episodes
     report = (out / "report.md").read_text()
     assert "What remains" in report and "floor" in report and "Forward selection" in report
     # the diagnosed model, passed back, agrees with the world

@@ -17,7 +17,8 @@ from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
 from ...monitor.diagnosis import diagnose
 from ...monitor.fitting import model_with
-from ...monitor.replay import EpisodeLog, open_loop
+from ...monitor.gap import OBS
+from ...monitor.replay import EpisodeLog, open_loop, residuals
 from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
 from ...world.rollout import rollout
@@ -222,14 +223,28 @@ def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
 
 
 def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: int = 10) -> None:
-    bp = rrb.Blueprint(rrb.Horizontal(rrb.Spatial2DView(origin="overlay", name="physics vs model (same episodes)"),
-                                      rrb.TextLogView(origin="verdict")))  # fmt: skip
+    """Physics and model trajectories of the same episodes overlaid (open loop from the same start, the
+    logged commands), the one-step error of the plain and the diagnosed model per step (motion in
+    distance units; the range reading apart, its scale is the sensor's noise) and the verdict."""
+    bp = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="overlay", name="physics (black) vs model before (red) and after (green)"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="error/motion", name="one-step motion error per step (distance)"),
+                rrb.TimeSeriesView(origin="error/range", name="one-step range-reading error per step (distance)"),
+                rrb.TextLogView(origin="verdict", name="verdict"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
     rec = Recording(path, "anytime-diagnose", bp)
-    paths = {"physics": log.pos, "model_before": _open_loop(log, model),
-             "model_after": _open_loop(log, final_model(r, model))}  # fmt: skip
+    final = final_model(r, model)
+    paths = {"physics": log.pos, "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
     colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
     t1 = log.steps + 1
-    for e in range(min(episodes, log.n)):
+    n = min(episodes, log.n)
+    for e in range(n):
         idx = [
             rr.TimeColumn("step", sequence=e * t1 + np.arange(t1)),
             rr.TimeColumn("episode", sequence=np.full(t1, e)),
@@ -239,7 +254,29 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
                 q = p[:, agent, e]
                 rec.rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
                     strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
+    steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
+    for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
+        res = residuals(log, m)[:, :, :n]  # (variables, T, n)
+        motion = np.sqrt(np.nanmean(res[:OBS] ** 2, axis=0)).T.ravel()
+        reading = np.abs(res[OBS]).T.ravel()
+        for kind, values in (("motion", motion), ("range", reading)):
+            ok = np.isfinite(values)
+            entity = f"error/{kind}/{label}"
+            rec.rec.log(entity, rr.SeriesLines(names=f"{label} ({'plain' if label == 'before' else 'diagnosed'} model)",
+                                               colors=[color]), static=True)  # fmt: skip
+            if ok.any():
+                rec.rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps[ok])],
+                                     columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
     v = r["verdict"]
-    rec.rec.log("verdict", rr.TextLog(f"effects {v['effects']}, explained {v['explained']}, closure {v['closure']:.2f}"),
-                static=True)  # fmt: skip
+    rec.rec.set_time("step", sequence=0)
+    rg = v.get("remaining_gap") or {}
+    for line in (
+        f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
+        f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
+        f"(floor {rg.get('floor', float('nan')):.2f}); "
+        f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
+        *(f"{k}: {val}" for k, val in v["params"].items()),
+        *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
+    ):
+        rec.rec.log("verdict", rr.TextLog(line))
     rec.close()
