@@ -143,9 +143,13 @@ def record_curves(path: Path, history: list[dict], prefix: str = "learning") -> 
             rrb.TimeSeriesView(origin=f"{prefix}/score", name="fitness and hypothesis"),
             rrb.TimeSeriesView(origin=f"{prefix}/rules", name="rules per strategy"),
             rrb.TimeSeriesView(origin=f"{prefix}/operators", name="operator counts"),
-        )
+        ),
+        collapse_panels=True,
     )
     rec = Recording(path, "anytime-learn", bp)
+    styles = {"best": (40, 160, 80), "mean": (130, 130, 130), "hypothesis": (40, 100, 220)}
+    for k, color in styles.items():
+        rec.rec.log(f"{prefix}/score/{k}", rr.SeriesLines(names=k, colors=[color], widths=1.5), static=True)
     log_curves(rec.rec, history, prefix)
     rec.close()
 
