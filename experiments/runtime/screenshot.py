@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -59,7 +60,7 @@ def screenshot(rrd: Path, png: Path, width: int = 1800, height: int = 1000, sett
     home = tempfile.mkdtemp(prefix="rerun-home-")  # the viewer writes analytics under HOME
     server = subprocess.Popen([exe, "--serve-web", str(rrd), "--bind", "127.0.0.1", "--web-viewer-port", str(web),
                                "--port", str(grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              env={**os.environ, "HOME": home})  # fmt: skip
+                              env={**os.environ, "HOME": home}, start_new_session=True)  # fmt: skip
     try:
         _wait_port(web, 30)
         _wait_port(grpc, 30)
@@ -73,10 +74,20 @@ def screenshot(rrd: Path, png: Path, width: int = 1800, height: int = 1000, sett
             b.close()
         write_bytes_atomic(Path(png), data)
         return Path(png)
-    finally:
-        server.terminate()
+    finally:  # the whole group: `rerun` may be a wrapper (a pyenv shim, the Python entry point) around the viewer
+        _stop(server)
+        shutil.rmtree(home, ignore_errors=True)
+
+
+def _stop(server: subprocess.Popen) -> None:
+    """Terminate the server's whole process group, then kill what is left of it."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(server.pid, sig)
+        except ProcessLookupError:
+            break
         try:
             server.wait(timeout=10)
         except subprocess.TimeoutExpired:
-            server.kill()
-        shutil.rmtree(home, ignore_errors=True)
+            pass
+        time.sleep(0.5)
