@@ -81,7 +81,7 @@ def _env_steps(sc: Scenario, repeats: int) -> float:
 
     env = TrackingVecEnv(sc, "model", 1000)
     env.reset(seed=0)
-    actions = generator(0, "bench-actions").integers(0, N_ACTIONS, (sc.world.task.steps, 1000))
+    actions = generator(0, "episodes", 99).integers(0, N_ACTIONS, (sc.world.task.steps, 1000))
 
     def episode() -> None:
         for a in actions:
