@@ -29,11 +29,6 @@ def test_a_strategy_learned_fast_beats_the_normal_one_in_the_fast_case(specialis
     assert fast["fast"]["mean"] >= fast["normal"]["mean"] + 0.1, fast
 
 
-@pytest.mark.xfail(
-    reason="calibration open: at (50, 16.6) both strategies score about 0.95; holding still is never "
-    "seen (detection_floor 0), so the slow case does not call for its own strategy",
-    strict=False,
-)
 def test_the_slow_case_rewards_its_own_strategy(specialisation) -> None:
     slow = specialisation["slow"]
     assert slow["slow"]["mean"] > max(slow["normal"]["mean"], slow["fast"]["mean"]), slow
