@@ -59,7 +59,13 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
                               # good strategies; calibrated model, 10 seeds, 400 generations: 0.948 against 0.921
   baseline_rate: 0.0          # S97's moving fitness baseline: better late (0.956 at 600 generations), worse early
                               # (0.854 against 0.882 at 100), and Table 1's epochs are short
+  strength_conflict: true    # SAMUEL's conflict resolution by rule strength. Measured against it (calibrated model, 5
+                              # seeds): 0.859 with, 0.871 without at 100 generations; 0.957 and 0.960 at 500. Kept: the
+                              # difference is within the runs' spread, and the reference studies use it
   operators:
+    clustering: true          # crossover clustering (rules that fired together stay together). Measured against it: 0.859
+                              # with, 0.913 without at 100 generations; 0.957 and 0.968 at 500. It does not earn its place
+                              # here; kept on only because every reference study was run with it (switch it off next)
     lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE (and DELETE) off, for their cost in time. Calibrated
                               # model, elitism 3, 5 seeds: no gain at 100 generations (0.858 with, 0.859 without), more
                               # at 400 (0.945 against 0.930) for 2.4 times the wall time: the rules they add (up to the
