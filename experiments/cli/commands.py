@@ -359,7 +359,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
     import json
     import math
 
-    for mod in ("stable_baselines3", "torch"):
+    for mod in ("gymnasium", "stable_baselines3", "torch"):
         if importlib.util.find_spec(mod) is None:
             print(f"anytime peer: {mod} is not installed; install the rl extra: pip install '.[rl]'", file=sys.stderr)
             return 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import time
 from collections.abc import Callable
@@ -58,7 +59,7 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
     for _ in range(100):
         learner.step()
     hundred = time.perf_counter() - t0
-    env_s = _env_steps(sc, repeats)
+    env_s = _env_steps(sc, repeats) if importlib.util.find_spec("gymnasium") is not None else None  # the [gym] extra
     steps = 1000 * task.steps
     return {
         "cores": os.cpu_count() or 1,
@@ -71,7 +72,7 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "physics_substeps": sc.world.physics.substeps,
         "generation_s": hundred / 100,
         "hundred_generations_s": hundred,
-        "gym_vector_env_steps_per_s": 1000 * task.steps / env_s,
+        "gym_vector_env_steps_per_s": 1000 * task.steps / env_s if env_s else None,
     }
 
 
