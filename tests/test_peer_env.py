@@ -75,3 +75,14 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
     peer = json.loads((tmp_path / "peer.json").read_text())
     assert res["final"] == peer["curve"][-1] and 0 <= res["final"]["physics"] <= 1 and res["final"]["train_s"] >= 2
     assert main(["peer", "--budget-s", "nan", "--out", str(tmp_path)]) == 2
+
+
+def test_registered_env_and_vector_entry_point() -> None:
+    import gymnasium as gym
+
+    env = gym.make("anytime_learning.experiments.peer.env:anytime_learning/Tracking-v0", world="physics")
+    check_env(env.unwrapped, skip_render_check=True)
+    vec = gym.make_vec("anytime_learning/Tracking-v0", num_envs=16, vectorization_mode="vector_entry_point", world="model")
+    assert isinstance(vec, TrackingVecEnv) and vec.num_envs == 16
+    obs, _ = vec.reset(seed=7)
+    assert obs.shape == (16, 6)

@@ -134,3 +134,31 @@ class TrackingEnv(gym.Env):
         if done[0]:
             return info["final_obs"][0], float(reward[0]), True, False, {"payoff": float(reward[0])}
         return obs[0], float(reward[0]), False, False, {}
+
+
+ENV_ID = "anytime_learning/Tracking-v0"
+
+
+def make_env(world: str = "model", scenario: str = "normal") -> TrackingEnv:
+    """``gymnasium.make(ENV_ID, world=..., scenario=...)``: ``scenario`` is a path or a shipped name."""
+    from ..config.scenario import load
+
+    return TrackingEnv(load(scenario), world)
+
+
+def make_vec_env(num_envs: int = 1, world: str = "model", scenario: str = "normal", **_: Any) -> TrackingVecEnv:
+    """``gymnasium.make_vec(ENV_ID, num_envs, vectorization_mode="vector_entry_point", ...)``: one batch."""
+    from ..config.scenario import load
+
+    return TrackingVecEnv(load(scenario), world, num_envs)
+
+
+def register() -> None:
+    """Register ``ENV_ID`` (done when this module is imported, e.g. through
+    ``gymnasium.make("anytime_learning.experiments.peer.env:anytime_learning/Tracking-v0")``)."""
+    if ENV_ID not in gym.registry:
+        gym.register(ENV_ID, entry_point=f"{__name__}:make_env", vector_entry_point=f"{__name__}:make_vec_env",
+                     kwargs={"world": "model", "scenario": "normal"})  # fmt: skip
+
+
+register()
