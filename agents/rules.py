@@ -170,7 +170,7 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
             if name not in SENSOR_INDEX:
                 raise fail(f"{key}.if.{str(name)[:40]}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
             k = SENSOR_INDEX[name]
-            if not (isinstance(iv, list) and len(iv) == 2 and all(_is_number(x) for x in iv)):
+            if not (isinstance(iv, list) and len(iv) == 2 and all(is_finite_number(x) for x in iv)):
                 raise fail(f"{key}.if.{name}", "expected [low, high], two finite numbers in world units")
             if SENSORS[k].cyclic and abs(iv[1] - iv[0]) >= 360:  # the whole circle, e.g. [0, 360]
                 continue
@@ -184,14 +184,14 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
         then = rule.get("then")
         if not isinstance(then, dict) or set(then) != {"turn", "speed"}:
             raise fail(f"{key}.then", "expected {turn: deg, speed: units}")
-        if not _is_number(then["turn"]) or then["turn"] not in TURNS_DEG:
+        if not is_finite_number(then["turn"]) or then["turn"] not in TURNS_DEG:
             raise fail(f"{key}.then.turn", f"allowed: {[_num(t) for t in TURNS_DEG]}")
-        if not _is_number(then["speed"]) or then["speed"] not in SPEEDS:
+        if not is_finite_number(then["speed"]) or then["speed"] not in SPEEDS:
             raise fail(f"{key}.then.speed", f"allowed: {[_num(s) for s in SPEEDS]}")
         turn[j], speed[j] = TURNS_DEG.index(then["turn"]), SPEEDS.index(then["speed"])
         for k_, lim in (("strength", (-1.0, 2.0)), ("sd", (0.0, 2.0))):
             x = rule.get(k_, mean[j] if k_ == "strength" else 0.0)
-            if not _is_number(x) or not lim[0] <= x <= lim[1]:
+            if not is_finite_number(x) or not lim[0] <= x <= lim[1]:
                 raise fail(f"{key}.{k_}", f"expected a number in [{lim[0]}, {lim[1]}]")
         mean[j] = rule.get("strength", 0.5)
         var[j] = float(rule.get("sd", 0.0)) ** 2
@@ -205,7 +205,7 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
     return Strategy(lo, hi, turn, speed, mean, var, default, None, str(name))
 
 
-def _is_number(x: object) -> bool:
+def is_finite_number(x: object) -> bool:
     """A finite int or float; never a bool (YAML's false is not speed 0)."""
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         return False

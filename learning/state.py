@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -19,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..agents.rules import MAX_RULES, SIZES, Strategy
+from ..agents.rules import MAX_RULES, SIZES, Strategy, is_finite_number
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.model import ModelParams
 from ..world.task import TargetSpeed, TaskParams
@@ -151,10 +150,10 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     if not (isinstance(gen, int) and 0 <= gen <= 10_000_000 and isinstance(epoch, int) and 0 <= epoch <= gen + 1):
         raise fail("meta.generation", "expected whole numbers 0 <= epoch <= generation <= 10,000,000")
     tgt = meta.get("target")
-    if not (isinstance(tgt, list) and len(tgt) == 2 and all(_finite(x) and 0 <= x <= 2000 for x in tgt)):
+    if not (isinstance(tgt, list) and len(tgt) == 2 and all(is_finite_number(x) and 0 <= x <= 2000 for x in tgt)):
         raise fail("meta.target", "expected [mean, sd], finite and in [0, 2000]")
     turn = meta.get("target_max_turn_deg")
-    if not (_finite(turn) and 0 <= turn <= 180):
+    if not (is_finite_number(turn) and 0 <= turn <= 180):
         raise fail("meta.target_max_turn_deg", "expected a number in [0, 180]")
     rng = np.random.Generator(np.random.PCG64())
     try:
@@ -166,11 +165,11 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         raise fail("pop_counts", f"{len(population)} strategies; the configuration has population {config.population}")
     hyp = _unpack("hyp_", z, fail) if len(z.get("hyp_counts", [])) else []
     h_meta = meta.get("hypothesis")
-    if bool(hyp) != bool(h_meta) or (h_meta and not (_finite(h_meta.get("score")) and isinstance(h_meta.get("generation"), int))):
+    if bool(hyp) != bool(h_meta) or (h_meta and not _scored(h_meta)):
         raise fail("meta.hypothesis", "does not match the stored hypothesis")
     best = _unpack("best_", z, fail) if len(z.get("best_counts", [])) else []
     b_meta = meta.get("best")
-    if bool(best) != bool(b_meta) or (b_meta and not (_finite(b_meta.get("score")) and isinstance(b_meta.get("generation"), int))):
+    if bool(best) != bool(b_meta) or (b_meta and not _scored(b_meta)):
         raise fail("meta.best", "does not match the stored best hypothesis")
     cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
     keys = _numbers(z, "case_keys", np.zeros((0, 3)), fail)
@@ -182,7 +181,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     if fitness is not None and (fitness.shape != (len(population),) or not np.isfinite(fitness).all()):
         raise fail("fitness", "expected one finite fitness per strategy")
     base = meta.get("baseline")
-    if base is not None and not _finite(base):
+    if base is not None and not is_finite_number(base):
         raise fail("meta.baseline", "expected a finite number or null")
     if not isinstance(meta.get("history"), list):
         raise fail("meta.history", "expected a list")
@@ -204,10 +203,6 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     )
 
 
-def _finite(x: object) -> bool:
-    if isinstance(x, bool) or not isinstance(x, (int, float)):
-        return False
-    try:
-        return math.isfinite(x)
-    except OverflowError:  # an integer too large for a float
-        return False
+def _scored(meta: Any) -> bool:
+    """A hypothesis header: a finite score and a whole generation."""
+    return isinstance(meta, dict) and is_finite_number(meta.get("score")) and isinstance(meta.get("generation"), int)
