@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -68,6 +69,7 @@ def test_rerun_verifies_the_recording_offline(tmp_path) -> None:
     assert main(["evaluate", "--episodes", "5", "--record", str(f), "--record-episodes", "2"]) == 0
     env = {**os.environ, "HOME": str(tmp_path)}
     exe = os.path.join(os.path.dirname(sys.executable), "rerun")
+    exe = exe if os.path.exists(exe) else shutil.which("rerun")  # rerun-sdk installed outside this environment
     r = subprocess.run([exe, "rrd", "verify", str(f)], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
 
