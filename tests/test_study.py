@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -80,7 +81,9 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
     assert sum("restart" in t for t in text) == len(res["restarts"]["anytime-seed0"])
     assert sum("adopted" in t for t in text) == len(res["adoptions"]["anytime-seed0"])
     env = {**os.environ, "HOME": str(tmp_path)}
-    r = subprocess.run([os.path.join(os.path.dirname(sys.executable), "rerun"), "rrd", "verify", str(f)],
+    exe = os.path.join(os.path.dirname(sys.executable), "rerun")
+    exe = exe if os.path.exists(exe) else shutil.which("rerun")  # rerun-sdk installed outside this environment
+    r = subprocess.run([exe, "rrd", "verify", str(f)],
                        capture_output=True, text=True, env=env)  # fmt: skip
     assert r.returncode == 0, r.stderr
 
