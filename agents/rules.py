@@ -14,13 +14,14 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..world.errors import InputError
 from .sensors import N_SENSORS, SENSOR_INDEX, SENSORS, SPEEDS, TURNS_DEG
 
 MAX_RULES = 64
 SIZES = np.array([s.size for s in SENSORS])
 
 
-class StrategyError(ValueError):
+class StrategyError(InputError):
     """A malformed strategy file; the message names the file, the key and what is allowed."""
 
 

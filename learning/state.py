@@ -20,6 +20,7 @@ import numpy as np
 
 from ..agents.rules import MAX_RULES, SIZES, Strategy, is_finite_number
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
+from ..world.errors import InputError
 from ..world.model import ModelParams
 from ..world.task import TargetSpeed, TaskParams
 from .config import LearnerConfig
@@ -29,7 +30,7 @@ _FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activi
 FORMAT = 2
 
 
-class StateError(ValueError):
+class StateError(InputError):
     """A state file that cannot be resumed; ``str(e)`` is the one line a user sees."""
 
 

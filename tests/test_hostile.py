@@ -128,6 +128,8 @@ def test_alias_bombs_are_refused_at_once(tmp_path) -> None:
     ("", ("empty scenario",)),
     ("extends: normal\nworld:\n  task: {detection_radius: 1" + "0" * 5000 + "}\n", ("line 3", "5001 digits")),
     ("extends: normal\nworld:\n  task: {detection_radius: 1" + "0" * 39 + "}\n", ("world.task.detection_radius",)),
+    ('extends: normal\n"\\n": 0\n', ("\\n: unknown key", "allowed")),
+    ('extends: normal\nworld: {"a\\u2028b\\x00": 1}\n', ("world.a\\u2028b\\x00", "unknown key")),
 ])  # fmt: skip
 def test_bad_files_are_one_line(tmp_path, raw, words) -> None:
     refused(cli("evaluate", "--scenario", scenario(tmp_path, raw), "--episodes", "4"), *words)

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from ...agents import rules
 from ...agents.defaults import default_strategies, random_strategy
-from ...agents.rules import Strategy, StrategyError
-from ...learning.state import StateError
+from ...agents.rules import Strategy
+from ...world.errors import InputError
 from ..config import scenario as sc
 from ..config.anytime import CONDITIONS
 from ..config.schema import ConfigError, read_yaml
@@ -455,7 +455,7 @@ def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     try:
         return a.fn(a)
-    except (ConfigError, StrategyError, StateError) as e:
+    except InputError as e:
         print(f"anytime: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

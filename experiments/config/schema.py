@@ -19,9 +19,11 @@ from typing import Any
 
 import yaml
 
+from ...world.errors import InputError
 
-class ConfigError(ValueError):
-    """Bad input; ``str(e)`` is the one line a user sees."""
+
+class ConfigError(InputError):
+    """A malformed scenario, model file or command-line value."""
 
 
 MAX_BYTES = 1 << 20  # a scenario, strategy or model file of more than 1 MiB is not one of ours
