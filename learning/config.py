@@ -33,7 +33,7 @@ class OperatorConfig:
     """Genetic and Lamarckian operators; a rate of 0 switches an operator off."""
 
     crossover: float = field(default=0.8, metadata={"min": 0.0, "max": 1.0, "doc": "per pair of parents"})
-    clustering: bool = True
+    clustering: bool = False  # off: it slowed learning on this task (normal.yaml gives the numbers)
     mutation: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
     creep: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
     lamarckian: bool = False  # off: they pay per generation only late, and cost time (normal.yaml gives the numbers)

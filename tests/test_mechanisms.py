@@ -104,7 +104,7 @@ def test_restarts_follow_the_schedule_changes(table1) -> None:
     changes = [s.first for s in sc.anytime.schedule[1:]]
     r = run(sc, "anytime", 0)
     eps = [e["episode"] for e in r["restarts"]]
-    for c in changes:  # every change is noticed within 15 executed episodes (about 90 speed samples)
+    for c in changes:  # every change is noticed within 15 executed episodes (about 40 speed samples)
         assert any(c <= e <= c + 15 for e in eps), (c, eps)
     assert not any(e < changes[0] for e in eps), eps  # nothing before the first change at alpha 0.01
     assert r["restarts"][0]["mean"] > 300  # the first restart moves the model toward (400, 10)

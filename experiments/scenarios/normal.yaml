@@ -63,9 +63,9 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
                               # seeds): 0.859 with, 0.871 without at 100 generations; 0.957 and 0.960 at 500. Kept: the
                               # difference is within the runs' spread, and the reference studies use it
   operators:
-    clustering: true          # crossover clustering (rules that fired together stay together). Measured against it: 0.859
-                              # with, 0.913 without at 100 generations; 0.957 and 0.968 at 500. It does not earn its place
-                              # here; kept on only because every reference study was run with it (switch it off next)
+    clustering: false         # crossover clustering (rules that fired together stay together). Calibrated model, 5 seeds,
+                              # against it: 0.859 with, 0.913 without at 100 generations; 0.957 and 0.968 at 500. Off
+                              # (experiments/results/ablation-100 and -500 give the runs with it switched back on)
     lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE (and DELETE) off, for their cost in time. Calibrated
                               # model, elitism 3, 5 seeds: no gain at 100 generations (0.858 with, 0.859 without), more
                               # at 400 (0.945 against 0.930) for 2.4 times the wall time: the rules they add (up to the

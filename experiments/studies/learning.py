@@ -21,10 +21,10 @@ from ..runtime.progress import bar
 from .learn import learn
 
 ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
-ABLATIONS = {  # each against the scenario's settings (the defaults: Lamarckian operators off)
+ABLATIONS = {  # each against the scenario's settings (the defaults: Lamarckian operators and clustering off)
     "defaults": {},
     "with_lamarckian": {"lamarckian": True},
-    "no_clustering": {"clustering": False},
+    "with_clustering": {"clustering": True},
     "no_strength_conflict": {"strength_conflict": False},
 }
 

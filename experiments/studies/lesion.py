@@ -36,14 +36,20 @@ EXECUTORS = ("local", "dask")
 
 
 def quick(scenario: Scenario) -> Scenario:
-    """A small preset for smoke tests: the Table 1 schedule at a fifth of its length, 2 seeds."""
+    """A small preset for smoke tests: the Table 1 schedule at a fifth of its length, 2 seeds.
+
+    The speed monitor's window shrinks with it (50 to 25 samples, a test every 10): at about 2.5 speed samples
+    per executed episode, 50 samples would take the whole of a shortened segment to refit after a restart.
+    """
     sched = []
     for s in scenario.anytime.schedule:
         first = (s.first - 1) // 5 + 1
         sched.append(dataclasses.replace(s, first=first, last=s.last // 5))
     ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
                              block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
-    return dataclasses.replace(scenario, anytime=ac)
+    mc = dataclasses.replace(scenario.monitor, window=min(scenario.monitor.window, 25),
+                             test_every=min(scenario.monitor.test_every, 10))  # fmt: skip
+    return dataclasses.replace(scenario, anytime=ac, monitor=mc)
 
 
 def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = None) -> dict:
