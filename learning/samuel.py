@@ -59,6 +59,7 @@ class Learner:
     fitness: np.ndarray | None = None  # of the last evaluated population
     baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
     best: Hypothesis | None = None  # the best hypothesis so far by the adoption rule (see keep_best)
+    episodes_played: int = 0  # model episodes played since this learner was made or loaded (a statistic, not saved)
 
     def __post_init__(self) -> None:
         self._world = KinematicModel(self.model)
@@ -133,6 +134,7 @@ class Learner:
         group = np.repeat(np.arange(len(strategies)), n)
         policy = DecisionMaker(strategies, c.decision).policy(group, self.task.steps, self.rng, record=record)
         out = rollout(self._world, policy, self.task, self.target, noise.repeat(len(strategies)))
+        self.episodes_played += len(strategies) * n
         return out.payoff.reshape(len(strategies), n), policy
 
     def extract_hypothesis(self) -> Hypothesis:

@@ -70,11 +70,37 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
 
     from anytime_learning.experiments.cli.commands import main
 
-    assert main(["peer", "--budget-s", "2", "--eval-every-s", "1", "--envs", "8", "--out", str(tmp_path), "--json"]) == 0
+    argv = ["peer", "--budget-s", "2", "--eval-every-s", "1", "--recover-s", "1", "--envs", "8", "--out", str(tmp_path)]
+    assert main([*argv, "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     peer = json.loads((tmp_path / "peer.json").read_text())
-    assert res["final"] == peer["curve"][-1] and 0 <= res["final"]["physics"] <= 1 and res["final"]["train_s"] >= 2
+    for who in ("ppo", "samuel"):
+        assert res[who]["final"] == peer[who]["curve"][-1] and 0 <= res[who]["final"]["physics"] <= 1
+        assert set(res[who]["time_to"]) == {"0.75", "0.85", "0.9", "0.95"}
+        assert res["recovery"][who]["final"] == peer["recovery"][who]["curve"][-1]
+    assert peer["ppo"]["final"]["train_s"] >= 2 and peer["samuel"]["final"]["train_s"] >= 2 + peer["samuel"]["calibration_s"]
+    rows = (tmp_path / "curve.csv").read_text().splitlines()
+    assert len(rows) == 1 + sum(len(peer[w]["curve"]) + len(peer["recovery"][w]["curve"]) for w in ("ppo", "samuel"))
+    assert (tmp_path / "peer.png").read_bytes()[:4] == b"\x89PNG"
     assert main(["peer", "--budget-s", "nan", "--out", str(tmp_path)]) == 2
+    assert main(["peer", "--move-to", "450", "--out", str(tmp_path)]) == 2
+
+
+def test_scoring_samuel_during_the_race_leaves_its_learning_untouched() -> None:
+    from anytime_learning.experiments.peer.race import samuel_phase
+    from anytime_learning.experiments.runtime.build import new_learner
+    from anytime_learning.experiments.studies.learn import advance
+
+    sc = load("normal")
+    raced, alone = new_learner(sc, 3), new_learner(sc, 3)
+    curve = samuel_phase(raced, sc, 0.5, 0.1, 50, 0)
+    for _ in range(raced.generation):
+        advance(alone)
+    assert len(curve) >= 3 and curve[-1]["generation"] == raced.generation > 0
+    assert [c["train_s"] for c in curve] == sorted(c["train_s"] for c in curve) and curve[-1]["train_s"] >= 0.5
+    assert all(0 <= c["physics"] <= 1 for c in curve)
+    assert raced.rng.bit_generator.state == alone.rng.bit_generator.state  # scoring drew nothing from its generator
+    assert raced.best.score == alone.best.score
 
 
 def test_registered_env_and_vector_entry_point() -> None:

@@ -327,7 +327,10 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--scenario", default="normal")
     q.add_argument("--budget-s", type=float, default=300.0, help="training wall time, seconds")
     q.add_argument("--envs", type=lambda s: _whole(s, 1, 100_000), default=64)
-    q.add_argument("--eval-every-s", type=float, default=20.0, help="training seconds between scorings")
+    q.add_argument("--algo", choices=("ppo",), default="ppo", help="the peer learner (SAMUEL always runs beside it)")
+    q.add_argument("--eval-every-s", type=float, default=5.0, help="learning seconds between scorings")
+    q.add_argument("--recover-s", type=float, default=60.0, help="seconds of each learner's recovery after the move (0: none)")
+    q.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
     q.add_argument("--seed", type=_nonneg, default=0)
     q.add_argument("--out", default="out/peer")
     q.add_argument("--json", action="store_true")
@@ -366,20 +369,47 @@ def cmd_peer(a: argparse.Namespace) -> int:
     for flag, v in (("--budget-s", a.budget_s), ("--eval-every-s", a.eval_every_s)):
         if not math.isfinite(v) or not 0 < v <= 86_400:
             raise ConfigError(f"{flag} {v}: out of range; allowed: more than 0 to 86,400 seconds")
-    from ..peer.ppo import PeerConfig, train, write
+    from ...world.task import TargetSpeed
+    from ..peer.ppo import PeerConfig
+    from ..peer.race import race
+    from ..peer.report import write
 
+    if not math.isfinite(a.recover_s) or not 0 <= a.recover_s <= 86_400:
+        raise ConfigError(f"--recover-s {a.recover_s}: out of range; allowed: 0 (no recovery) to 86,400 seconds")
+    move = _pair(a.move_to, "--move-to")
     scenario = sc.load(a.scenario)
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
                         eval_every_s=a.eval_every_s)  # fmt: skip
+    say = None if a.json else (lambda line: print(f"peer: {line}", flush=True))
     with claim(out, a.force):
-        result = train(scenario, config, a.seed, progress=not a.json)
+        result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say)
         write(out, result, scenario, config)
-    f = result["final"]
-    print(json.dumps({k: result[k] for k in ("seed", "final", "time_to", "wall_s")}) if a.json else
-          f"PPO after {f['train_s']:.0f} s of training ({f['timesteps']:,} steps): model {f['model']:.3f}, "
-          f"physics {f['physics']:.3f}; results in {out}")  # fmt: skip
+    brief = {k: {"final": result[k]["final"], "time_to": result[k]["time_to"]} for k in ("ppo", "samuel")}
+    if "recovery" in result:
+        brief["recovery"] = {k: {f: result["recovery"][k][f] for f in ("at_change", "recovered_s", "final")}
+                             for k in ("ppo", "samuel")}  # fmt: skip
+    if a.json:
+        print(json.dumps({"seed": result["seed"], "budget_s": result["budget_s"], **brief, "wall_s": result["wall_s"]}))
+    else:
+        for k, name in (("ppo", "PPO"), ("samuel", "SAMUEL")):
+            f, tt = result[k]["final"], result[k]["time_to"]
+            reach = ", ".join(f"{lv} at {'-' if s is None else f'{s:.0f} s'}" for lv, s in tt.items())
+            print(f"{name}: physics {f['physics']:.3f}, model {f['model']:.3f} after {f['train_s']:.0f} s; physics {reach}")
+        print(f"results in {out} (peer.json, curve.csv, peer.png)")
     return 0
+
+
+def _pair(text: str, flag: str) -> tuple[float, float]:
+    import math
+
+    try:
+        m, sd = (float(x) for x in text.split(","))
+    except ValueError:
+        raise ConfigError(f"{flag}: {text[:40]!r}; allowed: MEAN,SD (the target's speed, e.g. 450,10)") from None
+    if not (math.isfinite(m) and math.isfinite(sd) and 0 < m <= 1000 and 0 <= sd <= 500):
+        raise ConfigError(f"{flag}: {text[:40]!r}; allowed: MEAN in (0, 1000], SD in [0, 500]")
+    return m, sd
 
 
 def _study(path: str, condition: str) -> dict:

@@ -9,8 +9,8 @@ scoring time is not counted as training time. Needs ``pip install '.[rl]'``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,7 @@ class PeerConfig:
     learning_rate: float = 3e-4
     ent_coef: float = 0.01
     gamma: float = 0.99
-    eval_every_s: float = 20.0
+    eval_every_s: float = 5.0
     eval_episodes: int = 1000
     torch_threads: int = 1
 
@@ -108,20 +108,34 @@ def sb3_env(env: TrackingVecEnv) -> Any:
     return _Vec()
 
 
-def train(scenario: Scenario, config: PeerConfig, seed: int, progress: bool = False) -> dict:
-    """PPO for ``budget_s`` seconds of training; the curve of both worlds' scores against training time."""
+def make(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
+    """An untrained PPO on the model world's vector env."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(seed)
     venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
     venv.seed(seed)
-    model = PPO("MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, learning_rate=config.learning_rate,
-                ent_coef=config.ent_coef, gamma=config.gamma, seed=seed, verbose=0, device="cpu")  # fmt: skip
+    return PPO("MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, learning_rate=config.learning_rate,
+               ent_coef=config.ent_coef, gamma=config.gamma, seed=seed, verbose=0, device="cpu")  # fmt: skip
+
+
+def retarget(model: Any, scenario: Scenario, config: PeerConfig, seed: int) -> None:
+    """Fine-tuning after a change: the same policy, now stepping the changed model."""
+    venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
+    venv.seed(seed)
+    model.set_env(venv)
+
+
+def phase(model: Any, scenario: Scenario, config: PeerConfig, budget_s: float, seed: int,
+          report: Callable[[dict], None] | None = None) -> list[dict]:  # fmt: skip
+    """PPO for ``budget_s`` seconds of training; the curve of both worlds' scores against training time."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
     worlds = {"model": make_world(scenario, "model"), "physics": make_world(scenario, "physics")}
     curve: list[dict] = []
+    start = model.num_timesteps
 
     class Clock(BaseCallback):
         """Stops at the budget and scores at fixed steps of training time (scoring not counted)."""
@@ -133,36 +147,15 @@ def train(scenario: Scenario, config: PeerConfig, seed: int, progress: bool = Fa
             now = time.perf_counter()
             self.trained += now - self.t0
             self.t0 = now
-            if self.trained >= self.next_eval or self.trained >= config.budget_s:
+            if self.trained >= self.next_eval or self.trained >= budget_s:
                 s = score(model, scenario, worlds, config.eval_episodes, seed)
-                curve.append({"train_s": self.trained, "timesteps": int(self.num_timesteps), **s})
-                if progress:
-                    print(f"peer: {self.trained:6.1f} s {self.num_timesteps:>9,} steps  model {s['model']:.3f}  "
-                          f"physics {s['physics']:.3f}", flush=True)  # fmt: skip
+                row = {"train_s": self.trained, "timesteps": int(self.num_timesteps - start), **s}
+                curve.append(row)
+                if report:
+                    report(row)
                 self.next_eval += config.eval_every_s
                 self.t0 = time.perf_counter()
-            return self.trained < config.budget_s
+            return self.trained < budget_s
 
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=10**12, callback=Clock())
-    return {"seed": seed, "curve": curve, "wall_s": time.perf_counter() - t0, "final": curve[-1] if curve else None,
-            "time_to": {str(x): _first(curve, x) for x in (0.8, 0.9, 0.95)}}  # fmt: skip
-
-
-def _first(curve: list[dict], level: float) -> float | None:
-    """Training seconds to the first physics score at or above ``level``."""
-    return next((c["train_s"] for c in curve if c["physics"] >= level), None)
-
-
-def write(out: Path, result: dict, scenario: Scenario, config: PeerConfig) -> None:
-    from dataclasses import asdict
-
-    from ..config.scenario import dump
-    from ..runtime.files import write_json_atomic, write_text_atomic
-
-    out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "config.yaml", dump(scenario))
-    write_json_atomic(out / "peer.json", {"config": asdict(config), **result})
-    rows = ["train_s,timesteps,model,physics"] + [f"{c['train_s']:.3f},{c['timesteps']},{c['model']},{c['physics']}"
-                                                  for c in result["curve"]]  # fmt: skip
-    write_text_atomic(out / "curve.csv", "\n".join(rows) + "\n")
+    model.learn(total_timesteps=10**12, callback=Clock(), reset_num_timesteps=False)
+    return curve

@@ -51,6 +51,15 @@ def with_model(scenario: Scenario, spec: str, episodes: int = 100, seed: int = 0
     return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info
 
 
+def advance(learner: Learner) -> dict:
+    """One generation, then the adoption rule on a hypothesis it extracted: a learner run alone always
+    holds its best answer so far in ``learner.best``."""
+    rec = learner.step()
+    if learner.hypothesis is not None and learner.hypothesis.generation == learner.generation - 1:
+        learner.keep_best(learner.config.hypothesis_episodes)
+    return rec
+
+
 def learn(
     scenario: Scenario,
     generations: int,
@@ -78,9 +87,7 @@ def learn(
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
     t_learn = time.perf_counter()
     while learner.generation < generations:
-        rec = learner.step()
-        if learner.hypothesis is not None and learner.hypothesis.generation == learner.generation - 1:
-            learner.keep_best(learner.config.hypothesis_episodes)
+        rec = advance(learner)
         g = learner.generation
         h = rec["hypothesis"]
         display.set_postfix_str(f"best {rec['best']:.3f} mean {rec['mean']:.3f} hypothesis "

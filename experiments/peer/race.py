@@ -1,0 +1,131 @@
+"""SAMUEL and PPO on the same wall-time budget, scored the same way, then the same change of target.
+
+Each learner runs alone on one core (PPO with one torch thread, SAMUEL in one process), one after the
+other. At fixed steps of its own learning time each one's current answer is scored on ``anytime
+evaluate``'s episodes in both worlds; scoring is not counted as learning time. SAMUEL's time includes
+the calibration of its model (100 logged physics episodes fitted by the gap diagnosis), which PPO,
+learning on the plain model, does not pay. After the budget the target moves (to (450, 10) by default):
+PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each for ``recover_s`` seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any
+
+from ...learning.samuel import Learner
+from ...world.task import TargetSpeed
+from ..config.scenario import Scenario
+from ..runtime import evaluate as ev
+from ..runtime.build import new_learner
+from ..studies.learn import advance, with_model
+
+LEVELS = (0.75, 0.85, 0.9, 0.95)
+RECOVERED_WITHIN = 0.05  # of the phase's final physics score
+
+
+def moved(scenario: Scenario, target: TargetSpeed) -> Scenario:
+    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, target=target))
+
+
+def score_strategy(strategy: Any, scenario: Scenario, episodes: int, seed: int) -> dict[str, float]:
+    return {w: float(ev.evaluate([strategy], scenario, w, episodes, seed).mean) for w in ("model", "physics")}
+
+
+def answer(learner: Learner) -> Any:
+    """What ``anytime learn`` would answer now, without drawing from the learner's generator."""
+    h = learner.best or learner.hypothesis
+    return (h.strategy if h is not None else learner.population[0]).copy()
+
+
+def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int,
+                 start_s: float = 0.0, report: Callable[[dict], None] | None = None) -> list[dict]:  # fmt: skip
+    """Generations for ``budget_s`` seconds of learning; the curve of both worlds' scores against learning time.
+
+    ``start_s`` (seconds already spent, e.g. on calibration) is where the time axis starts."""
+    steps, played = scenario.world.task.steps, learner.episodes_played
+    curve: list[dict] = []
+    trained, next_eval = start_s, start_s
+    while True:
+        if trained >= next_eval or trained >= start_s + budget_s:
+            s = score_strategy(answer(learner), scenario, episodes, seed)
+            row = {"train_s": trained, "timesteps": (learner.episodes_played - played) * steps, "generation": learner.generation, **s}
+            curve.append(row)
+            if report:
+                report(row)
+            next_eval += every_s
+        if trained >= start_s + budget_s:
+            return curve
+        t0 = time.perf_counter()
+        advance(learner)
+        trained += time.perf_counter() - t0
+
+
+def samuel(scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int, model: str = "calibrate",
+           report: Callable[[dict], None] | None = None) -> tuple[Learner, Scenario, dict]:  # fmt: skip
+    """SAMUEL with the defaults of ``anytime learn`` (calibrated model) for ``budget_s`` seconds."""
+    t0 = time.perf_counter()
+    learned_on, info = with_model(scenario, model, seed=seed)
+    calib_s = time.perf_counter() - t0
+    learner = new_learner(learned_on, seed)
+    curve = samuel_phase(learner, learned_on, budget_s, every_s, episodes, seed, calib_s, report)
+    return learner, learned_on, {"curve": curve, "calibration_s": calib_s, "learned_on": info, **summary(curve)}
+
+
+def samuel_recovery(learner: Learner, scenario: Scenario, target: TargetSpeed, budget_s: float, every_s: float,
+                    episodes: int, seed: int, report: Callable[[dict], None] | None = None) -> dict:  # fmt: skip
+    """The anytime loop's restart on a changed target (the speed monitor's fit given, not estimated)."""
+    after = moved(scenario, target)
+    learner.restart(target)
+    curve = samuel_phase(learner, after, budget_s, every_s, episodes, seed, 0.0, report)
+    return {"curve": curve, **summary(curve), **recovered(curve)}
+
+
+def summary(curve: list[dict]) -> dict:
+    return {"final": curve[-1] if curve else None, "time_to": {str(x): first(curve, x) for x in LEVELS},
+            "steps_to": {str(x): first(curve, x, "timesteps") for x in LEVELS}}  # fmt: skip
+
+
+def first(curve: list[dict], level: float, key: str = "train_s") -> float | None:
+    """Learning seconds (or steps) to the first physics score at or above ``level``."""
+    return next((c[key] for c in curve if c["physics"] >= level), None)
+
+
+def recovered(curve: list[dict]) -> dict:
+    """The score right after the change, and the time to within ``RECOVERED_WITHIN`` of the phase's final."""
+    if not curve:
+        return {"at_change": None, "recovered_s": None}
+    final = curve[-1]["physics"]
+    return {"at_change": curve[0]["physics"], "recovered_s": first(curve, final - RECOVERED_WITHIN)}
+
+
+def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: TargetSpeed,
+         progress: Callable[[str], None] | None = None) -> dict:  # fmt: skip
+    """PPO, then SAMUEL, each for ``config.budget_s`` seconds; then each recovers from ``move_to``."""
+    from . import ppo
+
+    t0 = time.perf_counter()
+    say = progress or (lambda _: None)
+
+    def reporter(who: str) -> Callable[[dict], None]:
+        return lambda r: say(f"{who:>16}: {r['train_s']:6.1f} s {r['timesteps']:>11,} steps  model {r['model']:.3f}  "
+                             f"physics {r['physics']:.3f}")  # fmt: skip
+
+    out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS)}
+    model = ppo.make(scenario, config, seed)
+    curve = ppo.phase(model, scenario, config, config.budget_s, seed, reporter("PPO"))
+    out["ppo"] = {"curve": curve, **summary(curve)}
+    learner, learned_on, out["samuel"] = samuel(scenario, config.budget_s, config.eval_every_s, config.eval_episodes,
+                                                seed, report=reporter("SAMUEL"))  # fmt: skip
+    if recover_s > 0:
+        after = moved(scenario, move_to)
+        ppo.retarget(model, after, config, seed)
+        curve = ppo.phase(model, after, config, recover_s, seed, reporter("PPO fine-tune"))
+        rec = {"ppo": {"curve": curve, **summary(curve), **recovered(curve)}}
+        rec["samuel"] = samuel_recovery(learner, learned_on, move_to, recover_s, config.eval_every_s,
+                                        config.eval_episodes, seed, reporter("SAMUEL restart"))  # fmt: skip
+        out["recovery"] = {"target": [move_to.mean, move_to.sd], "budget_s": recover_s, **rec}
+    out["wall_s"] = time.perf_counter() - t0
+    return out
