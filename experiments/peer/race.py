@@ -51,7 +51,8 @@ def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s:
     while True:
         if trained >= next_eval or trained >= start_s + budget_s:
             s = score_strategy(answer(learner), scenario, episodes, seed)
-            row = {"train_s": trained, "timesteps": (learner.episodes_played - played) * steps, "generation": learner.generation, **s}
+            played_steps = (learner.episodes_played - played) * steps
+            row = {"train_s": trained, "timesteps": played_steps, "generation": learner.generation, **s}
             curve.append(row)
             if report:
                 report(row)
