@@ -46,6 +46,7 @@ def test_bench_reports_throughput(capsys) -> None:
     assert out["model_agent_steps_per_s_best"] >= out["model_agent_steps_per_s"]
     assert out["physics_agent_steps_per_s_best"] >= out["physics_agent_steps_per_s"]
     assert out["hundred_generations_s"] == pytest.approx(100 * out["generation_s"]) and out["physics_substeps"] == 8
+    assert out["chipmunk_agent_steps_per_s"] > out["physics_agent_steps_per_s"]  # the engine alone does less
 
 
 def test_record_contains_the_episode(tmp_path) -> None:

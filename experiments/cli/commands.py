@@ -223,10 +223,12 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
 
 
 def cmd_bench(a: argparse.Namespace) -> int:
-    from ..studies.bench import bench  # lazy: see the module's docstring
+    from ..studies.bench import bench, study_seconds  # lazy: see the module's docstring
     from ..studies.detectors import detector_benchmark
 
     out = detector_benchmark(a.streams) if a.monitor else bench(sc.load(a.scenario))
+    if a.study and not a.monitor:
+        out["study_s"] = study_seconds(sc.load("table1"))
     if a.json:
         print(dumps(out))
     else:
@@ -323,6 +325,7 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="normal")
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
+    b.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
     q = sub.add_parser("peer", help="PPO (Stable-Baselines3) on the same model and sensors, scored in both worlds")
     q.add_argument("--scenario", default="normal")
     q.add_argument("--budget-s", type=float, default=300.0, help="training wall time, seconds")

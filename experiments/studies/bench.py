@@ -52,13 +52,14 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         rollout(physics, one.policy(np.zeros(1000, np.int64), task.steps), task, speed, noise1)
 
     physics_s, physics_best = _timed(physics_batch, repeats)
+    chipmunk_s = _timed(lambda: _space_alone(physics, task.steps), repeats)[0]
     learner = Learner(sc.learning, task, speed, sc.world.model, generator(0, "learner"))
-    for _ in range(5):
-        learner.step()  # warm-up
-    t0 = time.perf_counter()
-    for _ in range(100):
-        learner.step()
-    hundred = time.perf_counter() - t0
+
+    def twenty() -> None:
+        for _ in range(20):
+            learner.step()
+
+    generation = _timed(twenty, 5)[0] / 20  # median of 5 runs of 20 generations
     env_s = _env_steps(sc, repeats) if importlib.util.find_spec("gymnasium") is not None else None  # the [gym] extra
     steps = 1000 * task.steps
     return {
@@ -69,11 +70,30 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "physics_batch_s": physics_s,
         "physics_agent_steps_per_s": steps / physics_s,
         "physics_agent_steps_per_s_best": steps / physics_best,
+        "chipmunk_agent_steps_per_s": steps / chipmunk_s,
         "physics_substeps": sc.world.physics.substeps,
-        "generation_s": hundred / 100,
-        "hundred_generations_s": hundred,
+        "generation_s": generation,
+        "hundred_generations_s": 100 * generation,
         "gym_vector_env_steps_per_s": 1000 * task.steps / env_s if env_s else None,
     }
+
+
+def _space_alone(physics: PhysicsWorld, steps: int) -> None:
+    """The same bodies and sub-steps as a physics batch, stepped by ``space.step`` alone: the engine's limit."""
+    dt = 1.0 / physics.params.substeps
+    for _ in range(steps * physics.params.substeps):
+        physics.space.step(dt)
+
+
+def study_seconds(scenario: Scenario) -> float:
+    """Wall seconds of the ``--quick`` Table 1 study (2 conditions x 2 seeds, recordings on), in a scratch folder."""
+    import tempfile
+    from pathlib import Path
+
+    from .lesion import quick, run_study
+
+    with tempfile.TemporaryDirectory(prefix="anytime-bench-") as tmp:
+        return float(run_study(quick(scenario), Path(tmp) / "study", progress=False)["wall_s"])
 
 
 def _env_steps(sc: Scenario, repeats: int) -> float:
