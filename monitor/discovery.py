@@ -170,6 +170,14 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
     }
 
 
+def _ols_noise_variance(x: np.ndarray, y: np.ndarray) -> float:
+    """The residual variance of the full least-squares fit, as LassoLarsIC estimates it, from the normal
+    equations: the columns are few and the rows many, where its own SVD-based solver is ten times slower."""
+    beta, *_ = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)
+    r = y - x @ beta
+    return float(r @ r) / (x.shape[0] - x.shape[1])
+
+
 def _select(x: np.ndarray, y: np.ndarray, cols: list[int]) -> list[int]:
     """The library columns that BIC keeps (least-angle regression on unit-norm columns)."""
     if len(cols) == 1:
@@ -179,6 +187,6 @@ def _select(x: np.ndarray, y: np.ndarray, cols: list[int]) -> list[int]:
     xs = x[:, keep] / norm[keep]
     with warnings.catch_warnings():  # LARS stops early on exactly collinear terms (turn^2 of a still agent): harmless
         warnings.simplefilter("ignore", ConvergenceWarning)
-        m = LassoLarsIC(criterion="bic", fit_intercept=False).fit(xs, y)
+        m = LassoLarsIC(criterion="bic", fit_intercept=False, noise_variance=_ols_noise_variance(xs, y)).fit(xs, y)
     idx = np.nonzero(keep)[0][np.nonzero(m.coef_)[0]]
     return [cols[i] for i in idx]
