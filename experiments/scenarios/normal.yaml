@@ -59,15 +59,13 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
                               # good strategies; calibrated model, 10 seeds, 400 generations: 0.948 against 0.921
   baseline_rate: 0.0          # S97's moving fitness baseline: better late (0.956 at 600 generations), worse early
                               # (0.854 against 0.882 at 100), and Table 1's epochs are short
-  strength_conflict: true    # SAMUEL's conflict resolution by rule strength. Measured against it (calibrated model, 5
-                              # seeds): 0.859 with, 0.871 without at 100 generations; 0.957 and 0.960 at 500. Kept: the
-                              # difference is within the runs' spread, and the reference studies use it
+  strength_conflict: true     # SAMUEL's conflict resolution by rule strength. Calibrated model, 5 seeds, physics score
+                              # with / without it: 0.913 / 0.882 at 100 generations, 0.968 / 0.947 at 500 (ablation-*)
   operators:
     clustering: false         # crossover clustering (rules that fired together stay together). Calibrated model, 5 seeds,
                               # against it: 0.859 with, 0.913 without at 100 generations; 0.957 and 0.968 at 500. Off
                               # (experiments/results/ablation-100 and -500 give the runs with it switched back on)
-    lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE (and DELETE) off, for their cost in time. Calibrated
-                              # model, elitism 3, 5 seeds: no gain at 100 generations (0.858 with, 0.859 without), more
-                              # at 400 (0.945 against 0.930) for 2.4 times the wall time: the rules they add (up to the
-                              # cap of 64) make every generation dearer. SPECIALIZE alone: 0.962 at 400, 5.6 times the
-                              # time. Turn them on where generations, not seconds, are scarce.
+    lamarckian: false         # SPECIALIZE, GENERALIZE, AVOID, MERGE (and DELETE). Calibrated model, elitism 3, 5 seeds,
+                              # with / without them: 0.915 / 0.913 at 100 generations, 0.936 / 0.968 at 500 (ablation-*):
+                              # no gain early, a loss late, and the rules they add (up to the cap of 64) make every
+                              # generation dearer. With clustering on they had gained at 400 (0.945 against 0.930)
