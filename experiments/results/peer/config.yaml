@@ -93,7 +93,7 @@ learning:
     nearest_cases: 5
   operators:
     crossover: 0.8
-    clustering: true
+    clustering: false
     mutation: 0.02
     creep: 0.05
     lamarckian: false
