@@ -74,6 +74,9 @@ class LearnerConfig:
     hypothesis_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "the paper: 10"})
     hypothesis_top: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "the paper: top 20%"})
     hypothesis_episodes: int = field(default=100, metadata={"min": 1, "max": 100_000, "doc": "the paper: 100"})
+    adopt_episodes: int = field(
+        default=100, metadata={"min": 1, "max": 100_000, "doc": "keep_best's test of a new hypothesis against the best"}
+    )
 
     @property
     def decision(self) -> DecisionSettings:

@@ -56,7 +56,7 @@ def advance(learner: Learner) -> dict:
     holds its best answer so far in ``learner.best``."""
     rec = learner.step()
     if learner.hypothesis is not None and learner.hypothesis.generation == learner.generation - 1:
-        learner.keep_best(learner.config.hypothesis_episodes)
+        learner.keep_best(learner.config.adopt_episodes)
     return rec
 
 
@@ -98,7 +98,7 @@ def learn(
     display.close()
     learn_s = time.perf_counter() - t_learn
     learner.extract_hypothesis()
-    best = learner.keep_best(learner.config.hypothesis_episodes).strategy.copy()
+    best = learner.keep_best(learner.config.adopt_episodes).strategy.copy()
     best.name = best.name or "learned"
     model = ev.evaluate([best], scenario, "model", score_episodes, seed).mean
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
