@@ -1,0 +1,4 @@
+extends: normal
+name: adopt-1000
+learning:
+  adopt_episodes: 1000

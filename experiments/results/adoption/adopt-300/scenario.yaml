@@ -1,0 +1,4 @@
+extends: normal
+name: adopt-300
+learning:
+  adopt_episodes: 300

@@ -1,0 +1,2 @@
+extends: normal
+name: control
