@@ -1,0 +1,4 @@
+extends: normal
+name: lam-all
+learning:
+  operators: {lamarckian: true}
