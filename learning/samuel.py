@@ -208,13 +208,15 @@ class Learner:
     def _lamarck(self, st: Strategy, exp: op.Experience, lab: np.ndarray, counts: Counter) -> tuple:
         c, o = self.config, self.config.operators
         ops = LAMARCKIAN
+        room = min(o.new_rules, c.max_rules - len(st))  # a strategy at the cap gets no new rule (DELETE may be off)
         new: list[Strategy] = []
         for i in self.rng.permutation(len(ops)):
             lam = ops[i]
-            if len(new) >= o.new_rules or self.rng.random() >= getattr(o, lam.name):  # the operator's rate
+            if len(new) >= room or self.rng.random() >= getattr(o, lam.name):  # the operator's rate
                 continue
             made = lam.apply((st,), exp, self.rng, c)
             if made:
+                made = made[: room - len(new)]
                 new += made
                 counts[lam.name] += len(made)
         if not new:

@@ -89,3 +89,17 @@ def test_learn_command_writes_its_outputs(tmp_path, capsys) -> None:
     # resuming a finished run to a later generation continues from the saved state
     assert main(["learn", "--generations", "15", "--out", str(out), "--resume", "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["generations"] == 15
+
+
+def test_lamarckian_operators_never_grow_a_strategy_past_the_cap_even_without_delete(normal) -> None:
+    import dataclasses
+
+    lc = normal.learning
+    lc = dataclasses.replace(lc, max_rules=16, random_rules=16, population=10, episodes=5,
+                             operators=dataclasses.replace(lc.operators, lamarckian=True, delete=False))  # fmt: skip
+    learner = new_learner(dataclasses.replace(normal, learning=lc), 0)
+    for _ in range(15):
+        learner.step()
+        assert max(len(s) for s in learner.population) <= 16  # the default strategies start at 16
+    assert sum(sum(v for k, v in h["operators"].items() if k in ("specialize", "generalize", "avoid", "merge"))
+               for h in learner.history) > 0  # fmt: skip
