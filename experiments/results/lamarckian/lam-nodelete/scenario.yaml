@@ -1,0 +1,4 @@
+extends: normal
+name: lam-nodelete
+learning:
+  operators: {lamarckian: true, delete: false}
