@@ -130,9 +130,16 @@ def test_alias_bombs_are_refused_at_once(tmp_path) -> None:
     ("extends: normal\nworld:\n  task: {detection_radius: 1" + "0" * 39 + "}\n", ("world.task.detection_radius",)),
     ('extends: normal\n"\\n": 0\n', ("\\n: unknown key", "allowed")),
     ('extends: normal\nworld: {"a\\u2028b\\x00": 1}\n', ("world.a\\u2028b\\x00", "unknown key")),
+    ('extends: "\\0"\n', ("extends", "not a usable path", "allowed")),
+    ("extends: " + "a" * 5000 + "\n", ("extends", "not a usable path")),
 ])  # fmt: skip
 def test_bad_files_are_one_line(tmp_path, raw, words) -> None:
     refused(cli("evaluate", "--scenario", scenario(tmp_path, raw), "--episodes", "4"), *words)
+
+
+def test_paths_the_os_refuses_are_one_line() -> None:
+    refused(cli("evaluate", "--scenario", "a" * 5000, "--episodes", "4"), "File name too long")
+    refused(cli("learn", "--generations", "1", "--out", "b" * 5000), "File name too long")
 
 
 def test_bad_numbers_on_the_command_line_are_one_line(tmp_path) -> None:

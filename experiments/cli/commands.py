@@ -20,7 +20,7 @@ from ...agents.rules import Strategy
 from ...world.errors import InputError
 from ..config import scenario as sc
 from ..config.anytime import CONDITIONS
-from ..config.schema import ConfigError, read_yaml
+from ..config.schema import ConfigError, read_yaml, short
 from ..runtime.files import claim, dumps, require_memory
 from ..runtime.seeding import generator
 
@@ -497,6 +497,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of our output went away (| head): nothing left to say
         sys.stderr.close()
         return 141
+    except OSError as e:  # a path the OS refuses (too long, a folder, no permission): results are written atomically
+        name = f"{short(str(e.filename), 80)}: " if e.filename is not None else ""
+        print(InputError(f"anytime: error: {name}{e.strerror or e}"), file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

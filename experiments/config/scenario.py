@@ -22,7 +22,7 @@ from ...world.model import ModelParams
 from ...world.physics import PhysicsParams
 from ...world.task import TargetSpeed, TaskParams
 from .anytime import AnytimeConfig
-from .schema import ConfigError, build, read_yaml, to_dict
+from .schema import ConfigError, build, read_yaml, short, to_dict
 
 SCENARIOS = Path(__file__).parent.parent / "scenarios"
 MAX_EXTENDS = 8
@@ -85,11 +85,17 @@ def read(path: Path, chain: tuple[Path, ...] = ()) -> dict:
         return data
     if not isinstance(parent, str) or not parent:
         raise ConfigError(f"{path}: extends: expected the name of a shipped scenario or a path")
-    base = resolve(parent) if resolve(parent).exists() else path.parent / parent
-    if base.resolve() in chain or len(chain) >= MAX_EXTENDS:
-        raise ConfigError(f"{path}: extends: {parent!r} forms a cycle or a chain over {MAX_EXTENDS} long")
-    if not base.exists():
-        raise ConfigError(f"{path}: extends: no scenario {parent!r}; allowed: a path or one of {', '.join(shipped())}")
+    try:  # a NUL byte or an over-long name is refused by the OS calls themselves
+        base = resolve(parent) if resolve(parent).exists() else path.parent / parent
+        looped = base.resolve() in chain
+        found = base.exists()
+    except (OSError, ValueError):
+        raise ConfigError(f"{path}: extends: {short(parent)} is not a usable path; allowed: a path or one of "
+                          f"{', '.join(shipped())}") from None  # fmt: skip
+    if looped or len(chain) >= MAX_EXTENDS:
+        raise ConfigError(f"{path}: extends: {short(parent)} forms a cycle or a chain over {MAX_EXTENDS} long")
+    if not found:
+        raise ConfigError(f"{path}: extends: no scenario {short(parent)}; allowed: a path or one of {', '.join(shipped())}")
     return merge(read(base, (*chain, path.resolve())), data)
 
 
