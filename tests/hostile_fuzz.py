@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from hypothesis import HealthCheck, given, settings
+from hypothesis import seed as fixed_seed
 from hypothesis import strategies as st
 
 from anytime_learning.agents.defaults import default_strategies
@@ -122,6 +123,7 @@ def main(examples: int, seed: int) -> None:
     arrays = dict(np.load(io.BytesIO(good)))
     counts = {"scenario": 0, "strategy": 0, "state": 0}
 
+    @fixed_seed(seed)  # the same examples on every machine: CI runs what a local run ran
     @settings(max_examples=examples, deadline=None, derandomize=False, database=None,
               suppress_health_check=list(HealthCheck))  # fmt: skip
     @given(st.data())
