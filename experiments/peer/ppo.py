@@ -115,17 +115,20 @@ def make(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
 
     torch.set_num_threads(config.torch_threads)
     torch.manual_seed(seed)
-    venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
-    venv.seed(seed)
-    return PPO("MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, learning_rate=config.learning_rate,
+    return PPO("MlpPolicy", _venv(scenario, config, seed), n_steps=config.n_steps, batch_size=config.batch_size,
+               learning_rate=config.learning_rate,
                ent_coef=config.ent_coef, gamma=config.gamma, seed=seed, verbose=0, device="cpu")  # fmt: skip
 
 
 def retarget(model: Any, scenario: Scenario, config: PeerConfig, seed: int) -> None:
     """Fine-tuning after a change: the same policy, now stepping the changed model."""
+    model.set_env(_venv(scenario, config, seed))
+
+
+def _venv(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
     venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
     venv.seed(seed)
-    model.set_env(venv)
+    return venv
 
 
 def phase(model: Any, scenario: Scenario, config: PeerConfig, budget_s: float, seed: int,

@@ -10,7 +10,6 @@ PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each for ``
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from typing import Any
@@ -21,13 +20,10 @@ from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
 from ..studies.learn import advance, with_model
+from ..studies.learning import at
 
 LEVELS = (0.75, 0.85, 0.9, 0.95)
 RECOVERED_WITHIN = 0.05  # of the phase's final physics score
-
-
-def moved(scenario: Scenario, target: TargetSpeed) -> Scenario:
-    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, target=target))
 
 
 def score_strategy(strategy: Any, scenario: Scenario, episodes: int, seed: int) -> dict[str, float]:
@@ -78,7 +74,7 @@ def samuel(scenario: Scenario, budget_s: float, every_s: float, episodes: int, s
 def samuel_recovery(learner: Learner, scenario: Scenario, target: TargetSpeed, budget_s: float, every_s: float,
                     episodes: int, seed: int, report: Callable[[dict], None] | None = None) -> dict:  # fmt: skip
     """The anytime loop's restart on a changed target (the speed monitor's fit given, not estimated)."""
-    after = moved(scenario, target)
+    after = at(scenario, target.mean, target.sd)
     learner.restart(target)
     curve = samuel_phase(learner, after, budget_s, every_s, episodes, seed, 0.0, report)
     return {"curve": curve, **summary(curve), **recovered(curve)}
@@ -121,7 +117,7 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
     learner, learned_on, out["samuel"] = samuel(scenario, config.budget_s, config.eval_every_s, config.eval_episodes,
                                                 seed, report=reporter("SAMUEL"))  # fmt: skip
     if recover_s > 0:
-        after = moved(scenario, move_to)
+        after = at(scenario, move_to.mean, move_to.sd)
         ppo.retarget(model, after, config, seed)
         curve = ppo.phase(model, after, config, recover_s, seed, reporter("PPO fine-tune"))
         rec = {"ppo": {"curve": curve, **summary(curve), **recovered(curve)}}
