@@ -48,7 +48,8 @@ def figure(result: dict, path: Path) -> None:
             ax.axhline(level, color="gray", lw=0.5, ls=":")
         ax.set_ylim(0, 1.02)
         ax.set_ylabel("physics payoff (1000 episodes)")
-        ax.legend(loc="lower right", fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # the recovery panel is empty with --recover-s 0
+            ax.legend(loc="lower right", fontsize=8)
     axes[0].set_xlabel("learning seconds (SAMUEL's include calibrating its model)")
     axes[1].set_xlabel("model env-steps played (log)")
     axes[1].set_xscale("log")
