@@ -22,6 +22,7 @@ from ..config.schema import ConfigError
 
 LOCK = ".anytime.lock"
 MANIFEST = ".anytime-manifest.json"
+MANIFEST_LOCK = ".anytime-manifest.lock"
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
@@ -34,11 +35,11 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)  # mkstemp makes files private; results are for everyone
+        _note(path)  # before the file appears: a kill in between leaves no file the manifest does not know
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    _note(path)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -75,8 +76,8 @@ def temp_path(dest: Path) -> Path:
 def finish(tmp: Path, dest: Path) -> None:
     """Move a finished temporary file into place and note it in the folder's manifest."""
     os.chmod(tmp, 0o644)
-    os.replace(tmp, dest)
     _note(dest)
+    os.replace(tmp, dest)
 
 
 # ---------------------------------------------------------------- output folders
@@ -97,7 +98,13 @@ def _note(path: Path) -> None:
             rel = str(path.relative_to(root))
             if rel not in names:
                 names.add(rel)
-                _save_manifest(root, names)
+                fd = os.open(root / MANIFEST_LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+                try:  # workers note files too: merge with what is on disk, never overwrite it
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                    names |= _manifest(root)
+                    _save_manifest(root, names)
+                finally:
+                    os.close(fd)
             return
 
 
@@ -161,7 +168,7 @@ def _foreign(root: Path, names: set[str]) -> list[str]:
     for dirpath, _dirs, filenames in os.walk(root):
         for f in filenames:
             rel = str((Path(dirpath) / f).relative_to(root))
-            if rel in (LOCK, MANIFEST) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
+            if rel in (LOCK, MANIFEST, MANIFEST_LOCK) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
                 continue
             out.append(rel)
         if len(out) > 50:
