@@ -8,7 +8,6 @@ wraps (bearing [315, 45] = ahead +-45). A condition spanning the whole scale is 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -25,39 +24,71 @@ class StrategyError(InputError):
     """A malformed strategy file; the message names the file, the key and what is allowed."""
 
 
-@dataclass
+# Where each per-rule field lives: integer fields in one (R, 15) array, payoff statistics in one
+# (R, 3) array, the default flag alone. Taking, copying and joining rules (the GA's hot path) then
+# indexes three arrays instead of ten.
+_INTS = {"lo": slice(0, 6), "hi": slice(6, 12), "turn": 12, "speed": 13, "age": 14}
+_FLOATS = {"mean": 0, "var": 1, "activity": 2}
+
+
+def _column(store: str, at: int | slice) -> property:
+    def get(self: Strategy) -> np.ndarray:
+        return getattr(self, store)[:, at]
+
+    def put(self: Strategy, value: object) -> None:
+        getattr(self, store)[:, at] = value
+
+    return property(get, put)
+
+
 class Strategy:
     """A set of rules as parallel arrays; the learner's unit of selection.
 
     ``mean`` and ``var`` are each rule's payoff statistics (profit sharing); ``age`` counts the
     generations a rule has lived and ``activity`` is a running average of how often it fires.
+    Each field reads as an array of the rules (``lo`` and ``hi`` are (R, 6)); writing into it, or
+    assigning an array of the same length, changes the strategy.
     """
 
-    lo: np.ndarray  # (R, 6) int
-    hi: np.ndarray  # (R, 6) int
-    turn: np.ndarray  # (R,) index into TURNS_DEG
-    speed: np.ndarray  # (R,) index into SPEEDS
-    mean: np.ndarray = field(default=None)  # type: ignore[assignment]
-    var: np.ndarray = field(default=None)  # type: ignore[assignment]
-    default: np.ndarray = field(default=None)  # type: ignore[assignment]
-    age: np.ndarray = field(default=None)  # type: ignore[assignment]
-    name: str = ""
-    activity: np.ndarray = field(default=None)  # type: ignore[assignment]
+    lo = _column("_ints", _INTS["lo"])
+    hi = _column("_ints", _INTS["hi"])
+    turn = _column("_ints", _INTS["turn"])  # index into TURNS_DEG
+    speed = _column("_ints", _INTS["speed"])  # index into SPEEDS
+    age = _column("_ints", _INTS["age"])
+    mean = _column("_floats", _FLOATS["mean"])
+    var = _column("_floats", _FLOATS["var"])
+    activity = _column("_floats", _FLOATS["activity"])
 
-    def __post_init__(self) -> None:
-        r = len(self.turn)
-        self.lo = _as(self.lo, np.int64).reshape(r, N_SENSORS)
-        self.hi = _as(self.hi, np.int64).reshape(r, N_SENSORS)
-        self.turn = _as(self.turn, np.int64)
-        self.speed = _as(self.speed, np.int64)
-        self.mean = np.full(r, 0.5) if self.mean is None else _as(self.mean, np.float64)
-        self.var = np.zeros(r) if self.var is None else _as(self.var, np.float64)
-        self.default = np.zeros(r, bool) if self.default is None else _as(self.default, np.bool_)
-        self.age = np.zeros(r, np.int64) if self.age is None else _as(self.age, np.int64)
-        self.activity = np.ones(r) if self.activity is None else _as(self.activity, np.float64)
+    def __init__(self, lo: object, hi: object, turn: object, speed: object, mean: object = None, var: object = None,
+                 default: object = None, age: object = None, name: str = "", activity: object = None) -> None:  # fmt: skip
+        turn = np.asarray(turn, np.int64).reshape(-1)
+        r = len(turn)
+        ints = np.empty((r, 15), np.int64)
+        ints[:, _INTS["lo"]] = np.asarray(lo, np.int64).reshape(r, N_SENSORS)
+        ints[:, _INTS["hi"]] = np.asarray(hi, np.int64).reshape(r, N_SENSORS)
+        ints[:, 12] = turn
+        ints[:, 13] = np.asarray(speed, np.int64).reshape(r)
+        ints[:, 14] = 0 if age is None else np.asarray(age, np.int64).reshape(r)
+        floats = np.empty((r, 3))
+        floats[:, 0] = 0.5 if mean is None else np.asarray(mean, np.float64).reshape(r)
+        floats[:, 1] = 0.0 if var is None else np.asarray(var, np.float64).reshape(r)
+        floats[:, 2] = 1.0 if activity is None else np.asarray(activity, np.float64).reshape(r)
+        flags = np.zeros(r, bool) if default is None else np.array(default, np.bool_).reshape(r)
+        self._ints, self._floats, self._default, self.name = ints, floats, flags, name
+
+    @property
+    def default(self) -> np.ndarray:
+        return self._default
+
+    @default.setter
+    def default(self, value: object) -> None:
+        self._default[:] = value
 
     def __len__(self) -> int:
-        return len(self.turn)
+        return self._ints.shape[0]
+
+    def __repr__(self) -> str:
+        return f"Strategy({self.name!r}, {len(self)} rules)"
 
     def strength(self, sd_weight: float = 0.1) -> np.ndarray:
         """Strength = mean - b * sd of the rule's payoffs."""
@@ -65,43 +96,28 @@ class Strategy:
 
     def take(self, idx: np.ndarray) -> Strategy:
         """A new strategy made of the rules at ``idx`` (copies)."""
-        return Strategy._raw(
-            self.lo[idx], self.hi[idx], self.turn[idx], self.speed[idx],
-            self.mean[idx], self.var[idx], self.default[idx], self.age[idx], self.name, self.activity[idx],
-        )  # fmt: skip
+        return Strategy._raw(self._ints[idx], self._floats[idx], self._default[idx], self.name)
 
     @classmethod
-    def _raw(cls, lo, hi, turn, speed, mean, var, default, age, name, activity) -> Strategy:
+    def _raw(cls, ints: np.ndarray, floats: np.ndarray, default: np.ndarray, name: str) -> Strategy:
         """Construct from arrays already of the right dtypes and shapes (the hot path of the GA)."""
         st = object.__new__(cls)
-        st.__dict__.update(lo=lo, hi=hi, turn=turn, speed=speed, mean=mean, var=var, default=default, age=age,
-                           name=name, activity=activity)  # fmt: skip
+        st._ints, st._floats, st._default, st.name = ints, floats, default, name
         return st
 
     def copy(self) -> Strategy:
-        return self.take(np.arange(len(self)))
+        return Strategy._raw(self._ints.copy(), self._floats.copy(), self._default.copy(), self.name)
 
     @staticmethod
     def concat(parts: list[Strategy], name: str = "") -> Strategy:
-        return Strategy._raw(
-            np.concatenate([p.lo for p in parts]), np.concatenate([p.hi for p in parts]),
-            np.concatenate([p.turn for p in parts]), np.concatenate([p.speed for p in parts]),
-            np.concatenate([p.mean for p in parts]), np.concatenate([p.var for p in parts]),
-            np.concatenate([p.default for p in parts]), np.concatenate([p.age for p in parts]), name,
-            np.concatenate([p.activity for p in parts]),
-        )  # fmt: skip
+        return Strategy._raw(np.concatenate([p._ints for p in parts]), np.concatenate([p._floats for p in parts]),
+                             np.concatenate([p._default for p in parts]), name)  # fmt: skip
 
     def contains(self, values: np.ndarray) -> np.ndarray:
         """(R, 6, N) bool: does each rule's condition hold for each of N sensor vectors (6, N)?"""
         v = values[None, :, :]
         lo, hi = self.lo[:, :, None], self.hi[:, :, None]
         return np.where(lo <= hi, (lo <= v) & (v <= hi), (v >= lo) | (v <= hi))
-
-
-def _as(x: object, dtype: type) -> np.ndarray:
-    if isinstance(x, np.ndarray) and x.dtype == dtype:
-        return x
-    return np.asarray(x, dtype=dtype)
 
 
 def full_interval(k: int) -> tuple[int, int]:

@@ -13,9 +13,9 @@ import numpy as np
 
 from ..agents.decision import DecisionMaker
 from ..agents.defaults import default_strategies, random_strategy
+from ..agents.playout import rollout
 from ..agents.rules import Strategy
 from ..world.model import KinematicModel, ModelParams
-from ..world.rollout import rollout
 from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
 from . import operators as op
 from .config import LearnerConfig, Shares

@@ -62,75 +62,76 @@ class KinematicModel:
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
 
-    def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
+    def kernel_args(self) -> tuple:
+        """The parameters :func:`move_one` takes after the state and the command, in its order."""
         cx, cy = self._current
-        _move(
-            self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, self._plain,
-            self._k, self._lag_keep, self._max_turn, self._drag, self._slip, cx, cy,
-        )  # fmt: skip
+        return self._plain, self._k, self._lag_keep, self._max_turn, self._drag, self._slip, float(cx), float(cy)
+
+    def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
+        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, *self.kernel_args())
 
 
 @T.jit
 def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep, max_turn, drag, slip, cx, cy):
-    """``k`` sub-steps, each in the physics engine's order: move with the velocity and turn rate the
-    sub-step starts with (plus the current); then set the turn rate toward the commanded heading
-    (rate-limited), and the forward speed (lagged toward the command, less drag) and sideways
-    velocity (slipping) in the frame half-way through the coming turn, both less drag. So a command
-    acts one sub-step late, as in Chipmunk, and fitted lags and limits are the physical ones.
-    Plain (no lag, turn limit, drag or slip): the command is met at once."""
+    """``k`` sub-steps of every agent of every episode, in place (see :func:`move_one`)."""
+    for a in range(2):
+        for i in range(pos.shape[1]):
+            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = move_one(
+                pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], cmd_h[a, i],
+                cmd_s[a, i], plain, k, lag_keep[a], max_turn[a], drag, slip, cx, cy,
+            )  # fmt: skip
+
+
+@T.jit
+def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, max_turn, drag, slip, cx, cy):
+    """One agent's ``k`` sub-steps, each in the physics engine's order: move with the velocity and
+    turn rate the sub-step starts with (plus the current); then set the turn rate toward the
+    commanded heading (rate-limited), and the forward speed (lagged toward the command, less drag)
+    and sideways velocity (slipping) in the frame half-way through the coming turn, both less drag.
+    So a command acts one sub-step late, as in Chipmunk, and fitted lags and limits are the physical
+    ones. Plain (no lag, turn limit, drag or slip): the command is met at once.
+
+    Returns the new (x, y, heading, turn rate, vx, vy, speed); scalars in and out, so the batched
+    loop and the learner's fused playout share this one copy."""
     h = 1.0 / k
     if plain:
-        for a in range(2):
-            for i in range(pos.shape[1]):
-                hd, v = cmd_h[a, i], cmd_s[a, i]
-                vx, vy = v * np.cos(hd), v * np.sin(hd)
-                heading[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = hd, vx, vy, abs(v)
-                turn_rate[a, i] = 0.0
-                pos[a, i, 0] += vx + cx
-                pos[a, i, 1] += vy + cy
-        return
+        vx, vy = cmd_s * np.cos(cmd_h), cmd_s * np.sin(cmd_h)
+        return px + (vx + cx), py + (vy + cy), cmd_h, 0.0, vx, vy, abs(cmd_s)
     lost = 1.0 - drag  # the share of velocity drag takes in one sub-step
-    for a in range(2):
-        gain = 1.0 - lag_keep[a]
-        for i in range(pos.shape[1]):
-            hd, vx, vy = heading[a, i], vrel[a, i, 0], vrel[a, i, 1]
-            px, py = pos[a, i, 0], pos[a, i, 1]
-            u = turn_rate[a, i] * h  # the turn of one sub-step
-            goal = cmd_s[a, i]
-            err = T.wrap(cmd_h[a, i] - hd)  # what is left of the commanded turn; only ever shrinks toward 0
-            c, s = 0.0, 0.0
-            mid, step_c, step_s, step = np.nan, 1.0, 0.0, 0.0
-            for j in range(k):
-                if abs(u) <= 1e-12 and abs(err) <= 1e-12:
-                    # the heading holds for the rest of the step: speed and sideways velocity decay
-                    # geometrically, so the remaining sub-steps have a closed form
-                    px, py, vx, vy = _straight(px, py, vx, vy, hd, goal, gain, lost, slip, k - j, h, cx, cy)
-                    u = 0.0
-                    break
-                px += (vx + cx) * h
-                py += (vy + cy) * h
-                hd += u
-                err -= u
-                u_new = min(max(err, -max_turn[a]), max_turn[a])
-                if np.isnan(mid):
-                    mid = hd + 0.5 * u_new
-                    c, s = np.cos(mid), np.sin(mid)
-                else:  # the frame turns by the mean of two sub-steps' turns: rotate, no new trigonometry
-                    d = 0.5 * (u + u_new)
-                    if d != 0.0:
-                        if d != step:
-                            step, step_c, step_s = d, np.cos(d), np.sin(d)
-                        c, s = c * step_c - s * step_s, s * step_c + c * step_s
-                u = u_new
-                fwd = vx * c + vy * s
-                lat = -vx * s + vy * c
-                fwd += gain * (goal - fwd) - lost * fwd
-                lat = lat * slip - lost * lat
-                vx, vy = fwd * c - lat * s, fwd * s + lat * c
-            heading[a, i], vrel[a, i, 0], vrel[a, i, 1] = T.wrap(hd), vx, vy
-            turn_rate[a, i] = u / h
-            pos[a, i, 0], pos[a, i, 1] = px, py
-            speed[a, i] = np.sqrt(vx * vx + vy * vy)
+    gain = 1.0 - lag_keep
+    u = turn_rate * h  # the turn of one sub-step
+    goal = cmd_s
+    err = T.wrap(cmd_h - hd)  # what is left of the commanded turn; only ever shrinks toward 0
+    c, s = 0.0, 0.0
+    mid, step_c, step_s, step = np.nan, 1.0, 0.0, 0.0
+    for j in range(k):
+        if abs(u) <= 1e-12 and abs(err) <= 1e-12:
+            # the heading holds for the rest of the step: speed and sideways velocity decay
+            # geometrically, so the remaining sub-steps have a closed form
+            px, py, vx, vy = _straight(px, py, vx, vy, hd, goal, gain, lost, slip, k - j, h, cx, cy)
+            u = 0.0
+            break
+        px += (vx + cx) * h
+        py += (vy + cy) * h
+        hd += u
+        err -= u
+        u_new = min(max(err, -max_turn), max_turn)
+        if np.isnan(mid):
+            mid = hd + 0.5 * u_new
+            c, s = np.cos(mid), np.sin(mid)
+        else:  # the frame turns by the mean of two sub-steps' turns: rotate, no new trigonometry
+            d = 0.5 * (u + u_new)
+            if d != 0.0:
+                if d != step:
+                    step, step_c, step_s = d, np.cos(d), np.sin(d)
+                c, s = c * step_c - s * step_s, s * step_c + c * step_s
+        u = u_new
+        fwd = vx * c + vy * s
+        lat = -vx * s + vy * c
+        fwd += gain * (goal - fwd) - lost * fwd
+        lat = lat * slip - lost * lat
+        vx, vy = fwd * c - lat * s, fwd * s + lat * c
+    return px, py, T.wrap(hd), u / h, vx, vy, np.sqrt(vx * vx + vy * vy)
 
 
 @T.jit

@@ -122,13 +122,28 @@ def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
     return EpisodeNoise(u)
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Map angles to [-pi, pi] (rounding is several times faster than a modulo)."""
-    return a - _TWO_PI * np.round(a * (1.0 / _TWO_PI))
-
-
 _TWO_PI = 2.0 * np.pi
 jit = numba.njit(cache=True, nogil=True, fastmath=False)
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Map angles to [-pi, pi] (rounding is several times faster than a modulo)."""
+    a = np.asarray(a, dtype=float)
+    out = np.empty(a.shape)  # C order, as a.reshape(-1) reads
+    _wrap_into(a.reshape(-1), out.reshape(-1))
+    return out
+
+
+@jit
+def _wrap_into(a, out):
+    for i in range(a.shape[0]):
+        out[i] = wrap_round(a[i])
+
+
+@jit
+def wrap_round(a: float) -> float:
+    """:func:`wrap_angle` for one angle."""
+    return a - _TWO_PI * np.round(a * (1.0 / _TWO_PI))
 
 
 @jit
@@ -210,40 +225,54 @@ def constants(task: TaskParams) -> np.ndarray:
 
 @jit
 def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
-    """The target's behaviour policy, in place: a random walk, or flight once detected.
-
-    With probability ``change_p`` a new heading (current +- up to ``max_turn``) and a new speed
-    from N(mean, sd), clipped at 0; ``drawn`` marks the episodes that drew a new speed.
-    """
+    """The target's behaviour policy, in place (see :func:`target_one`); ``drawn`` marks the
+    episodes that drew a new speed."""
     for i in range(cmd_h.shape[1]):
-        if detected[i]:
-            cmd_h[TARGET, i] = np.arctan2(pos[TARGET, i, 1] - pos[TRACKER, i, 1], pos[TARGET, i, 0] - pos[TRACKER, i, 0])
-            cmd_s[TARGET, i] = c[P_FLEE]
-            drawn[i] = False
-        elif z[t, _CHANGE, rows[i]] < c[P_CHANGE]:
-            cmd_h[TARGET, i] = wrap(cmd_h[TARGET, i] + c[P_MAXTURN] * (2.0 * z[t, _TURN, rows[i]] - 1.0))
-            cmd_s[TARGET, i] = max(mean + sd * z[t, _SPEED, rows[i]], 0.0)
-            drawn[i] = True
-        else:
-            drawn[i] = False
+        r = rows[i]
+        cmd_h[TARGET, i], cmd_s[TARGET, i], drawn[i] = target_one(
+            c, mean, sd, detected[i], pos[TARGET, i, 0] - pos[TRACKER, i, 0], pos[TARGET, i, 1] - pos[TRACKER, i, 1],
+            cmd_h[TARGET, i], cmd_s[TARGET, i], z[t, _CHANGE, r], z[t, _TURN, r], z[t, _SPEED, r],
+        )  # fmt: skip
+
+
+@jit
+def target_one(c, mean, sd, detected, dx, dy, cmd_h, cmd_s, z_change, z_turn, z_speed):
+    """One target's command, given where it is from the tracker (dx, dy): flight once detected;
+    else a random walk: with probability ``change_p`` a new heading (current +- up to
+    ``max_turn``) and a new speed from N(mean, sd), clipped at 0. Returns (heading, speed, drawn).
+
+    Scalars in and out (as every ``*_one`` kernel): the batched loops and the learner's fused
+    playout (``learning.playout``) share this one copy."""
+    if detected:
+        return np.arctan2(dy, dx), c[P_FLEE], False
+    if z_change < c[P_CHANGE]:
+        return wrap(cmd_h + c[P_MAXTURN] * (2.0 * z_turn - 1.0)), max(mean + sd * z_speed, 0.0), True
+    return cmd_h, cmd_s, False
 
 
 @jit
 def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, tracked):
-    """After the move: detection inside the radius with p = p0 (1 - d/R) (f + (1 - f) v / v_max),
-    f the floor a motionless tracker keeps; then tracking."""
+    """After the move: detection and tracking (see :func:`detect_one`)."""
     for i in range(pos.shape[1]):
-        dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
-        dy = pos[TARGET, i, 1] - pos[TRACKER, i, 1]
-        d = np.sqrt(dx * dx + dy * dy)
-        if not detected[i]:
-            close = min(max(1.0 - d / c[P_RADIUS], 0.0), 1.0)
-            moving = min(max(tracker_speed[i] / c[P_VMAX], 0.0), 1.0)
-            p = c[P_P0] * close * (c[P_FLOOR] + (1.0 - c[P_FLOOR]) * moving)
-            if z[t, _DETECT, rows[i]] < p:
-                detected[i] = True
-                detected_at[i] = t
-        tracked[i, t] = d <= c[P_TRACK]
+        was = detected[i]
+        detected[i], tracked[i, t] = detect_one(c, pos[TARGET, i, 0] - pos[TRACKER, i, 0],
+                                                pos[TARGET, i, 1] - pos[TRACKER, i, 1], tracker_speed[i], was,
+                                                z[t, _DETECT, rows[i]])  # fmt: skip
+        if detected[i] and not was:
+            detected_at[i] = t
+
+
+@jit
+def detect_one(c, dx, dy, tracker_speed, detected, z_detect):
+    """Detection inside the radius with p = p0 (1 - d/R) (f + (1 - f) v / v_max), f the floor a
+    motionless tracker keeps; tracking within the tracking distance. Returns (detected, tracked)."""
+    d = np.sqrt(dx * dx + dy * dy)
+    if not detected:
+        close = min(max(1.0 - d / c[P_RADIUS], 0.0), 1.0)
+        moving = min(max(tracker_speed / c[P_VMAX], 0.0), 1.0)
+        p = c[P_P0] * close * (c[P_FLOOR] + (1.0 - c[P_FLOOR]) * moving)
+        detected = z_detect < p
+    return detected, d <= c[P_TRACK]
 
 
 def payoff(task: TaskParams, tracked: np.ndarray) -> np.ndarray:
@@ -256,32 +285,36 @@ R_RANGE, R_BEARING, R_HEADING, R_SPEED = range(4)
 
 
 @jit
-def _noisy_angle(c, z, t, kn, ke, i, base):
-    a = base + c[P_ANGLE_SD] * z[t, kn, i]
-    e = z[t, ke, i]
-    if e < 0.5 * c[P_SECTOR]:
+def _noisy_angle(c, zn, ze, base):
+    a = base + c[P_ANGLE_SD] * zn
+    if ze < 0.5 * c[P_SECTOR]:
         a -= np.pi / 4.0
-    elif e < c[P_SECTOR]:
+    elif ze < c[P_SECTOR]:
         a += np.pi / 4.0
     return wrap(a)
 
 
 @jit
 def read_sensors(c, z, rows, t, pos, heading, target_speed, bias, out):
-    """Raw, noisy readings at the start of step ``t`` into ``out`` (4, N): range (inf beyond the
-    sensor range), bearing and relative heading (radians, counter-clockwise), target speed."""
+    """Raw, noisy readings at the start of step ``t`` into ``out`` (4, N) (see :func:`read_one`)."""
     for i in range(pos.shape[1]):
-        dx = pos[TARGET, i, 0] - pos[TRACKER, i, 0]
-        dy = pos[TARGET, i, 1] - pos[TRACKER, i, 1]
-        d = np.sqrt(dx * dx + dy * dy)
-        if d >= c[P_SENSOR]:
-            out[R_RANGE, i] = np.inf
-        else:
-            out[R_RANGE, i] = max(d * (1.0 + c[P_RANGE_SD] * z[t, _RANGE_N, rows[i]]) + bias, 0.0)
         r = rows[i]
-        out[R_BEARING, i] = _noisy_angle(c, z, t, _BEAR_N, _BEAR_E, r, np.arctan2(dy, dx) - heading[TRACKER, i])
-        out[R_HEADING, i] = _noisy_angle(c, z, t, _HEAD_N, _HEAD_E, r, heading[TARGET, i] - heading[TRACKER, i])
-        out[R_SPEED, i] = max(target_speed[i] * (1.0 + c[P_SPEED_SD] * z[t, _TSPEED_N, rows[i]]), 0.0)
+        out[R_RANGE, i], out[R_BEARING, i], out[R_HEADING, i], out[R_SPEED, i] = read_one(
+            c, pos[TARGET, i, 0] - pos[TRACKER, i, 0], pos[TARGET, i, 1] - pos[TRACKER, i, 1], heading[TRACKER, i],
+            heading[TARGET, i], target_speed[i], bias, z[t, _RANGE_N, r], z[t, _BEAR_N, r], z[t, _BEAR_E, r],
+            z[t, _HEAD_N, r], z[t, _HEAD_E, r], z[t, _TSPEED_N, r],
+        )  # fmt: skip
+
+
+@jit
+def read_one(c, dx, dy, tracker_heading, target_heading, target_speed, bias, z_range, z_bn, z_be, z_hn, z_he, z_speed):
+    """One tracker's raw, noisy readings: range (inf beyond the sensor range), bearing and relative
+    heading (radians, counter-clockwise), target speed."""
+    d = np.sqrt(dx * dx + dy * dy)
+    rng_ = np.inf if d >= c[P_SENSOR] else max(d * (1.0 + c[P_RANGE_SD] * z_range) + bias, 0.0)
+    bearing = _noisy_angle(c, z_bn, z_be, np.arctan2(dy, dx) - tracker_heading)
+    heading = _noisy_angle(c, z_hn, z_he, target_heading - tracker_heading)
+    return rng_, bearing, heading, max(target_speed * (1.0 + c[P_SPEED_SD] * z_speed), 0.0)
 
 
 @dataclass

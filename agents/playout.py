@@ -1,0 +1,133 @@
+"""Rule strategies played on the kinematic model in one compiled call: the learner's hot loop.
+
+:func:`rollout` is a drop-in for ``world.rollout.rollout``. Given a :class:`RulePolicy` and a
+:class:`KinematicModel` (without actuation delay, and without a trace), it runs every step of every
+episode inside one compiled loop, built from the same per-step kernels as the generic loop (sensing,
+:func:`agents.decision._act`, the target's command, ``move_one``, detection), so the results are
+the same to the bit (``tests/test_playout.py`` holds them equal). Two things make it cheaper:
+
+- no Python between steps;
+- the target's path is shared. Until it detects the tracker, the target's moves depend on its own
+  episode's draws only, so every strategy that plays the same episode sees the same target: its
+  path is computed once per episode, not once per strategy. After detection it flees, and each
+  episode moves its own target from there.
+
+Anything else (the physics world, a delay queue, a trace, another policy) goes to the generic loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..world import task as T
+from ..world.effects import delay_steps, range_bias
+from ..world.model import KinematicModel, move_one
+from ..world.rollout import Mover, Outcome, Policy
+from ..world.rollout import rollout as generic_rollout
+from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act
+from .sensors import SENSORS
+
+
+def compiled(mover: Mover, policy: Policy, trace: bool = False) -> bool:
+    """Can this pair run in the compiled loop?"""
+    return (isinstance(mover, KinematicModel) and isinstance(policy, RulePolicy) and not trace
+            and delay_steps(mover.effects) == 0)  # fmt: skip
+
+
+def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
+            trace: bool = False) -> Outcome:  # fmt: skip
+    """``world.rollout.rollout``, in one compiled call where :func:`compiled` allows."""
+    if not compiled(mover, policy, trace):
+        return generic_rollout(mover, policy, task, speed, noise, trace)
+    assert isinstance(mover, KinematicModel) and isinstance(policy, RulePolicy)
+    n, steps = noise.n, task.steps
+    if noise.steps.shape[0] < steps:
+        raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")
+    placement = T.place(task, speed, noise)
+    mover.reset(placement)
+    policy.reset(n)
+    rows = noise.rows
+    _, first, slot = np.unique(rows, return_index=True, return_inverse=True)
+    tb = policy.tables
+    size = SENSORS[0].size
+    t_values = np.array([t * size // max(policy.steps, size) for t in range(steps)], np.int64)
+    u = policy.rng.random((steps, n)) if not np.isinf(policy.bid_bias) else np.empty((steps, 0))
+    sensed = np.empty((steps, *policy._values.shape), np.int64)
+    tracked = np.zeros((n, steps), dtype=bool)
+    detected_at = np.full(n, -1, dtype=np.int64)
+    _play(
+        T.constants(task), speed.mean, speed.sd, noise.steps, rows, first, slot.astype(np.int64), steps,
+        mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, placement.heading.copy(),
+        placement.speed.copy(), range_bias(mover.effects), *mover.kernel_args(),
+        tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength, tb.by_action, policy.group,
+        t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed, policy.fired, policy.kind,
+        sensed, tracked, detected_at,
+    )  # fmt: skip
+    if policy.record:
+        policy.sensed = list(sensed)
+    return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at)
+
+
+@T.jit
+def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, plain, k, lag_keep,
+                  max_turn, drag, slip, cx, cy):  # fmt: skip
+    """The undetected target of each episode ``rows[j]`` (starting as agent 1 of run ``j``): its
+    state after every step, (steps, episodes, 8): x, y, heading, turn rate, vx, vy, speed, and the
+    commanded heading and speed it walks on."""
+    out = np.empty((steps, rows.shape[0], 9))
+    a = T.TARGET
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        px, py, hd, tr = pos[a, j, 0], pos[a, j, 1], heading[a, j], turn_rate[a, j]
+        vx, vy, ch, cs = vrel[a, j, 0], vrel[a, j, 1], cmd_h[a, j], cmd_s[a, j]
+        for t in range(steps):
+            ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
+                                     z[t, T._SPEED, r])  # fmt: skip
+            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, plain, k, lag_keep[a], max_turn[a],
+                                                 drag, slip, cx, cy)  # fmt: skip
+            o = out[t, j]
+            o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
+    return out
+
+
+@T.jit
+def _play(c, mean, sd, z, rows, first, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias, plain,
+          k, lag_keep, max_turn, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab, order, strength,
+          by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed, tracked,
+          detected_at):  # fmt: skip
+    """Every step of every episode, in the generic loop's order (``world.rollout.Episodes.step``)."""
+    n = group.shape[0]
+    paths = _target_paths(c, mean, sd, z, rows[first], steps, pos[:, first], heading[:, first], turn_rate[:, first],
+                          vrel[:, first], cmd_h[:, first], cmd_s[:, first], plain, k, lag_keep, max_turn, drag, slip,
+                          cx, cy)  # fmt: skip
+    readings = np.empty((4, n))
+    detected = np.zeros(n, dtype=np.bool_)
+    me, it = T.TRACKER, T.TARGET
+    for t in range(steps):
+        T.read_sensors(c, z, rows, t, pos, heading, speed[it], bias, readings)
+        _act(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group, readings, t,
+             t_values[t], last_turn, bid_bias, u[t], TURN_RAD, SPEED_VALUES, _STEP, out_turn, out_speed, fired, kind,
+             sensed[t])  # fmt: skip
+        for i in range(n):
+            r = rows[i]
+            cmd_h[me, i] = T.wrap_round(heading[me, i] + out_turn[i])
+            cmd_s[me, i] = out_speed[i]
+            if detected[i]:  # flight, from where both stand before the move: this episode's own target
+                cmd_h[it, i], cmd_s[it, i], _ = T.target_one(
+                    c, mean, sd, True, pos[it, i, 0] - pos[me, i, 0], pos[it, i, 1] - pos[me, i, 1], cmd_h[it, i],
+                    cmd_s[it, i], z[t, T._CHANGE, r], z[t, T._TURN, r], z[t, T._SPEED, r],
+                )  # fmt: skip
+                pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i], vrel[it, i, 0], vrel[it, i, 1], speed[it, i] = (
+                    move_one(pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i], vrel[it, i, 0],
+                             vrel[it, i, 1], cmd_h[it, i], cmd_s[it, i], plain, k, lag_keep[it], max_turn[it], drag, slip,
+                             cx, cy)
+                )  # fmt: skip
+            else:  # the shared path
+                o = paths[t, slot[i]]
+                pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
+                vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
+            pos[me, i, 0], pos[me, i, 1], heading[me, i], turn_rate[me, i], vrel[me, i, 0], vrel[me, i, 1], speed[me, i] = (
+                move_one(pos[me, i, 0], pos[me, i, 1], heading[me, i], turn_rate[me, i], vrel[me, i, 0], vrel[me, i, 1],
+                         cmd_h[me, i], cmd_s[me, i], plain, k, lag_keep[me], max_turn[me], drag, slip, cx, cy)
+            )  # fmt: skip
+        T.detect_and_track(c, z, rows, t, pos, speed[me], detected, detected_at, tracked)

@@ -1,0 +1,105 @@
+"""The compiled playout (agents.playout) against the generic episode loop: equal to the bit."""
+
+import numpy as np
+import pytest
+
+from anytime_learning.agents import playout
+from anytime_learning.agents.decision import DecisionMaker, DecisionSettings
+from anytime_learning.agents.defaults import default_strategies, random_strategy
+from anytime_learning.world.effects import (
+    ActuationDelay,
+    Current,
+    Drag,
+    Extensions,
+    LateralSlip,
+    SensorBias,
+    SpeedLag,
+    TurnRateLimit,
+)
+from anytime_learning.world.model import KinematicModel, ModelParams
+from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
+from anytime_learning.world.rollout import rollout
+from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
+
+CALIBRATED = Extensions(speed_lag=SpeedLag(1.0, 0.5), turn_rate_limit=TurnRateLimit(45.0, 60.0))
+MODELS = {
+    "plain": Extensions(),
+    "calibrated": CALIBRATED,
+    "every effect": Extensions(
+        speed_lag=SpeedLag(2.0, 0.7),
+        turn_rate_limit=TurnRateLimit(30.0, 90.0),
+        drag=Drag(0.1),
+        lateral_slip=LateralSlip(0.4),
+        current=Current((40.0, -25.0)),
+        sensor_bias=SensorBias(-120.0),
+    ),  # fmt: skip
+    "current only": Extensions(current=Current((60.0, 10.0))),
+}
+
+
+def population(rng: np.random.Generator, n: int = 12) -> list:
+    pop = default_strategies() + [random_strategy(rng, int(rng.integers(1, 65))) for _ in range(n)]
+    for st in pop:
+        st.mean, st.var = rng.random(len(st)), rng.random(len(st)) * 0.05
+        st.default = rng.random(len(st)) < 0.2
+    return pop
+
+
+def both(ext: Extensions, bid_bias: float, noise, task: TaskParams, speed: TargetSpeed, pop: list) -> tuple:
+    """Generic and compiled runs of the same strategies on the same episodes (group-major)."""
+    dm = DecisionMaker(pop, DecisionSettings(bid_bias=bid_bias))
+    group = np.repeat(np.arange(len(pop)), noise.n // len(pop))
+    out = []
+    for run in (rollout, playout.rollout):
+        model = KinematicModel(ModelParams(extensions=ext))
+        rng = np.random.default_rng(5) if np.isfinite(bid_bias) else None
+        policy = dm.policy(group, task.steps, rng, record=True)
+        out.append((run(model, policy, task, speed, noise), policy, model))
+    return out
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("bid_bias", [np.inf, 2.0])
+def test_compiled_playout_equals_the_generic_loop(name: str, bid_bias: float) -> None:
+    rng = np.random.default_rng(1)
+    task, speed = TaskParams(), TargetSpeed(300.0, 60.0)
+    pop = population(rng)
+    noise = draw_noise(np.random.default_rng(2), 40, task.steps).repeat(len(pop))
+    (a, pa, ma), (b, pb, mb) = both(MODELS[name], bid_bias, noise, task, speed, pop)
+    assert 0.05 < (a.detected_at >= 0).mean() < 0.95  # both the shared target path and flight are exercised
+    np.testing.assert_array_equal(a.payoff, b.payoff)
+    np.testing.assert_array_equal(a.tracked, b.tracked)
+    np.testing.assert_array_equal(a.detected_at, b.detected_at)
+    np.testing.assert_array_equal(pa.fired, pb.fired)
+    np.testing.assert_array_equal(pa.kind, pb.kind)
+    np.testing.assert_array_equal(np.stack(pa.sensed), np.stack(pb.sensed))
+    for k in ("pos", "heading", "turn_rate", "speed", "vel"):  # the model is left in the same final state
+        np.testing.assert_array_equal(getattr(ma, k), getattr(mb, k), err_msg=k)
+
+
+def test_compiled_playout_on_a_subset_of_episodes_in_any_order() -> None:
+    """Rows that repeat out of order, and rows of a larger draw: what evaluation batches hand in."""
+    rng = np.random.default_rng(3)
+    task, speed = TaskParams(), TargetSpeed()
+    pop = population(rng, 3)
+    rows = rng.permutation(np.repeat(np.arange(0, 300, 7), 2))  # 86 rows
+    rows = rows[: len(rows) // len(pop) * len(pop)]
+    noise = draw_noise(np.random.default_rng(4), 300, task.steps).subset(rows)
+    (a, pa, _), (b, pb, _) = both(CALIBRATED, np.inf, noise, task, speed, pop)
+    np.testing.assert_array_equal(a.payoff, b.payoff)
+    np.testing.assert_array_equal(pa.fired, pb.fired)
+
+
+def test_what_the_compiled_loop_cannot_run_goes_to_the_generic_one() -> None:
+    policy = DecisionMaker(default_strategies()).policy(np.zeros(5, np.int64), 20)
+    model = KinematicModel(ModelParams(extensions=CALIBRATED))
+    assert playout.compiled(model, policy)
+    assert not playout.compiled(model, policy, trace=True)
+    assert not playout.compiled(KinematicModel(ModelParams(extensions=Extensions(actuation_delay=ActuationDelay(2)))), policy)
+    assert not playout.compiled(PhysicsWorld(PhysicsParams()), policy)
+    task, speed = TaskParams(), TargetSpeed()
+    noise = draw_noise(np.random.default_rng(0), 5, task.steps)
+    delayed = Extensions(actuation_delay=ActuationDelay(2), speed_lag=SpeedLag(1.0, 0.5))
+    a = rollout(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
+    b = playout.rollout(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
+    np.testing.assert_array_equal(a, b)
