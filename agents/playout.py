@@ -70,7 +70,7 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 
 @T.jit
 def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, plain, k, lag_keep,
-                  max_turn, drag, slip, cx, cy):  # fmt: skip
+                  max_turn, turn_c, turn_s, drag, slip, cx, cy):  # fmt: skip
     """The undetected target of each episode ``rows[j]`` (starting as agent 1 of run ``j``): its
     state after every step, (steps, episodes, 8): x, y, heading, turn rate, vx, vy, speed, and the
     commanded heading and speed it walks on."""
@@ -84,7 +84,7 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cm
             ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
                                      z[t, T._SPEED, r])  # fmt: skip
             px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, plain, k, lag_keep[a], max_turn[a],
-                                                 drag, slip, cx, cy)  # fmt: skip
+                                                 turn_c[a], turn_s[a], drag, slip, cx, cy)  # fmt: skip
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
     return out
@@ -92,17 +92,32 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cm
 
 @T.jit
 def _play(c, mean, sd, z, rows, first, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias, plain,
-          k, lag_keep, max_turn, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab, order, strength,
-          by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed, tracked,
+          k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab, order,
+          strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed, tracked,
           detected_at):  # fmt: skip
     """Every step of every episode, in the generic loop's order (``world.rollout.Episodes.step``)."""
     n = group.shape[0]
     paths = _target_paths(c, mean, sd, z, rows[first], steps, pos[:, first], heading[:, first], turn_rate[:, first],
-                          vrel[:, first], cmd_h[:, first], cmd_s[:, first], plain, k, lag_keep, max_turn, drag, slip,
-                          cx, cy)  # fmt: skip
+                          vrel[:, first], cmd_h[:, first], cmd_s[:, first], plain, k, lag_keep, max_turn, turn_c,
+                          turn_s, drag, slip, cx, cy)  # fmt: skip
     readings = np.empty((4, n))
     detected = np.zeros(n, dtype=np.bool_)
     me, it = T.TRACKER, T.TARGET
+
+    def move(a, i):  # a closure: compiled inline, without passing the arrays
+        x, y, h, w, vx, vy, v = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
+                                         vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], plain, k, lag_keep[a], max_turn[a],
+                                         turn_c[a], turn_s[a], drag, slip, cx, cy)  # fmt: skip
+        pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = (
+            x,
+            y,
+            h,
+            w,
+            vx,
+            vy,
+            v,
+        )
+
     for t in range(steps):
         T.read_sensors(c, z, rows, t, pos, heading, speed[it], bias, readings)
         _act(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group, readings, t,
@@ -117,17 +132,10 @@ def _play(c, mean, sd, z, rows, first, slot, steps, pos, heading, turn_rate, spe
                     c, mean, sd, True, pos[it, i, 0] - pos[me, i, 0], pos[it, i, 1] - pos[me, i, 1], cmd_h[it, i],
                     cmd_s[it, i], z[t, T._CHANGE, r], z[t, T._TURN, r], z[t, T._SPEED, r],
                 )  # fmt: skip
-                pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i], vrel[it, i, 0], vrel[it, i, 1], speed[it, i] = (
-                    move_one(pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i], vrel[it, i, 0],
-                             vrel[it, i, 1], cmd_h[it, i], cmd_s[it, i], plain, k, lag_keep[it], max_turn[it], drag, slip,
-                             cx, cy)
-                )  # fmt: skip
+                move(it, i)
             else:  # the shared path
                 o = paths[t, slot[i]]
                 pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
                 vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
-            pos[me, i, 0], pos[me, i, 1], heading[me, i], turn_rate[me, i], vrel[me, i, 0], vrel[me, i, 1], speed[me, i] = (
-                move_one(pos[me, i, 0], pos[me, i, 1], heading[me, i], turn_rate[me, i], vrel[me, i, 0], vrel[me, i, 1],
-                         cmd_h[me, i], cmd_s[me, i], plain, k, lag_keep[me], max_turn[me], drag, slip, cx, cy)
-            )  # fmt: skip
+            move(me, i)
         T.detect_and_track(c, z, rows, t, pos, speed[me], detected, detected_at, tracked)

@@ -37,6 +37,9 @@ class KinematicModel:
         lim = ext.turn_rate_limit
         rates = np.deg2rad([lim.tracker_deg, lim.target_deg]) if lim else np.full(2, np.inf)
         self._max_turn = rates * h
+        finite = np.isfinite(self._max_turn)  # a full-rate sub-step's rotation, worked out once
+        self._turn_cos = np.where(finite, np.cos(np.where(finite, self._max_turn, 0.0)), 1.0)
+        self._turn_sin = np.where(finite, np.sin(np.where(finite, self._max_turn, 0.0)), 0.0)
         self._drag = drag_keep(ext, h)
         self._slip = slip_keep(ext, h)
         self._plain = not continuous
@@ -65,25 +68,28 @@ class KinematicModel:
     def kernel_args(self) -> tuple:
         """The parameters :func:`move_one` takes after the state and the command, in its order."""
         cx, cy = self._current
-        return self._plain, self._k, self._lag_keep, self._max_turn, self._drag, self._slip, float(cx), float(cy)
+        return (self._plain, self._k, self._lag_keep, self._max_turn, self._turn_cos, self._turn_sin, self._drag, self._slip,
+                float(cx), float(cy))  # fmt: skip
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, *self.kernel_args())
 
 
 @T.jit
-def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep, max_turn, drag, slip, cx, cy):
+def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip,
+          cx, cy):  # fmt: skip
     """``k`` sub-steps of every agent of every episode, in place (see :func:`move_one`)."""
     for a in range(2):
         for i in range(pos.shape[1]):
             pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = move_one(
                 pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], cmd_h[a, i],
-                cmd_s[a, i], plain, k, lag_keep[a], max_turn[a], drag, slip, cx, cy,
+                cmd_s[a, i], plain, k, lag_keep[a], max_turn[a], turn_c[a], turn_s[a], drag, slip, cx, cy,
             )  # fmt: skip
 
 
 @T.jit
-def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, max_turn, drag, slip, cx, cy):
+def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx,
+             cy):  # fmt: skip
     """One agent's ``k`` sub-steps, each in the physics engine's order: move with the velocity and
     turn rate the sub-step starts with (plus the current); then set the turn rate toward the
     commanded heading (rate-limited), and the forward speed (lagged toward the command, less drag)
@@ -91,8 +97,9 @@ def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, ma
     So a command acts one sub-step late, as in Chipmunk, and fitted lags and limits are the physical
     ones. Plain (no lag, turn limit, drag or slip): the command is met at once.
 
-    Returns the new (x, y, heading, turn rate, vx, vy, speed); scalars in and out, so the batched
-    loop and the learner's fused playout share this one copy."""
+    ``turn_c`` and ``turn_s`` are cos and sin of ``max_turn`` (the same values ``np.cos`` and
+    ``np.sin`` would give). Returns the new (x, y, heading, turn rate, vx, vy, speed); scalars in
+    and out, so the batched loop and the learner's compiled playout share this one copy."""
     h = 1.0 / k
     if plain:
         vx, vy = cmd_s * np.cos(cmd_h), cmd_s * np.sin(cmd_h)
@@ -123,7 +130,12 @@ def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, ma
             d = 0.5 * (u + u_new)
             if d != 0.0:
                 if d != step:
-                    step, step_c, step_s = d, np.cos(d), np.sin(d)
+                    if d == max_turn:  # turning at the full rate
+                        step, step_c, step_s = d, turn_c, turn_s
+                    elif d == -max_turn:  # sine is odd and cosine even, to the bit
+                        step, step_c, step_s = d, turn_c, -turn_s
+                    else:
+                        step, step_c, step_s = d, np.cos(d), np.sin(d)
                 c, s = c * step_c - s * step_s, s * step_c + c * step_s
         u = u_new
         fwd = vx * c + vy * s

@@ -226,6 +226,12 @@ def cmd_bench(a: argparse.Namespace) -> int:
     from ..studies.bench import bench, study_seconds  # lazy: see the module's docstring
     from ..studies.detectors import detector_benchmark
 
+    if a.scale:
+        from ..studies.scale import markdown, scale
+
+        res = scale(progress=not a.json)
+        print(dumps(res) if a.json else markdown(res), end="" if not a.json else "\n")
+        return 0
     out = detector_benchmark(a.streams) if a.monitor else bench(sc.load(a.scenario))
     if a.study and not a.monitor:
         out["study_s"] = study_seconds(sc.load("table1"))
@@ -326,6 +332,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
     b.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
+    b.add_argument("--scale", action="store_true", help="wall time and peak memory against seeds, workers, population, "
+                   "episodes, rules and physics batch (about 20 minutes; each in a fresh process)")  # fmt: skip
     q = sub.add_parser("peer", help="PPO (Stable-Baselines3) against SAMUEL on the same budget, scored in both worlds")
     q.add_argument("--scenario", default="normal")
     q.add_argument("--budget-s", type=float, default=300.0, help="learning seconds for each of PPO and SAMUEL")
