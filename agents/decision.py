@@ -55,8 +55,8 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
         big = strategies[int(np.argmax(counts))]
         raise ValueError(f"strategy {big.name!r} has {len(big)} rules; at most {MAX_RULES}")
     group = np.repeat(np.arange(g_n), counts)
-    cat = lambda k: np.concatenate([getattr(st, k) for st in strategies]) if g_n else np.zeros(0)
-    strength = np.concatenate([st.strength(sd_weight) for st in strategies]) if g_n else np.zeros(0)
+    every = Strategy.concat(strategies) if g_n else Strategy(np.zeros((0, N_SENSORS)), np.zeros((0, N_SENSORS)), [], [])
+    strength = every.strength(sd_weight)
     if not by_strength:
         strength = np.zeros_like(strength)
     order = np.lexsort((-strength, group))  # by strategy, strongest first, stable
@@ -75,9 +75,8 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
     if len(order):
         local = np.arange(len(order)) - starts[group]  # index of each rule within its strategy
         _fill(
-            group[order], pos, local[order], cat("lo").reshape(-1, N_SENSORS)[order],
-            cat("hi").reshape(-1, N_SENSORS)[order], cat("turn")[order], cat("speed")[order],
-            cat("default")[order], strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
+            group[order], pos, local[order], every.lo[order], every.hi[order], every.turn[order], every.speed[order],
+            every.default[order], strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
             tables.default, tables.turn, tables.speed, tables.strength, tables.order, tables.by_action,
         )  # fmt: skip
     return tables

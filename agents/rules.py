@@ -108,6 +108,13 @@ class Strategy:
     def copy(self) -> Strategy:
         return Strategy._raw(self._ints.copy(), self._floats.copy(), self._default.copy(), self.name)
 
+    def scatter_stats(self, parts: list[Strategy]) -> None:
+        """Hand this strategy's payoff statistics back to the ``parts`` it was concatenated from, in place."""
+        o = 0
+        for p in parts:
+            p._floats[:] = self._floats[o : o + len(p)]
+            o += len(p)
+
     @staticmethod
     def concat(parts: list[Strategy], name: str = "") -> Strategy:
         return Strategy._raw(np.concatenate([p._ints for p in parts]), np.concatenate([p._floats for p in parts]),

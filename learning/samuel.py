@@ -172,12 +172,13 @@ class Learner:
         self.fitness = fitness
         flat = pay.ravel()
         profit_share(pop, policy.fired, flat, e_n, c.strength_rate, c.activity_rate)
-        values = np.stack(policy.sensed).transpose(2, 0, 1)  # (rows, T, 6)
+        learns = o.clustering or o.lamarckian  # the operators that read the episodes' experience
+        values = np.stack(policy.sensed).transpose(2, 0, 1) if learns else None  # (rows, T, 6)
         counts: Counter[str] = Counter()
         labels = []
         for g, st in enumerate(pop):
             rows = slice(g * e_n, (g + 1) * e_n)
-            exp = op.Experience(flat[rows], policy.fired[rows], policy.kind[rows], values[rows])
+            exp = op.Experience(flat[rows], policy.fired[rows], policy.kind[rows], values[rows]) if learns else None
             lab = op.clusters(len(st), exp, o.high_payoff) if o.clustering else np.arange(len(st))
             if o.lamarckian:
                 st, lab = self._lamarck(st, exp, lab, counts)

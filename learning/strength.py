@@ -21,12 +21,9 @@ def profit_share(
     each (group-major rows of ``fired`` (rows, T) and ``payoff``), in episode order."""
     counts = np.array([len(s) for s in strategies], np.int64)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-    mean = np.concatenate([s.mean for s in strategies])
-    var = np.concatenate([s.var for s in strategies])
-    activity = np.concatenate([s.activity for s in strategies])
-    _share(fired, payoff, episodes, offsets, counts, rate, activity_rate, mean, var, activity)
-    for s, o, c in zip(strategies, offsets, counts, strict=True):
-        s.mean, s.var, s.activity = mean[o : o + c].copy(), var[o : o + c].copy(), activity[o : o + c].copy()
+    every = Strategy.concat(strategies)  # one copy of every rule's statistics, updated and handed back
+    _share(fired, payoff, episodes, offsets, counts, rate, activity_rate, every.mean, every.var, every.activity)
+    every.scatter_stats(strategies)
 
 
 @jit
