@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 
 from ..world.errors import InputError
+from ..world.task import jit
 from .sensors import N_SENSORS, SENSOR_INDEX, SENSORS, SPEEDS, TURNS_DEG
 
 MAX_RULES = 64
@@ -27,8 +28,19 @@ class StrategyError(InputError):
 # Where each per-rule field lives: integer fields in one (R, 15) array, payoff statistics in one
 # (R, 3) array, the default flag alone. Taking, copying and joining rules (the GA's hot path) then
 # indexes three arrays instead of ten.
-_INTS = {"lo": slice(0, 6), "hi": slice(6, 12), "turn": 12, "speed": 13, "age": 14}
-_FLOATS = {"mean": 0, "var": 1, "activity": 2}
+LO, HI, TURN, SPEED, AGE = 0, N_SENSORS, 2 * N_SENSORS, 2 * N_SENSORS + 1, 2 * N_SENSORS + 2  # columns of the ints
+MEAN, VAR, ACTIVITY = 0, 1, 2  # columns of the floats
+_INTS = {"lo": slice(LO, LO + N_SENSORS), "hi": slice(HI, HI + N_SENSORS), "turn": TURN, "speed": SPEED, "age": AGE}
+_FLOATS = {"mean": MEAN, "var": VAR, "activity": ACTIVITY}
+
+
+@jit
+def strength_of(mean: np.ndarray, var: np.ndarray, sd_weight: float) -> np.ndarray:
+    """Strength = mean - b * sd of each rule's payoffs (the one copy of it, for Python and kernels alike)."""
+    out = np.empty(mean.shape[0])
+    for j in range(mean.shape[0]):
+        out[j] = mean[j] - sd_weight * np.sqrt(np.maximum(var[j], 0.0))
+    return out
 
 
 def _column(store: str, at: int | slice) -> property:
@@ -63,12 +75,12 @@ class Strategy:
                  default: object = None, age: object = None, name: str = "", activity: object = None) -> None:  # fmt: skip
         turn = np.asarray(turn, np.int64).reshape(-1)
         r = len(turn)
-        ints = np.empty((r, 15), np.int64)
+        ints = np.empty((r, AGE + 1), np.int64)
         ints[:, _INTS["lo"]] = np.asarray(lo, np.int64).reshape(r, N_SENSORS)
         ints[:, _INTS["hi"]] = np.asarray(hi, np.int64).reshape(r, N_SENSORS)
-        ints[:, 12] = turn
-        ints[:, 13] = np.asarray(speed, np.int64).reshape(r)
-        ints[:, 14] = 0 if age is None else np.asarray(age, np.int64).reshape(r)
+        ints[:, TURN] = turn
+        ints[:, SPEED] = np.asarray(speed, np.int64).reshape(r)
+        ints[:, AGE] = 0 if age is None else np.asarray(age, np.int64).reshape(r)
         floats = np.empty((r, 3))
         floats[:, 0] = 0.5 if mean is None else np.asarray(mean, np.float64).reshape(r)
         floats[:, 1] = 0.0 if var is None else np.asarray(var, np.float64).reshape(r)
@@ -92,11 +104,21 @@ class Strategy:
 
     def strength(self, sd_weight: float = 0.1) -> np.ndarray:
         """Strength = mean - b * sd of the rule's payoffs."""
-        return self.mean - sd_weight * np.sqrt(np.maximum(self.var, 0.0))
+        return strength_of(self.mean, self.var, float(sd_weight))
 
     def take(self, idx: np.ndarray) -> Strategy:
         """A new strategy made of the rules at ``idx`` (copies)."""
         return Strategy._raw(self._ints[idx], self._floats[idx], self._default[idx], self.name)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The storage itself, for compiled operators: ints (R, 15) with columns LO.., HI.., TURN, SPEED,
+        AGE; floats (R, 3) with MEAN, VAR, ACTIVITY; the default flags (R,)."""
+        return self._ints, self._floats, self._default
+
+    @classmethod
+    def from_arrays(cls, ints: np.ndarray, floats: np.ndarray, default: np.ndarray, name: str = "") -> Strategy:
+        """The inverse of :meth:`arrays` (the arrays are used as they are, not copied)."""
+        return cls._raw(ints, floats, default, name)
 
     @classmethod
     def _raw(cls, ints: np.ndarray, floats: np.ndarray, default: np.ndarray, name: str) -> Strategy:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..agents.decision import MATCH_PARTIAL
-from ..agents.rules import SIZES, Strategy
+from ..agents.rules import HI, LO, SIZES, SPEED, TURN, Strategy
 from ..agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
 from ..world.task import jit
 from .config import LearnerConfig
@@ -261,10 +261,21 @@ def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
     """Keep the strongest ``max_rules`` rules (rules in incubation first)."""
     if len(st) <= max_rules:
         return st
-    s = st.strength(sd_weight)
-    young = st.age < 1
-    order = np.lexsort((-s, ~young))
-    return st.take(np.sort(order[:max_rules]))
+    return st.take(_strongest(st.strength(sd_weight), st.age < 1, max_rules))
+
+
+@jit
+def _strongest(s, young, m):
+    """The ``m`` rules to keep, in their order: young ones first, then by strength, ties by position."""
+    order = np.argsort(-s, kind="mergesort")
+    ranked = np.empty(order.shape[0], np.int64)
+    k = 0
+    for first in (True, False):
+        for j in order:
+            if young[j] == first:
+                ranked[k] = j
+                k += 1
+    return np.sort(ranked[:m])
 
 
 def dedupe(st: Strategy, sd_weight: float) -> Strategy:
@@ -338,7 +349,7 @@ def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
     parts1, parts2 = [], []
     for st, labels in ((a, la), (b, lb)):
-        first = (rng.random(int(labels.max(initial=-1)) + 1) < 0.5)[labels]  # labels are small ints
+        first = _split(rng, np.asarray(labels, np.int64))
         parts1.append(st.take(np.nonzero(first)[0]))
         parts2.append(st.take(np.nonzero(~first)[0]))
     c1, c2 = Strategy.concat(parts1, a.name), Strategy.concat(parts2, b.name)
@@ -349,48 +360,88 @@ def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
     return c1, c2
 
 
-def _random_interval(rng: np.random.Generator, k: int) -> tuple[int, int]:
-    size = int(SIZES[k])
-    if rng.random() < 0.3:
-        return 0, size - 1
-    x, y = int(rng.integers(size)), int(rng.integers(size))
-    return (x, y) if CYCLIC[k] else (min(x, y), max(x, y))
-
-
-def _chosen(st: Strategy, rng: np.random.Generator, p: float) -> tuple[np.ndarray, Strategy]:
-    """The rules an operator hits (each with probability ``p``) and a copy to change (the same strategy if none)."""
-    hit = np.nonzero(rng.random(len(st)) < p)[0]
-    return hit, (st.copy() if len(hit) else st)
+@jit
+def _split(rng, labels):
+    """Which rules go to the first child: one fair draw per cluster label (labels are small ints)."""
+    n = labels.max() + 1 if labels.shape[0] else 0
+    heads = np.empty(n, np.bool_)
+    for c in range(n):
+        heads[c] = rng.random() < 0.5
+    first = np.empty(labels.shape[0], np.bool_)
+    for j in range(labels.shape[0]):
+        first[j] = heads[labels[j]]
+    return first
 
 
 def mutate(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """MUTATION: each rule with probability ``p`` gets one condition or its action set at random."""
-    hit, st = _chosen(st, rng, p)
-    for j in hit:
-        k = int(rng.integers(N_SENSORS + 2))
-        if k < N_SENSORS:
-            st.lo[j, k], st.hi[j, k] = _random_interval(rng, k)
-        elif k == N_SENSORS:
-            st.turn[j] = rng.integers(len(TURNS_DEG))
-        else:
-            st.speed[j] = rng.integers(len(SPEEDS))
-    return st
+    ints = st.arrays()[0].copy()
+    hits = _mutate_rows(rng, ints, p, SIZES, CYCLIC, len(TURNS_DEG), len(SPEEDS))
+    return _changed(st, ints) if hits else st
 
 
 def creep(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """CREEP: each rule with probability ``p`` moves one end of one condition by one sensor step."""
-    hit, st = _chosen(st, rng, p)
-    for j in hit:
-        k = int(rng.integers(N_SENSORS))
-        size = int(SIZES[k])
-        d = 1 if rng.random() < 0.5 else -1
-        if rng.random() < 0.5:
-            v = st.lo[j, k] + d
-            st.lo[j, k] = v % size if CYCLIC[k] else min(max(v, 0), st.hi[j, k])
+    ints = st.arrays()[0].copy()
+    hits = _creep_rows(rng, ints, p, SIZES, CYCLIC)
+    return _changed(st, ints) if hits else st
+
+
+def _changed(st: Strategy, ints: np.ndarray) -> Strategy:
+    _, floats, default = st.arrays()
+    return Strategy.from_arrays(ints, floats.copy(), default.copy(), st.name)
+
+
+@jit
+def _hits(rng, n, p):
+    """Which of ``n`` rules an operator hits, each with probability ``p`` (all drawn before any change)."""
+    hit = np.empty(n, np.bool_)
+    for j in range(n):
+        hit[j] = rng.random() < p
+    return hit
+
+
+@jit
+def _random_interval(rng, size, cyclic):
+    if rng.random() < 0.3:
+        return 0, size - 1
+    x, y = rng.integers(0, size), rng.integers(0, size)
+    return (x, y) if cyclic else (min(x, y), max(x, y))
+
+
+@jit
+def _mutate_rows(rng, ints, p, sizes, cyclic, n_turns, n_speeds):
+    """MUTATION on rule rows (``Strategy.arrays`` layout), in place; returns the number of rules hit."""
+    hit = _hits(rng, ints.shape[0], p)
+    for j in range(ints.shape[0]):
+        if not hit[j]:
+            continue
+        k = rng.integers(0, N_SENSORS + 2)
+        if k < N_SENSORS:
+            ints[j, LO + k], ints[j, HI + k] = _random_interval(rng, sizes[k], cyclic[k])
+        elif k == N_SENSORS:
+            ints[j, TURN] = rng.integers(0, n_turns)
         else:
-            v = st.hi[j, k] + d
-            st.hi[j, k] = v % size if CYCLIC[k] else max(min(v, size - 1), st.lo[j, k])
-    return st
+            ints[j, SPEED] = rng.integers(0, n_speeds)
+    return hit.sum()
+
+
+@jit
+def _creep_rows(rng, ints, p, sizes, cyclic):
+    """CREEP on rule rows, in place; returns the number of rules hit."""
+    hit = _hits(rng, ints.shape[0], p)
+    for j in range(ints.shape[0]):
+        if not hit[j]:
+            continue
+        k = rng.integers(0, N_SENSORS)
+        size = sizes[k]
+        d = 1 if rng.random() < 0.5 else -1
+        lo, hi = ints[j, LO + k], ints[j, HI + k]
+        if rng.random() < 0.5:
+            ints[j, LO + k] = (lo + d) % size if cyclic[k] else min(max(lo + d, 0), hi)
+        else:
+            ints[j, HI + k] = (hi + d) % size if cyclic[k] else max(min(hi + d, size - 1), lo)
+    return hit.sum()
 
 
 # ---------------------------------------------------------------- the registry

@@ -18,6 +18,7 @@ from ..agents.rules import Strategy
 from ..world.model import KinematicModel, ModelParams
 from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
 from . import operators as op
+from .breed import breed
 from .config import LearnerConfig, Shares
 from .selection import select
 from .strength import profit_share
@@ -236,22 +237,10 @@ class Learner:
         parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure, c.threshold_share,
                          self.baseline if c.baseline_rate > 0 else 0.0)  # fmt: skip
         parents = parents[self.rng.permutation(len(parents))]
-        children: list[Strategy] = []
-        for k in range(0, len(parents), 2):
-            a = parents[k]
-            b = parents[k + 1] if k + 1 < len(parents) else parents[0]
-            if self.rng.random() < o.crossover:
-                ca, cb = op.crossover(pop[a], pop[b], labels[a], labels[b], self.rng)
-                counts["crossover"] += 1
-            else:
-                ca, cb = pop[a].copy(), pop[b].copy()
-            children += [ca, cb]
-        for ch in children[: p - len(out)]:
-            n = len(ch)
-            ch = op.mutate(ch, self.rng, o.mutation)
-            ch = op.creep(ch, self.rng, o.creep)
-            ch = op.dedupe(ch, c.sd_weight)
-            ch = op.cap(ch, c.max_rules, c.sd_weight)
-            counts["dropped"] += n - len(ch)
-            out.append(ch)
+        children, crossed, dropped = breed(pop, labels, parents, p - len(out), self.rng, o.crossover, o.mutation, o.creep,
+                                           c.sd_weight, c.max_rules)  # fmt: skip
+        if crossed:
+            counts["crossover"] += crossed
+        counts["dropped"] += dropped
+        out += children
         return out

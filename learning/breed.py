@@ -1,0 +1,107 @@
+"""A generation's offspring in one compiled call: crossover, then MUTATION, CREEP, dedupe and the cap.
+
+:func:`breed` does what calling ``operators.crossover`` pair by pair and then ``mutate``, ``creep``,
+``dedupe`` and ``cap`` child by child does, with the same kernels, the same draws in the same order
+and so the same children (``tests/test_breed.py`` holds the two equal), without a Python call per
+operator and per child: the population's rules travel as three arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..agents.rules import AGE, HI, LO, MEAN, SIZES, SPEED, TURN, VAR, Strategy, strength_of
+from ..agents.sensors import SPEEDS, TURNS_DEG
+from ..world.task import jit
+from .operators import CYCLIC, _creep_rows, _duplicates, _mutate_rows, _split, _strongest
+
+
+def breed(pop: list[Strategy], labels: list[np.ndarray], parents: np.ndarray, n_children: int,
+          rng: np.random.Generator, crossover: float, mutation: float, creep: float, sd_weight: float,
+          max_rules: int) -> tuple[list[Strategy], int, int]:  # fmt: skip
+    """Pairs ``parents[k], parents[k + 1]`` (the last odd one with ``parents[0]``) cross over with
+    probability ``crossover`` or are copied; the first ``n_children`` children are then mutated,
+    crept, deduplicated and capped. Returns (children, crossovers, rules dropped)."""
+    counts = np.array([len(s) for s in pop], np.int64)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    every = Strategy.concat(pop)
+    ints, floats, default = every.arrays()
+    flat_labels = np.concatenate([np.asarray(lab, np.int64) for lab in labels]) if pop else np.zeros(0, np.int64)
+    out_i, out_f, out_d, bounds, named, crossed, dropped = _breed(
+        rng, ints, floats, default, start, flat_labels, np.asarray(parents, np.int64), n_children, crossover, mutation,
+        creep, sd_weight, max_rules, SIZES, CYCLIC, len(TURNS_DEG), len(SPEEDS),
+    )  # fmt: skip
+    children = [
+        Strategy.from_arrays(out_i[a:b].copy(), out_f[a:b].copy(), out_d[a:b].copy(), pop[int(g)].name)
+        for a, b, g in zip(bounds[:-1], bounds[1:], named, strict=True)
+    ]
+    return children, int(crossed), int(dropped)
+
+
+@jit
+def _copy_rows(src_i, src_f, src_d, rows, dst_i, dst_f, dst_d, at):
+    for j in rows:
+        dst_i[at] = src_i[j]
+        dst_f[at] = src_f[j]
+        dst_d[at] = src_d[j]
+        at += 1
+    return at
+
+
+@jit
+def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cross, p_mut, p_creep, sd_weight,
+           max_rules, sizes, cyclic, n_turns, n_speeds):  # fmt: skip
+    n_par = parents.shape[0]
+    n_pairs = (n_par + 1) // 2
+    room = 0
+    for k in range(n_pairs):
+        a = parents[2 * k]
+        b = parents[2 * k + 1] if 2 * k + 1 < n_par else parents[0]
+        room += 2 * (start[a + 1] - start[a] + start[b + 1] - start[b])
+    kid_i = np.empty((room, ints.shape[1]), ints.dtype)
+    kid_f = np.empty((room, floats.shape[1]))
+    kid_d = np.empty(room, np.bool_)
+    kid_at = np.zeros(2 * n_pairs + 1, np.int64)
+    named = np.empty(2 * n_pairs, np.int64)  # whose name each child carries
+    at, crossed = 0, 0
+    for k in range(n_pairs):  # crossover or copies, pair by pair: every crossover draw comes first
+        a = parents[2 * k]
+        b = parents[2 * k + 1] if 2 * k + 1 < n_par else parents[0]
+        ra, rb = np.arange(start[a], start[a + 1]), np.arange(start[b], start[b + 1])
+        if rng.random() < p_cross:
+            crossed += 1
+            fa, fb = _split(rng, labels[ra]), _split(rng, labels[rb])
+            for child, keep_a, keep_b, own in ((0, fa, fb, ra), (1, ~fa, ~fb, rb)):
+                begin = at
+                at = _copy_rows(ints, floats, default, ra[keep_a], kid_i, kid_f, kid_d, at)
+                at = _copy_rows(ints, floats, default, rb[keep_b], kid_i, kid_f, kid_d, at)
+                if at == begin:  # an empty child is its parent again
+                    at = _copy_rows(ints, floats, default, own, kid_i, kid_f, kid_d, at)
+                kid_at[2 * k + child + 1] = at
+        else:
+            at = _copy_rows(ints, floats, default, ra, kid_i, kid_f, kid_d, at)
+            kid_at[2 * k + 1] = at
+            at = _copy_rows(ints, floats, default, rb, kid_i, kid_f, kid_d, at)
+            kid_at[2 * k + 2] = at
+        named[2 * k], named[2 * k + 1] = a, b
+    n_out = min(n_children, 2 * n_pairs)
+    out_i = np.empty((at, ints.shape[1]), ints.dtype)
+    out_f = np.empty((at, floats.shape[1]))
+    out_d = np.empty(at, np.bool_)
+    bounds = np.zeros(n_out + 1, np.int64)
+    w, dropped = 0, 0
+    for c in range(n_out):  # then each child in turn: MUTATION, CREEP, dedupe, the cap
+        rows = np.arange(kid_at[c], kid_at[c + 1])
+        block = kid_i[kid_at[c] : kid_at[c + 1]]
+        _mutate_rows(rng, block, p_mut, sizes, cyclic, n_turns, n_speeds)
+        _creep_rows(rng, block, p_creep, sizes, cyclic)
+        s = strength_of(kid_f[rows, MEAN], kid_f[rows, VAR], sd_weight)
+        drop = _duplicates(block[:, LO : LO + 6], block[:, HI : HI + 6], block[:, TURN], block[:, SPEED], s)
+        keep = rows[~drop]
+        if keep.shape[0] > max_rules:
+            young = kid_i[keep, AGE] < 1
+            keep = keep[_strongest(s[~drop], young, max_rules)]
+        dropped += rows.shape[0] - keep.shape[0]
+        w = _copy_rows(kid_i, kid_f, kid_d, keep, out_i, out_f, out_d, w)
+        bounds[c + 1] = w
+    return out_i[:w], out_f[:w], out_d[:w], bounds, named[:n_out], crossed, dropped
