@@ -6,6 +6,11 @@ from dataclasses import dataclass, field
 
 from .fitting import CANDIDATES
 
+# Physics episodes logged to calibrate the model before learning (``anytime learn --model calibrate``). On
+# normal.yaml, seeds 0-9, 20 and 30 episodes give the same verdict and the same fitted lags and limits as 100
+# (10 are too few: nothing is selected), in about half the time (0.71 s against 1.34 s, median): 30 leaves a margin.
+CALIBRATION_EPISODES = 30
+
 
 @dataclass(frozen=True)
 class ModelMonitorConfig:

@@ -17,6 +17,7 @@ from pathlib import Path
 from ...agents import rules
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
+from ...monitor.config import CALIBRATION_EPISODES
 from ...world.errors import InputError
 from ..config import scenario as sc
 from ..config.anytime import CONDITIONS
@@ -293,7 +294,8 @@ def parser() -> argparse.ArgumentParser:
     n.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
     n.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
                    "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
-    n.add_argument("--calibration-episodes", type=_positive, default=100, help="physics episodes logged to calibrate")
+    n.add_argument("--calibration-episodes", type=_positive, default=CALIBRATION_EPISODES,
+                   help="physics episodes logged to calibrate")  # fmt: skip
     n.add_argument("--json", action="store_true")
     n.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     n.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -307,7 +309,7 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=None)
     t.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
     t.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    t.add_argument("--calibration-episodes", type=_positive, default=100)
+    t.add_argument("--calibration-episodes", type=_positive, default=CALIBRATION_EPISODES)
     t.set_defaults(fn=cmd_study_learning)
     m = sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices")
     m.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")

@@ -3,7 +3,7 @@
 Each learner runs alone on one core (PPO with one torch thread, SAMUEL in one process), one after the
 other. At fixed steps of its own learning time each one's current answer is scored on ``anytime
 evaluate``'s episodes in both worlds; scoring is not counted as learning time. SAMUEL's time includes
-the calibration of its model (100 logged physics episodes fitted by the gap diagnosis), which PPO,
+the calibration of its model (30 logged physics episodes fitted by the gap diagnosis), which PPO,
 learning on the plain model, does not pay. After the budget the target moves (to (450, 10) by default):
 PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each for ``recover_s`` seconds.
 """

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
+from ...monitor.config import CALIBRATION_EPISODES
 from ...monitor.diagnosis import diagnose
 from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
@@ -80,7 +81,7 @@ def run_diagnosis(
     return result, ho_set, strategies
 
 
-def calibrated(scenario: Scenario, episodes: int = 100, seed: int = 0) -> tuple[ModelParams, dict]:
+def calibrated(scenario: Scenario, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> tuple[ModelParams, dict]:
     """The scenario's model, diagnosed against logged physics episodes: what the execution system's
     model monitor does at the start of a run, done once before learning. Returns the model and the verdict."""
     r, _, _ = run_diagnosis(scenario, scenario.world.model, episodes=episodes, seed=seed, bootstrap=0)

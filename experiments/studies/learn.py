@@ -12,6 +12,7 @@ from pathlib import Path
 from ...agents.rules import dump
 from ...learning import state
 from ...learning.samuel import Learner
+from ...monitor.config import CALIBRATION_EPISODES
 from ..config.scenario import Scenario, config_hash
 from ..config.scenario import dump as dump_scenario
 from ..runtime import evaluate as ev
@@ -36,7 +37,7 @@ class LearnResult:
 MODELS = ("calibrate", "plain")
 
 
-def with_model(scenario: Scenario, spec: str, episodes: int = 100, seed: int = 0) -> tuple[Scenario, dict]:
+def with_model(scenario: Scenario, spec: str, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> tuple[Scenario, dict]:
     """The scenario with the model the learner trains on: ``calibrate`` (the scenario's model fitted to
     logged physics episodes by the gap diagnosis), ``plain`` (the scenario's model as it is) or a
     MODEL.yaml file (``world.model`` form, as ``anytime diagnose`` writes it)."""
