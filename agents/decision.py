@@ -74,9 +74,10 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
     )
     if len(order):
         local = np.arange(len(order)) - starts[group]  # index of each rule within its strategy
+        ranked = every.take(order)  # one gather of the rules' storage, in table order
         _fill(
-            group[order], pos, local[order], every.lo[order], every.hi[order], every.turn[order], every.speed[order],
-            every.default[order], strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
+            group[order], pos, local[order], ranked.lo, ranked.hi, ranked.turn, ranked.speed, ranked.default,
+            strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
             tables.default, tables.turn, tables.speed, tables.strength, tables.order, tables.by_action,
         )  # fmt: skip
     return tables
@@ -90,9 +91,15 @@ def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offset
         bit = np.uint64(1) << np.uint64(p)
         for k in range(sizes.shape[0]):
             a, b = lo[r, k], hi[r, k]
-            for v in range(sizes[k]):
-                if (a <= v <= b) if a <= b else (v >= a or v <= b):
-                    masks[g, offsets[k] + v] |= bit
+            o = offsets[k]
+            if a <= b:
+                for v in range(a, min(b, sizes[k] - 1) + 1):
+                    masks[g, o + v] |= bit
+            else:  # a cyclic interval through the end of the scale
+                for v in range(0, b + 1):
+                    masks[g, o + v] |= bit
+                for v in range(a, sizes[k]):
+                    masks[g, o + v] |= bit
         valid[g] |= bit
         if deflt[r]:
             default[g] |= bit
