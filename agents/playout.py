@@ -17,6 +17,7 @@ Anything else (the physics world, a delay queue, a trace, another policy) goes t
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..world import task as T
@@ -27,6 +28,8 @@ from ..world.rollout import rollout as generic_rollout
 from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act
 from .sensors import SENSORS
 
+MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
+
 
 def compiled(mover: Mover, policy: Policy, trace: bool = False) -> bool:
     """Can this pair run in the compiled loop?"""
@@ -35,8 +38,9 @@ def compiled(mover: Mover, policy: Policy, trace: bool = False) -> bool:
 
 
 def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
-            trace: bool = False) -> Outcome:  # fmt: skip
-    """``world.rollout.rollout``, in one compiled call where :func:`compiled` allows."""
+            trace: bool = False, threads: int = 1) -> Outcome:  # fmt: skip
+    """``world.rollout.rollout``, in one compiled call where :func:`compiled` allows; with ``threads`` > 1,
+    chunks of episodes step on that many threads (the results do not depend on it)."""
     if not compiled(mover, policy, trace):
         return generic_rollout(mover, policy, task, speed, noise, trace)
     assert isinstance(mover, KinematicModel) and isinstance(policy, RulePolicy)
@@ -55,14 +59,22 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     sensed = np.empty((steps, *policy._values.shape), np.int64)
     tracked = np.zeros((n, steps), dtype=bool)
     detected_at = np.full(n, -1, dtype=np.int64)
-    _play(
-        T.constants(task), speed.mean, speed.sd, noise.steps, rows, first, slot.astype(np.int64), steps,
-        mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, placement.heading.copy(),
-        placement.speed.copy(), range_bias(mover.effects), *mover.kernel_args(),
-        tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength, tb.by_action, policy.group,
-        t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed, policy.fired, policy.kind,
-        sensed, tracked, detected_at,
+    c, model = T.constants(task), mover.kernel_args()
+    cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
+    state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, cmd_h, cmd_s)
+    paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, *(x[:, first] for x in state[:3]),
+                          state[4][:, first], cmd_h[:, first], cmd_s[:, first], *model)  # fmt: skip
+    args = (
+        paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
+        range_bias(mover.effects), *model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
+        tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed,
+        policy.fired, policy.kind, sensed, tracked, np.zeros(n, dtype=bool), detected_at,
     )  # fmt: skip
+    chunks = min(threads, max(1, n // MIN_CHUNK))
+    if chunks > 1:
+        _steps_parallel(np.linspace(0, n, chunks + 1).astype(np.int64), *args)
+    else:
+        _steps(0, n, *args)
     if policy.record:
         policy.sensed = list(sensed)
     return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at)
@@ -91,39 +103,29 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cm
 
 
 @T.jit
-def _play(c, mean, sd, z, rows, first, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias, plain,
-          k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab, order,
-          strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed, tracked,
-          detected_at):  # fmt: skip
-    """Every step of every episode, in the generic loop's order (``world.rollout.Episodes.step``)."""
-    n = group.shape[0]
-    paths = _target_paths(c, mean, sd, z, rows[first], steps, pos[:, first], heading[:, first], turn_rate[:, first],
-                          vrel[:, first], cmd_h[:, first], cmd_s[:, first], plain, k, lag_keep, max_turn, turn_c,
-                          turn_s, drag, slip, cx, cy)  # fmt: skip
-    readings = np.empty((4, n))
-    detected = np.zeros(n, dtype=np.bool_)
+def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias,
+           plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab,
+           order, strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed,
+           tracked, detected, detected_at):  # fmt: skip
+    """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``)."""
+    readings = np.empty((4, hi - lo))
     me, it = T.TRACKER, T.TARGET
+    e = slice(lo, hi)
+    draws = u.shape[1] > 0  # a finite bid bias: one draw per episode and step
 
     def move(a, i):  # a closure: compiled inline, without passing the arrays
         x, y, h, w, vx, vy, v = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
                                          vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], plain, k, lag_keep[a], max_turn[a],
                                          turn_c[a], turn_s[a], drag, slip, cx, cy)  # fmt: skip
-        pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = (
-            x,
-            y,
-            h,
-            w,
-            vx,
-            vy,
-            v,
-        )
+        pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
+        speed[a, i] = v
 
     for t in range(steps):
-        T.read_sensors(c, z, rows, t, pos, heading, speed[it], bias, readings)
-        _act(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group, readings, t,
-             t_values[t], last_turn, bid_bias, u[t], TURN_RAD, SPEED_VALUES, _STEP, out_turn, out_speed, fired, kind,
-             sensed[t])  # fmt: skip
-        for i in range(n):
+        T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
+        _act(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group[e], readings, t,
+             t_values[t], last_turn[e], bid_bias, u[t, e] if draws else u[t], TURN_RAD, SPEED_VALUES, _STEP,
+             out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e])  # fmt: skip
+        for i in range(lo, hi):
             r = rows[i]
             cmd_h[me, i] = T.wrap_round(heading[me, i] + out_turn[i])
             cmd_s[me, i] = out_speed[i]
@@ -138,4 +140,10 @@ def _play(c, mean, sd, z, rows, first, slot, steps, pos, heading, turn_rate, spe
                 pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
                 vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
             move(me, i)
-        T.detect_and_track(c, z, rows, t, pos, speed[me], detected, detected_at, tracked)
+        T.detect_and_track(c, z, rows[e], t, pos[:, e], speed[me, e], detected[e], detected_at[e], tracked[e])
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _steps_parallel(bounds, *args):  # pragma: no cover - the same work as _steps, split in chunks of episodes
+    for j in numba.prange(bounds.shape[0] - 1):
+        _steps(bounds[j], bounds[j + 1], *args)

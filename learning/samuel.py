@@ -61,6 +61,7 @@ class Learner:
     baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
     best: Hypothesis | None = None  # the best hypothesis so far by the adoption rule (see keep_best)
     episodes_played: int = 0  # model episodes played since this learner was made or loaded (a statistic, not saved)
+    threads: int = 1  # threads that play the model's episodes (the results do not depend on it; not saved)
 
     def __post_init__(self) -> None:
         self._world = KinematicModel(self.model)
@@ -134,7 +135,7 @@ class Learner:
         n = noise.n
         group = np.repeat(np.arange(len(strategies)), n)
         policy = DecisionMaker(strategies, c.decision).policy(group, self.task.steps, self.rng, record=record)
-        out = rollout(self._world, policy, self.task, self.target, noise.repeat(len(strategies)))
+        out = rollout(self._world, policy, self.task, self.target, noise.repeat(len(strategies)), threads=self.threads)
         self.episodes_played += len(strategies) * n
         return out.payoff.reshape(len(strategies), n), policy
 

@@ -90,6 +90,25 @@ def test_compiled_playout_on_a_subset_of_episodes_in_any_order() -> None:
     np.testing.assert_array_equal(pa.fired, pb.fired)
 
 
+@pytest.mark.parametrize("threads", [2, 3])
+def test_threads_change_nothing_but_the_time(threads: int) -> None:
+    rng = np.random.default_rng(6)
+    task, speed = TaskParams(), TargetSpeed()
+    pop = population(rng, 20)
+    noise = draw_noise(np.random.default_rng(7), 30, task.steps).repeat(len(pop))  # 690 episodes: several chunks
+    dm = DecisionMaker(pop, DecisionSettings(bid_bias=2.0))
+    group = np.repeat(np.arange(len(pop)), 30)
+    runs = []
+    for n in (1, threads):
+        model = KinematicModel(ModelParams(extensions=CALIBRATED))
+        policy = dm.policy(group, task.steps, np.random.default_rng(8), record=True)
+        runs.append((playout.rollout(model, policy, task, speed, noise, threads=n), policy, model))
+    (a, pa, ma), (b, pb, mb) = runs
+    for x, y in ((a.payoff, b.payoff), (a.detected_at, b.detected_at), (pa.fired, pb.fired), (pa.kind, pb.kind),
+                 (np.stack(pa.sensed), np.stack(pb.sensed)), (ma.pos, mb.pos), (ma.vel, mb.vel)):  # fmt: skip
+        np.testing.assert_array_equal(x, y)
+
+
 def test_what_the_compiled_loop_cannot_run_goes_to_the_generic_one() -> None:
     policy = DecisionMaker(default_strategies()).policy(np.zeros(5, np.int64), 20)
     model = KinematicModel(ModelParams(extensions=CALIBRATED))

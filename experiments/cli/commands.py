@@ -94,7 +94,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
     with claim(out, a.force) if out else contextlib.nullcontext():
         scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
-                  progress=not a.quiet, info={"learned_on": model_info})  # fmt: skip
+                  progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads)  # fmt: skip
     h = r.learner.best or r.learner.hypothesis
     res = {
         "generations": r.learner.generation,
@@ -296,6 +296,7 @@ def parser() -> argparse.ArgumentParser:
                    "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
     n.add_argument("--calibration-episodes", type=_positive, default=CALIBRATION_EPISODES,
                    help="physics episodes logged to calibrate")  # fmt: skip
+    n.add_argument("--threads", type=_threads, default=1, help="threads that play the model's episodes (same results)")
     n.add_argument("--json", action="store_true")
     n.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     n.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -344,6 +345,7 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--eval-every-s", type=float, default=5.0, help="learning seconds between scorings")
     q.add_argument("--recover-s", type=float, default=60.0, help="seconds of each learner's recovery after the move (0: none)")
     q.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
+    q.add_argument("--threads", type=_threads, default=1, help="threads for each learner: PPO's torch, SAMUEL's playout")
     q.add_argument("--seed", type=_nonneg, default=0)
     q.add_argument("--out", default="out/peer")
     q.add_argument("--json", action="store_true")
@@ -393,7 +395,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
     scenario = sc.load(a.scenario)
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
-                        eval_every_s=a.eval_every_s)  # fmt: skip
+                        eval_every_s=a.eval_every_s, torch_threads=a.threads)  # fmt: skip
     say = None if a.json else (lambda line: print(f"peer: {line}", flush=True))
     with claim(out, a.force):
         result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say)
@@ -407,7 +409,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
     else:
         for k, name in (("ppo", "PPO"), ("samuel", "SAMUEL")):
             f, tt = result[k]["final"], result[k]["time_to"]
-            reach = ", ".join(f"{lv} at {'-' if s is None else f'{s:.0f} s'}" for lv, s in tt.items())
+            reach = ", ".join(f"{lv} at {'-' if s is None else f'{s:.1f} s'}" for lv, s in tt.items())
             print(f"{name}: physics {f['physics']:.3f}, model {f['model']:.3f} after {f['train_s']:.0f} s; physics {reach}")
         print(f"results in {out} (peer.json, curve.csv, peer.png)")
     return 0
@@ -492,6 +494,12 @@ def _positive(s: str) -> int:
 
 def _nonneg(s: str) -> int:
     return _whole(s, 0, 2**63 - 1)
+
+
+def _threads(s: str) -> int:
+    import os
+
+    return _whole(s, 1, os.cpu_count() or 1)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,8 +1,9 @@
 """SAMUEL and PPO on the same wall-time budget, scored the same way, then the same change of target.
 
-Each learner runs alone on one core (PPO with one torch thread, SAMUEL in one process), one after the
-other. At fixed steps of its own learning time each one's current answer is scored on ``anytime
-evaluate``'s episodes in both worlds; scoring is not counted as learning time. SAMUEL's time includes
+Each learner runs alone, one after the other, on one core by default (PPO with one torch thread, SAMUEL in
+one thread); ``--threads N`` gives both N (torch's threads; SAMUEL's playout of model episodes). At fixed
+steps of its own learning time each one's current answer is scored on ``anytime evaluate``'s episodes in
+both worlds; scoring is not counted as learning time. SAMUEL's time includes
 the calibration of its model (30 logged physics episodes fitted by the gap diagnosis), which PPO,
 learning on the plain model, does not pay. After the budget the target moves (to (450, 10) by default):
 PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each for ``recover_s`` seconds.
@@ -61,12 +62,13 @@ def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s:
 
 
 def samuel(scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int, model: str = "calibrate",
-           report: Callable[[dict], None] | None = None) -> tuple[Learner, Scenario, dict]:  # fmt: skip
+           report: Callable[[dict], None] | None = None, threads: int = 1) -> tuple[Learner, Scenario, dict]:  # fmt: skip
     """SAMUEL with the defaults of ``anytime learn`` (calibrated model) for ``budget_s`` seconds."""
     t0 = time.perf_counter()
     learned_on, info = with_model(scenario, model, seed=seed)
     calib_s = time.perf_counter() - t0
     learner = new_learner(learned_on, seed)
+    learner.threads = threads
     curve = samuel_phase(learner, learned_on, budget_s, every_s, episodes, seed, calib_s, report)
     return learner, learned_on, {"curve": curve, "calibration_s": calib_s, "learned_on": info, **summary(curve)}
 
@@ -115,7 +117,7 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
     curve = ppo.phase(model, scenario, config, config.budget_s, seed, reporter("PPO"))
     out["ppo"] = {"curve": curve, **summary(curve)}
     learner, learned_on, out["samuel"] = samuel(scenario, config.budget_s, config.eval_every_s, config.eval_episodes,
-                                                seed, report=reporter("SAMUEL"))  # fmt: skip
+                                                seed, report=reporter("SAMUEL"), threads=config.torch_threads)  # fmt: skip
     if recover_s > 0:
         after = at(scenario, move_to.mean, move_to.sd)
         ppo.retarget(model, after, config, seed)

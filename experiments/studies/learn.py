@@ -72,6 +72,7 @@ def learn(
     score_episodes: int = 1000,
     learner: Learner | None = None,
     info: dict | None = None,
+    threads: int = 1,
 ) -> LearnResult:
     """Run (or continue: from ``OUT/state.npz`` with ``resume``, or a given ``learner``) to ``generations``
     generations; score the final hypothesis in both worlds."""
@@ -85,6 +86,7 @@ def learn(
         learner = new_learner(scenario, seed)
     if out:
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))
+    learner.threads = threads
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
     t_learn = time.perf_counter()
     while learner.generation < generations:
