@@ -90,15 +90,14 @@ def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offset
         g, p = group[r], pos[r]
         bit = np.uint64(1) << np.uint64(p)
         for k in range(sizes.shape[0]):
-            a, b = lo[r, k], hi[r, k]
-            o = offsets[k]
+            a, b, o, top = lo[r, k], hi[r, k], offsets[k], sizes[k] - 1
             if a <= b:
-                for v in range(a, min(b, sizes[k] - 1) + 1):
+                for v in range(max(a, 0), min(b, top) + 1):
                     masks[g, o + v] |= bit
             else:  # a cyclic interval through the end of the scale
-                for v in range(0, b + 1):
+                for v in range(0, min(b, top) + 1):
                     masks[g, o + v] |= bit
-                for v in range(a, sizes[k]):
+                for v in range(max(a, 0), top + 1):
                     masks[g, o + v] |= bit
         valid[g] |= bit
         if deflt[r]:
@@ -184,7 +183,7 @@ class RulePolicy:
         tb = self.tables
         n = len(self.group)
         u = np.empty(0) if np.isinf(self.bid_bias) else self.rng.random(n)
-        t_value = readings.t * SENSORS[0].size // max(self.steps, SENSORS[0].size)
+        t_value = time_value(readings.t, self.steps)
         _act(
             tb.masks, OFFSETS, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
             tb.by_action, self.group, readings.values, readings.t, t_value, self.last_turn,
@@ -194,6 +193,12 @@ class RulePolicy:
         if self.record:
             self.sensed.append(self._values.copy())
         return self._turn.copy(), self._speed.copy()
+
+
+def time_value(t: int, steps: int) -> int:
+    """The coarse time sensor's value at step ``t`` of an episode of ``steps`` steps."""
+    size = SENSORS[0].size
+    return t * size // max(steps, size)
 
 
 @jit

@@ -25,8 +25,7 @@ from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel, move_one
 from ..world.rollout import Mover, Outcome, Policy
 from ..world.rollout import rollout as generic_rollout
-from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act
-from .sensors import SENSORS
+from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act, time_value
 
 MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
 
@@ -53,8 +52,7 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     rows = noise.rows
     _, first, slot = np.unique(rows, return_index=True, return_inverse=True)
     tb = policy.tables
-    size = SENSORS[0].size
-    t_values = np.array([t * size // max(policy.steps, size) for t in range(steps)], np.int64)
+    t_values = np.array([time_value(t, policy.steps) for t in range(steps)], np.int64)
     u = policy.rng.random((steps, n)) if not np.isinf(policy.bid_bias) else np.empty((steps, 0))
     sensed = np.empty((steps, *policy._values.shape), np.int64)
     tracked = np.zeros((n, steps), dtype=bool)
@@ -84,7 +82,7 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, plain, k, lag_keep,
                   max_turn, turn_c, turn_s, drag, slip, cx, cy):  # fmt: skip
     """The undetected target of each episode ``rows[j]`` (starting as agent 1 of run ``j``): its
-    state after every step, (steps, episodes, 8): x, y, heading, turn rate, vx, vy, speed, and the
+    state after every step, (steps, episodes, 9): x, y, heading, turn rate, vx, vy, speed, and the
     commanded heading and speed it walks on."""
     out = np.empty((steps, rows.shape[0], 9))
     a = T.TARGET

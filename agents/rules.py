@@ -26,8 +26,8 @@ class StrategyError(InputError):
 
 
 # Where each per-rule field lives: integer fields in one (R, 15) array, payoff statistics in one
-# (R, 3) array, the default flag alone. Taking, copying and joining rules (the GA's hot path) then
-# indexes three arrays instead of ten.
+# (R, 3) array, the default flag alone, so taking, copying and joining rules (the GA's hot path) indexes
+# three arrays.
 LO, HI, TURN, SPEED, AGE = 0, N_SENSORS, 2 * N_SENSORS, 2 * N_SENSORS + 1, 2 * N_SENSORS + 2  # columns of the ints
 MEAN, VAR, ACTIVITY = 0, 1, 2  # columns of the floats
 _INTS = {"lo": slice(LO, LO + N_SENSORS), "hi": slice(HI, HI + N_SENSORS), "turn": TURN, "speed": SPEED, "age": AGE}
@@ -48,6 +48,8 @@ def _column(store: str, at: int | slice) -> property:
         return getattr(self, store)[:, at]
 
     def put(self: Strategy, value: object) -> None:
+        if np.ndim(value) and np.shape(value)[0] != len(self):
+            raise ValueError(f"{len(self)} rules, {np.shape(value)[0]} values")
         getattr(self, store)[:, at] = value
 
     return property(get, put)
@@ -94,6 +96,8 @@ class Strategy:
 
     @default.setter
     def default(self, value: object) -> None:
+        if np.ndim(value) and np.shape(value)[0] != len(self):
+            raise ValueError(f"{len(self)} rules, {np.shape(value)[0]} values")
         self._default[:] = value
 
     def __len__(self) -> int:

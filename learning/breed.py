@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..agents.rules import AGE, HI, LO, MEAN, SIZES, SPEED, TURN, VAR, Strategy, strength_of
-from ..agents.sensors import SPEEDS, TURNS_DEG
+from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.task import jit
 from .operators import CYCLIC, _creep_rows, _duplicates, _mutate_rows, _split, _strongest
 
@@ -96,7 +96,7 @@ def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cro
         _mutate_rows(rng, block, p_mut, sizes, cyclic, n_turns, n_speeds)
         _creep_rows(rng, block, p_creep, sizes, cyclic)
         s = strength_of(kid_f[rows, MEAN], kid_f[rows, VAR], sd_weight)
-        drop = _duplicates(block[:, LO : LO + 6], block[:, HI : HI + 6], block[:, TURN], block[:, SPEED], s)
+        drop = _duplicates(block[:, LO : LO + N_SENSORS], block[:, HI : HI + N_SENSORS], block[:, TURN], block[:, SPEED], s)
         keep = rows[~drop]
         if keep.shape[0] > max_rules:
             young = kid_i[keep, AGE] < 1

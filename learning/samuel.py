@@ -242,6 +242,7 @@ class Learner:
                                            c.sd_weight, c.max_rules)  # fmt: skip
         if crossed:
             counts["crossover"] += crossed
-        counts["dropped"] += dropped
+        if children:
+            counts["dropped"] += dropped
         out += children
         return out

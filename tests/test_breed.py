@@ -12,7 +12,7 @@ from anytime_learning.learning.breed import breed
 CYCLIC = op.CYCLIC
 
 
-# ------------------------------------------------------------ plain references (the operators as first written)
+# ------------------------------------------------------------ plain references: the operators written out in Python
 
 
 def ref_crossover(a, b, la, lb, rng):
@@ -100,7 +100,8 @@ def population(rng, n=30):
         st = random_strategy(rng, int(rng.integers(1, 40)), name=f"s{g}")
         if len(st) > 2:  # duplicates for dedupe to find
             st = Strategy.concat([st, st.take(np.array([0, 1]))], st.name)
-        st.mean, st.var = rng.random(len(st)), rng.random(len(st)) * 0.05
+        if g % 3:  # every third keeps the new rules' statistics: strengths tie, as in a real population
+            st.mean, st.var = rng.random(len(st)), rng.random(len(st)) * 0.05
         st.age = rng.integers(0, 3, len(st))
         st.default = rng.random(len(st)) < 0.2
         pop.append(st)
@@ -130,7 +131,7 @@ def test_compiled_offspring_equal_the_operators_called_one_by_one(seed: int, clu
         same(a, b)
     assert (crossed, dropped) == (crossed_ref, dropped_ref)
     assert dropped > 0 and (crossed > 0) == (p_cross > 0)  # dedupe (and with max_rules 24, the cap) at work
-    assert r1.random() == r2.random()  # the generator is left where the references leave it
+    assert r1.bit_generator.state == r2.bit_generator.state  # left where the references leave it
 
 
 def test_each_compiled_operator_equals_its_reference() -> None:
@@ -140,7 +141,7 @@ def test_each_compiled_operator_equals_its_reference() -> None:
         for st in pop:
             r1, r2 = np.random.default_rng(len(st)), np.random.default_rng(len(st))
             same(fn(st, r1, 0.4), ref(st, r2, 0.4))
-            assert r1.random() == r2.random()
+            assert r1.bit_generator.state == r2.bit_generator.state
     untouched = pop[0]
     assert op.mutate(untouched, np.random.default_rng(0), 0.0) is untouched  # no hit: the same strategy, no copy
     for st in pop:
@@ -150,3 +151,4 @@ def test_each_compiled_operator_equals_its_reference() -> None:
         la, lb = np.arange(len(a)), np.arange(len(b)) % 3
         for x, y in zip(op.crossover(a, b, la, lb, r1), ref_crossover(a, b, la, lb, r2), strict=True):
             same(x, y)
+        assert r1.bit_generator.state == r2.bit_generator.state

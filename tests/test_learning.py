@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.runtime.build import new_learner
@@ -103,3 +104,28 @@ def test_lamarckian_operators_never_grow_a_strategy_past_the_cap_even_without_de
         assert max(len(s) for s in learner.population) <= 16  # the default strategies start at 16
     assert sum(sum(v for k, v in h["operators"].items() if k in ("specialize", "generalize", "avoid", "merge"))
                for h in learner.history) > 0  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("model", "expected"),
+    [("plain", (0.9493333333333331, 0.8115)), ("calibrated", (0.8806666666666668, 0.8806666666666668))],
+)
+def test_a_short_run_scores_what_the_reference_code_scored(normal, model: str, expected: tuple) -> None:
+    """30 generations from seed 0, the best strategy scored on 300 episodes in both worlds: the figures the
+    code gave before the compiled playout and operators (commit b65617c). The compiled paths change no result."""
+    import dataclasses
+
+    from anytime_learning.experiments.runtime import evaluate as ev
+    from anytime_learning.experiments.studies.learn import advance
+    from anytime_learning.world.effects import Extensions, SpeedLag, TurnRateLimit
+    from anytime_learning.world.model import ModelParams
+
+    sc = normal
+    if model == "calibrated":
+        ext = Extensions(speed_lag=SpeedLag(1.0, 0.5), turn_rate_limit=TurnRateLimit(45.0, 60.0))
+        sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, model=ModelParams(extensions=ext)))
+    learner = new_learner(sc, 0)
+    for _ in range(30):
+        advance(learner)
+    got = tuple(ev.evaluate([learner.best.strategy], sc, w, 300, 1).mean for w in ("model", "physics"))
+    assert got == pytest.approx(expected, abs=1e-9)

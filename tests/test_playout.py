@@ -55,6 +55,8 @@ def both(ext: Extensions, bid_bias: float, noise, task: TaskParams, speed: Targe
         rng = np.random.default_rng(5) if np.isfinite(bid_bias) else None
         policy = dm.policy(group, task.steps, rng, record=True)
         out.append((run(model, policy, task, speed, noise), policy, model))
+    if np.isfinite(bid_bias):  # the draws of conflict resolution: as many, from the same stream
+        assert out[0][1].rng.bit_generator.state == out[1][1].rng.bit_generator.state
     return out
 
 

@@ -6,6 +6,7 @@ Plain, it turns and changes speed instantly to the command. Each extension of th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,9 +38,9 @@ class KinematicModel:
         lim = ext.turn_rate_limit
         rates = np.deg2rad([lim.tracker_deg, lim.target_deg]) if lim else np.full(2, np.inf)
         self._max_turn = rates * h
-        finite = np.isfinite(self._max_turn)  # a full-rate sub-step's rotation, worked out once
-        self._turn_cos = np.where(finite, np.cos(np.where(finite, self._max_turn, 0.0)), 1.0)
-        self._turn_sin = np.where(finite, np.sin(np.where(finite, self._max_turn, 0.0)), 0.0)
+        # a full-rate sub-step's rotation, worked out once, with the C library's cos and sin as in the kernel
+        self._turn_cos = np.array([math.cos(x) if math.isfinite(x) else 1.0 for x in self._max_turn])
+        self._turn_sin = np.array([math.sin(x) if math.isfinite(x) else 0.0 for x in self._max_turn])
         self._drag = drag_keep(ext, h)
         self._slip = slip_keep(ext, h)
         self._plain = not continuous
@@ -65,7 +66,7 @@ class KinematicModel:
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
 
-    def kernel_args(self) -> tuple:
+    def kernel_args(self) -> tuple[bool, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, float]:
         """The parameters :func:`move_one` takes after the state and the command, in its order."""
         cx, cy = self._current
         return (self._plain, self._k, self._lag_keep, self._max_turn, self._turn_cos, self._turn_sin, self._drag, self._slip,
@@ -88,8 +89,9 @@ def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep
 
 
 @T.jit
-def move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx,
-             cy):  # fmt: skip
+def move_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, cmd_h: float, cmd_s: float,
+             plain: bool, k: int, lag_keep: float, max_turn: float, turn_c: float, turn_s: float, drag: float, slip: float,
+             cx: float, cy: float) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
     """One agent's ``k`` sub-steps, each in the physics engine's order: move with the velocity and
     turn rate the sub-step starts with (plus the current); then set the turn rate toward the
     commanded heading (rate-limited), and the forward speed (lagged toward the command, less drag)

@@ -236,13 +236,14 @@ def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
 
 
 @jit
-def target_one(c, mean, sd, detected, dx, dy, cmd_h, cmd_s, z_change, z_turn, z_speed):
+def target_one(c: np.ndarray, mean: float, sd: float, detected: bool, dx: float, dy: float, cmd_h: float, cmd_s: float,
+               z_change: float, z_turn: float, z_speed: float) -> tuple[float, float, bool]:  # fmt: skip
     """One target's command, given where it is from the tracker (dx, dy): flight once detected;
     else a random walk: with probability ``change_p`` a new heading (current +- up to
     ``max_turn``) and a new speed from N(mean, sd), clipped at 0. Returns (heading, speed, drawn).
 
     Scalars in and out (as every ``*_one`` kernel): the batched loops and the learner's fused
-    playout (``learning.playout``) share this one copy."""
+    playout (``agents.playout``) share this one copy."""
     if detected:
         return np.arctan2(dy, dx), c[P_FLEE], False
     if z_change < c[P_CHANGE]:
@@ -263,7 +264,7 @@ def detect_and_track(c, z, rows, t, pos, tracker_speed, detected, detected_at, t
 
 
 @jit
-def detect_one(c, dx, dy, tracker_speed, detected, z_detect):
+def detect_one(c: np.ndarray, dx: float, dy: float, tracker_speed: float, detected: bool, z_detect: float) -> tuple[bool, bool]:
     """Detection inside the radius with p = p0 (1 - d/R) (f + (1 - f) v / v_max), f the floor a
     motionless tracker keeps; tracking within the tracking distance. Returns (detected, tracked)."""
     d = np.sqrt(dx * dx + dy * dy)
@@ -307,7 +308,9 @@ def read_sensors(c, z, rows, t, pos, heading, target_speed, bias, out):
 
 
 @jit
-def read_one(c, dx, dy, tracker_heading, target_heading, target_speed, bias, z_range, z_bn, z_be, z_hn, z_he, z_speed):
+def read_one(c: np.ndarray, dx: float, dy: float, tracker_heading: float, target_heading: float, target_speed: float,
+             bias: float, z_range: float, z_bn: float, z_be: float, z_hn: float, z_he: float,
+             z_speed: float) -> tuple[float, float, float, float]:  # fmt: skip
     """One tracker's raw, noisy readings: range (inf beyond the sensor range), bearing and relative
     heading (radians, counter-clockwise), target speed."""
     d = np.sqrt(dx * dx + dy * dy)
