@@ -111,6 +111,7 @@ learning:
   hypothesis_every: 10
   hypothesis_top: 0.2
   hypothesis_episodes: 100
+  adopt_episodes: 100
 monitor:
   window: 50
   alpha: 0.05
