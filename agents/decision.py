@@ -55,7 +55,7 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
         big = strategies[int(np.argmax(counts))]
         raise ValueError(f"strategy {big.name!r} has {len(big)} rules; at most {MAX_RULES}")
     group = np.repeat(np.arange(g_n), counts)
-    every = Strategy.concat(strategies) if g_n else Strategy(np.zeros((0, N_SENSORS)), np.zeros((0, N_SENSORS)), [], [])
+    every = Strategy.concat(strategies)
     strength = every.strength(sd_weight)
     if not by_strength:
         strength = np.zeros_like(strength)

@@ -26,6 +26,7 @@ from ..world.model import KinematicModel, move_one
 from ..world.rollout import Mover, Outcome, Policy
 from ..world.rollout import rollout as generic_rollout
 from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act, time_value
+from .sensors import N_SENSORS
 
 MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
 
@@ -54,14 +55,16 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     tb = policy.tables
     t_values = np.array([time_value(t, policy.steps) for t in range(steps)], np.int64)
     u = policy.rng.random((steps, n)) if not np.isinf(policy.bid_bias) else np.empty((steps, 0))
-    sensed = np.empty((steps, *policy._values.shape), np.int64)
+    sensed = np.empty((steps, N_SENSORS, n), np.int64)
     tracked = np.zeros((n, steps), dtype=bool)
     detected_at = np.full(n, -1, dtype=np.int64)
     c, model = T.constants(task), mover.kernel_args()
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
     state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, cmd_h, cmd_s)
-    paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, *(x[:, first] for x in state[:3]),
-                          state[4][:, first], cmd_h[:, first], cmd_s[:, first], *model)  # fmt: skip
+    one = (T.TARGET, first)  # each episode's target, where its first run starts
+    paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
+                          mover.turn_rate[one], mover._vrel[one], cmd_h[one], cmd_s[one],
+                          *mover.agent_args(T.TARGET))  # fmt: skip
     args = (
         paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
         range_bias(mover.effects), *model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
@@ -81,20 +84,19 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 @T.jit
 def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, plain, k, lag_keep,
                   max_turn, turn_c, turn_s, drag, slip, cx, cy):  # fmt: skip
-    """The undetected target of each episode ``rows[j]`` (starting as agent 1 of run ``j``): its
-    state after every step, (steps, episodes, 9): x, y, heading, turn rate, vx, vy, speed, and the
-    commanded heading and speed it walks on."""
+    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; the target's
+    own model parameters): its state after every step, (steps, episodes, 9): x, y, heading, turn rate,
+    vx, vy, speed, and the commanded heading and speed it walks on."""
     out = np.empty((steps, rows.shape[0], 9))
-    a = T.TARGET
     for j in range(rows.shape[0]):
         r = rows[j]
-        px, py, hd, tr = pos[a, j, 0], pos[a, j, 1], heading[a, j], turn_rate[a, j]
-        vx, vy, ch, cs = vrel[a, j, 0], vrel[a, j, 1], cmd_h[a, j], cmd_s[a, j]
+        px, py, hd, tr = pos[j, 0], pos[j, 1], heading[j], turn_rate[j]
+        vx, vy, ch, cs = vrel[j, 0], vrel[j, 1], cmd_h[j], cmd_s[j]
         for t in range(steps):
             ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
                                      z[t, T._SPEED, r])  # fmt: skip
-            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, plain, k, lag_keep[a], max_turn[a],
-                                                 turn_c[a], turn_s[a], drag, slip, cx, cy)  # fmt: skip
+            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, plain, k, lag_keep, max_turn, turn_c,
+                                                 turn_s, drag, slip, cx, cy)  # fmt: skip
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
     return out
@@ -142,6 +144,7 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def _steps_parallel(bounds, *args):  # pragma: no cover - the same work as _steps, split in chunks of episodes
+def _steps_parallel(bounds, *args):
+    """The work of :func:`_steps`, in chunks of episodes on numba's threads."""
     for j in numba.prange(bounds.shape[0] - 1):
         _steps(bounds[j], bounds[j + 1], *args)

@@ -43,14 +43,17 @@ def strength_of(mean: np.ndarray, var: np.ndarray, sd_weight: float) -> np.ndarr
     return out
 
 
-def _column(store: str, at: int | slice) -> property:
+def _column(store: str, at: int | slice | None = None) -> property:
+    """A field as a view of its storage (``at`` None: the whole one-column store)."""
+    where = slice(None) if at is None else (slice(None), at)
+
     def get(self: Strategy) -> np.ndarray:
-        return getattr(self, store)[:, at]
+        return getattr(self, store)[where]
 
     def put(self: Strategy, value: object) -> None:
         if np.ndim(value) and np.shape(value)[0] != len(self):
             raise ValueError(f"{len(self)} rules, {np.shape(value)[0]} values")
-        getattr(self, store)[:, at] = value
+        getattr(self, store)[where] = value
 
     return property(get, put)
 
@@ -72,6 +75,7 @@ class Strategy:
     mean = _column("_floats", _FLOATS["mean"])
     var = _column("_floats", _FLOATS["var"])
     activity = _column("_floats", _FLOATS["activity"])
+    default = _column("_default")
 
     def __init__(self, lo: object, hi: object, turn: object, speed: object, mean: object = None, var: object = None,
                  default: object = None, age: object = None, name: str = "", activity: object = None) -> None:  # fmt: skip
@@ -83,22 +87,12 @@ class Strategy:
         ints[:, TURN] = turn
         ints[:, SPEED] = np.asarray(speed, np.int64).reshape(r)
         ints[:, AGE] = 0 if age is None else np.asarray(age, np.int64).reshape(r)
-        floats = np.empty((r, 3))
-        floats[:, 0] = 0.5 if mean is None else np.asarray(mean, np.float64).reshape(r)
-        floats[:, 1] = 0.0 if var is None else np.asarray(var, np.float64).reshape(r)
-        floats[:, 2] = 1.0 if activity is None else np.asarray(activity, np.float64).reshape(r)
+        floats = np.empty((r, ACTIVITY + 1))
+        floats[:, MEAN] = 0.5 if mean is None else np.asarray(mean, np.float64).reshape(r)
+        floats[:, VAR] = 0.0 if var is None else np.asarray(var, np.float64).reshape(r)
+        floats[:, ACTIVITY] = 1.0 if activity is None else np.asarray(activity, np.float64).reshape(r)
         flags = np.zeros(r, bool) if default is None else np.array(default, np.bool_).reshape(r)
         self._ints, self._floats, self._default, self.name = ints, floats, flags, name
-
-    @property
-    def default(self) -> np.ndarray:
-        return self._default
-
-    @default.setter
-    def default(self, value: object) -> None:
-        if np.ndim(value) and np.shape(value)[0] != len(self):
-            raise ValueError(f"{len(self)} rules, {np.shape(value)[0]} values")
-        self._default[:] = value
 
     def __len__(self) -> int:
         return self._ints.shape[0]
@@ -112,7 +106,7 @@ class Strategy:
 
     def take(self, idx: np.ndarray) -> Strategy:
         """A new strategy made of the rules at ``idx`` (copies)."""
-        return Strategy._raw(self._ints[idx], self._floats[idx], self._default[idx], self.name)
+        return Strategy.from_arrays(self._ints[idx], self._floats[idx], self._default[idx], self.name)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The storage itself, for compiled operators: ints (R, 15) with columns LO.., HI.., TURN, SPEED,
@@ -121,18 +115,14 @@ class Strategy:
 
     @classmethod
     def from_arrays(cls, ints: np.ndarray, floats: np.ndarray, default: np.ndarray, name: str = "") -> Strategy:
-        """The inverse of :meth:`arrays` (the arrays are used as they are, not copied)."""
-        return cls._raw(ints, floats, default, name)
-
-    @classmethod
-    def _raw(cls, ints: np.ndarray, floats: np.ndarray, default: np.ndarray, name: str) -> Strategy:
-        """Construct from arrays already of the right dtypes and shapes (the hot path of the GA)."""
+        """The inverse of :meth:`arrays`: the arrays are used as they are, not copied or checked (the GA's
+        hot path)."""
         st = object.__new__(cls)
         st._ints, st._floats, st._default, st.name = ints, floats, default, name
         return st
 
     def copy(self) -> Strategy:
-        return Strategy._raw(self._ints.copy(), self._floats.copy(), self._default.copy(), self.name)
+        return Strategy.from_arrays(self._ints.copy(), self._floats.copy(), self._default.copy(), self.name)
 
     def scatter_stats(self, parts: list[Strategy]) -> None:
         """Hand this strategy's payoff statistics back to the ``parts`` it was concatenated from, in place."""
@@ -143,8 +133,11 @@ class Strategy:
 
     @staticmethod
     def concat(parts: list[Strategy], name: str = "") -> Strategy:
-        return Strategy._raw(np.concatenate([p._ints for p in parts]), np.concatenate([p._floats for p in parts]),
-                             np.concatenate([p._default for p in parts]), name)  # fmt: skip
+        """The rules of ``parts`` in order, copied (none: a strategy without rules)."""
+        if not parts:
+            return Strategy(np.zeros((0, N_SENSORS)), np.zeros((0, N_SENSORS)), [], [], name=name)
+        return Strategy.from_arrays(np.concatenate([p._ints for p in parts]), np.concatenate([p._floats for p in parts]),
+                                    np.concatenate([p._default for p in parts]), name)  # fmt: skip
 
     def contains(self, values: np.ndarray) -> np.ndarray:
         """(R, 6, N) bool: does each rule's condition hold for each of N sensor vectors (6, N)?"""

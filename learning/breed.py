@@ -13,7 +13,7 @@ import numpy as np
 from ..agents.rules import AGE, HI, LO, MEAN, SIZES, SPEED, TURN, VAR, Strategy, strength_of
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.task import jit
-from .operators import CYCLIC, _creep_rows, _duplicates, _mutate_rows, _split, _strongest
+from .operators import CYCLIC, _creep_rows, _cross_rows, _duplicates, _mutate_rows, _strongest
 
 
 def breed(pop: list[Strategy], labels: list[np.ndarray], parents: np.ndarray, n_children: int,
@@ -53,11 +53,8 @@ def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cro
            max_rules, sizes, cyclic, n_turns, n_speeds):  # fmt: skip
     n_par = parents.shape[0]
     n_pairs = (n_par + 1) // 2
-    room = 0
-    for k in range(n_pairs):
-        a = parents[2 * k]
-        b = parents[2 * k + 1] if 2 * k + 1 < n_par else parents[0]
-        room += 2 * (start[a + 1] - start[a] + start[b + 1] - start[b])
+    lens = start[parents + 1] - start[parents]
+    room = 2 * (lens.sum() + (lens[0] if n_par else 0))  # a pair's two children hold at most twice its rules
     kid_i = np.empty((room, ints.shape[1]), ints.dtype)
     kid_f = np.empty((room, floats.shape[1]))
     kid_d = np.empty(room, np.bool_)
@@ -68,21 +65,16 @@ def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cro
         a = parents[2 * k]
         b = parents[2 * k + 1] if 2 * k + 1 < n_par else parents[0]
         ra, rb = np.arange(start[a], start[a + 1]), np.arange(start[b], start[b + 1])
+        first, second = ra, rb  # copies
         if rng.random() < p_cross:
             crossed += 1
-            fa, fb = _split(rng, labels[ra]), _split(rng, labels[rb])
-            for child, keep_a, keep_b, own in ((0, fa, fb, ra), (1, ~fa, ~fb, rb)):
-                begin = at
-                at = _copy_rows(ints, floats, default, ra[keep_a], kid_i, kid_f, kid_d, at)
-                at = _copy_rows(ints, floats, default, rb[keep_b], kid_i, kid_f, kid_d, at)
-                if at == begin:  # an empty child is its parent again
-                    at = _copy_rows(ints, floats, default, own, kid_i, kid_f, kid_d, at)
-                kid_at[2 * k + child + 1] = at
-        else:
-            at = _copy_rows(ints, floats, default, ra, kid_i, kid_f, kid_d, at)
-            kid_at[2 * k + 1] = at
-            at = _copy_rows(ints, floats, default, rb, kid_i, kid_f, kid_d, at)
-            kid_at[2 * k + 2] = at
+            r1, r2 = _cross_rows(rng, labels[ra], labels[rb])
+            pair = np.concatenate((ra, rb))
+            first, second = pair[r1], pair[r2]
+        at = _copy_rows(ints, floats, default, first, kid_i, kid_f, kid_d, at)
+        kid_at[2 * k + 1] = at
+        at = _copy_rows(ints, floats, default, second, kid_i, kid_f, kid_d, at)
+        kid_at[2 * k + 2] = at
         named[2 * k], named[2 * k + 1] = a, b
     n_out = min(n_children, 2 * n_pairs)
     out_i = np.empty((at, ints.shape[1]), ints.dtype)

@@ -347,17 +347,24 @@ def _clusters(n_rules, fired, good):
 def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
               rng: np.random.Generator) -> tuple[Strategy, Strategy]:  # fmt: skip
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
-    parts1, parts2 = [], []
-    for st, labels in ((a, la), (b, lb)):
-        first = _split(rng, np.asarray(labels, np.int64))
-        parts1.append(st.take(np.nonzero(first)[0]))
-        parts2.append(st.take(np.nonzero(~first)[0]))
-    c1, c2 = Strategy.concat(parts1, a.name), Strategy.concat(parts2, b.name)
-    if len(c1) == 0:
-        c1 = a.copy()
-    if len(c2) == 0:
-        c2 = b.copy()
+    both = Strategy.concat([a, b])
+    r1, r2 = _cross_rows(rng, np.asarray(la, np.int64), np.asarray(lb, np.int64))
+    c1, c2 = both.take(r1), both.take(r2)
+    c1.name, c2.name = a.name, b.name
     return c1, c2
+
+
+@jit
+def _cross_rows(rng, la, lb):
+    """The rows of each child of parents with cluster labels ``la`` and ``lb``, as indices into the
+    parents' rules laid end to end (a's, then b's); an empty child is its parent again."""
+    first = np.concatenate((_split(rng, la), _split(rng, lb)))
+    r1, r2 = np.nonzero(first)[0], np.nonzero(~first)[0]
+    if r1.shape[0] == 0:
+        r1 = np.arange(la.shape[0])
+    if r2.shape[0] == 0:
+        r2 = np.arange(la.shape[0], la.shape[0] + lb.shape[0])
+    return r1, r2
 
 
 @jit

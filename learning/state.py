@@ -137,7 +137,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         with np.load(path, allow_pickle=False) as f:
             z = {k: f[k] for k in f.files}
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as e:
-        raise fail("<file>", f"not a learner state ({type(e).__name__}); remove it or start a new --out") from None
+        raise StateError(f"{path}: not a learner state ({type(e).__name__}); remove it or start a new --out") from None
     try:
         meta = json.loads(str(z["meta"]))
     except (KeyError, ValueError):

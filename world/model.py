@@ -72,6 +72,11 @@ class KinematicModel:
         return (self._plain, self._k, self._lag_keep, self._max_turn, self._turn_cos, self._turn_sin, self._drag, self._slip,
                 float(cx), float(cy))  # fmt: skip
 
+    def agent_args(self, a: int) -> tuple[bool, int, float, float, float, float, float, float, float, float]:
+        """:meth:`kernel_args` for agent ``a`` alone: :func:`move_one`'s own parameters, as scalars."""
+        plain, k, lag, turn, c, s, drag, slip, cx, cy = self.kernel_args()
+        return plain, k, float(lag[a]), float(turn[a]), float(c[a]), float(s[a]), drag, slip, cx, cy
+
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, *self.kernel_args())
 

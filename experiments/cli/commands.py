@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
@@ -497,8 +498,6 @@ def _nonneg(s: str) -> int:
 
 
 def _threads(s: str) -> int:
-    import os
-
     return _whole(s, 1, os.cpu_count() or 1)
 
 
