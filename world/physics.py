@@ -14,6 +14,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from . import chipmunk as CP
 from . import task as T
 from .effects import Effects, current_velocity, drag_keep, slip_keep
 
@@ -44,8 +45,10 @@ class PhysicsParams:
 class PhysicsWorld:
     """Steps a batch of episodes in one space; state arrays are (agent, episode, ...)."""
 
-    def __init__(self, params: PhysicsParams = PhysicsParams()) -> None:
+    def __init__(self, params: PhysicsParams = PhysicsParams(), direct: bool = True) -> None:
+        """``direct=False`` keeps every sub-step on ``pymunk.batch`` (the reference the direct path is held to)."""
         self.params = params
+        self._want_direct = direct
         self.effects = params.effects
         self._dt = 1.0 / params.substeps
         bodies = (params.tracker, params.target)
@@ -77,19 +80,37 @@ class PhysicsWorld:
         buf.set_float_buf(init)
         pb.set_space_bodies(self.space, _READ, buf)
         self._read()
+        if self._direct is not None:
+            self._state = self._state.copy()  # the direct path writes the state in place
         self._publish()
 
     def _build(self, n: int) -> None:
         """One space per batch size, reused across resets (building bodies is the slow part)."""
         self._n = n
         self.space = pymunk.Space()
-        for bp in (self.params.tracker, self.params.target):
-            for _ in range(n):
-                self.space.add(pymunk.Body(bp.mass, bp.moment))
+        bodies = [pymunk.Body(bp.mass, bp.moment) for bp in (self.params.tracker, self.params.target) for _ in range(n)]
+        self.space.add(*bodies)
+        self._bodies = bodies  # the addresses below are valid while the bodies live
+        self._direct = self._direct_access(bodies) if self._want_direct else None
         self._rbuf = pb.Buffer()
         self._force = np.zeros((2, n, 3))
         self._wbuf = pb.Buffer()
         self._wbuf.set_float_buf(self._force)
+
+    def _direct_access(self, bodies: list[pymunk.Body]) -> tuple[int, int, np.ndarray, np.ndarray] | None:
+        """(space, cpSpaceStep, body addresses, field offsets) for ``_move_direct``, or ``None`` for the batch path.
+
+        The batch path's order is the space's iteration order; the direct path must see the same."""
+        lay = CP.layout()
+        if lay is None or self.space.sleep_time_threshold != float("inf") or self.space.threaded:
+            return None  # sleeping bodies would need Chipmunk's activation, which only the setters do
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        if np.frombuffer(ids.int_buf(), dtype=np.uint64).tolist() != [b.id for b in bodies]:
+            return None
+        addr = np.array([CP.address(b._body) for b in bodies], dtype=np.int64).reshape(2, -1)
+        offsets = np.array([lay.transform, lay.v, lay.f, lay.a, lay.w, lay.t], dtype=np.int64)
+        return CP.address(self.space._space), lay.step, addr, offsets
 
     def _read(self) -> None:
         self._rbuf.clear()
@@ -109,15 +130,20 @@ class PhysicsWorld:
         """Advance one decision step in ``substeps`` Pymunk steps."""
         cx, cy = self._current
         goal = _goal(self._state, cmd_heading, self.heading)
-        for _ in range(self.params.substeps):
-            _control(
-                self._state, goal, cmd_speed, self._dt, self._mass[:, 0], self._moment[:, 0],
-                self._thrust[:, 0], self._torque[:, 0], self._rate[:, 0], self._alpha[:, 0],
-                self._lag_keep[:, 0], self._drag, self._slip, cx, cy, self._force,
-            )  # fmt: skip
-            pb.set_space_bodies(self.space, _WRITE, self._wbuf)
-            self.space.step(self._dt)
-            self._read()
+        limits = (
+            self._mass[:, 0], self._moment[:, 0], self._thrust[:, 0], self._torque[:, 0], self._rate[:, 0],
+            self._alpha[:, 0], self._lag_keep[:, 0], self._drag, self._slip, cx, cy,
+        )  # fmt: skip
+        if self._direct is not None:
+            space, step, bodies, offsets = self._direct
+            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, self._dt,
+                         *limits)  # fmt: skip
+        else:
+            for _ in range(self.params.substeps):
+                _control(self._state, goal, cmd_speed, self._dt, *limits, self._force)
+                pb.set_space_bodies(self.space, _WRITE, self._wbuf)
+                self.space.step(self._dt)
+                self._read()
         self._publish()
 
 
@@ -134,8 +160,8 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
-    """Forces and torques for one sub-step, from the bodies' state (2, N, 6).
+def _force_one(ang, vx, vy, om, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip):
+    """Force (x, y) and torque on one body for one sub-step, from its state; velocity is water-relative.
 
     Chipmunk moves positions with the velocity from before the sub-step, so the forces are
     computed in the frame of the heading at the middle of the sub-step the new velocity acts in. Speed is driven
@@ -143,23 +169,59 @@ def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag
     of it with lateral slip), drag acts on the water-relative velocity; all within the limits.
     """
     inv_dt = 1.0 / dt
+    k_thrust = mass * (1.0 - lag_keep) * inv_dt
+    k_grip = -mass * (1.0 - slip) * inv_dt
+    k_drag = -mass * (1.0 - drag) * inv_dt
+    ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
+    err = goal - ahead
+    mag = min(rate, abs(err) * inv_dt, np.sqrt(2.0 * alpha * abs(err)))
+    tq = min(max(moment * (np.copysign(mag, err) - om) * inv_dt, -torque), torque)
+    mid = ahead + 0.5 * (om + tq / moment * dt) * dt  # mid-way through the next sub-step
+    c, s = np.cos(mid), np.sin(mid)
+    fwd = vx * c + vy * s
+    lat = vy * c - vx * s
+    f = min(max(k_thrust * (cmd_s - fwd), -thrust), thrust)
+    grip = k_grip * lat
+    return f * c - grip * s + k_drag * vx, f * s + grip * c + k_drag * vy, tq
+
+
+@T.jit
+def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
+    """Forces and torques for one sub-step of every body (state ``(2, N, 6)``), for ``pymunk.batch``."""
     for a in range(2):
-        k_thrust = mass[a] * (1.0 - lag_keep[a]) * inv_dt
-        k_grip = -mass[a] * (1.0 - slip) * inv_dt
-        k_drag = -mass[a] * (1.0 - drag) * inv_dt
-        two_alpha = 2.0 * alpha[a]
         for i in range(st.shape[1]):
-            ang, vx, vy, om = st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5]
-            ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
-            err = goal[a, i] - ahead
-            mag = min(rate[a], abs(err) * inv_dt, np.sqrt(two_alpha * abs(err)))
-            tq = min(max(moment[a] * (np.copysign(mag, err) - om) * inv_dt, -torque[a]), torque[a])
-            mid = ahead + 0.5 * (om + tq / moment[a] * dt) * dt  # mid-way through the next sub-step
-            c, s = np.cos(mid), np.sin(mid)
-            fwd = vx * c + vy * s
-            lat = vy * c - vx * s
-            f = min(max(k_thrust * (cmd_s[a, i] - fwd), -thrust[a]), thrust[a])
-            grip = k_grip * lat
-            out[a, i, 0] = f * c - grip * s + k_drag * vx
-            out[a, i, 1] = f * s + grip * c + k_drag * vy
-            out[a, i, 2] = tq
+            out[a, i, 0], out[a, i, 1], out[a, i, 2] = _force_one(
+                st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5], goal[a, i], cmd_s[a, i], dt,
+                mass[a], moment[a], thrust[a], torque[a], rate[a], alpha[a], lag_keep[a], drag, slip,
+            )  # fmt: skip
+
+
+@T.jit
+def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, mass, moment, thrust, torque, rate, alpha,
+                 lag_keep, drag, slip, cx, cy):  # fmt: skip
+    """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
+
+    ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
+    Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
+    tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
+    for _ in range(substeps):
+        for a in range(2):
+            for i in range(st.shape[1]):
+                fx, fy, tq = _force_one(
+                    st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5], goal[a, i], cmd_s[a, i], dt,
+                    mass[a], moment[a], thrust[a], torque[a], rate[a], alpha[a], lag_keep[a], drag, slip,
+                )  # fmt: skip
+                b = bodies[a, i]
+                CP.store(b + f, fx)
+                CP.store(b + f + 8, fy)
+                CP.store(b + t, tq)
+        CP.space_step(step, space, dt)
+        for a in range(2):
+            for i in range(st.shape[1]):
+                b = bodies[a, i]
+                st[a, i, 0] = CP.load(b + a_)
+                st[a, i, 1] = CP.position(CP.load(b + tr), CP.load(b + tr + 16), CP.load(b + tr + 32))
+                st[a, i, 2] = CP.position(CP.load(b + tr + 8), CP.load(b + tr + 24), CP.load(b + tr + 40))
+                st[a, i, 3] = CP.load(b + v)
+                st[a, i, 4] = CP.load(b + v + 8)
+                st[a, i, 5] = CP.load(b + w)

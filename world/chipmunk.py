@@ -1,0 +1,136 @@
+"""Chipmunk's bodies and step, reached from compiled code, so the sub-steps of a decision run without Python.
+
+``pymunk.batch`` copies every body's state through an iterator callback per field, twice per sub-step;
+for a large batch that costs more than ``space.step`` itself. Here the bodies' force, torque and state
+are read and written in place, at the offsets of Chipmunk 7's ``cpBody`` (pymunk keeps the struct
+opaque), and ``cpSpaceStep`` is called through its address. The offsets are not trusted: ``layout()``
+writes through them and reads back through Pymunk's own API, and any mismatch (another Pymunk build,
+another platform) means ``None``, and the physics world keeps the batch path. Addresses are run-time
+arguments, never constants in compiled code, so the kernels cache safely across processes.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import pymunk
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from .task import jit
+
+# Chipmunk 7 (chipmunk_structs.h): velocity_func, position_func, m, m_inv, i, i_inv, cog, p, then these.
+# The transform is (a, b, c, d, tx, ty); Chipmunk's position getter maps the origin through it.
+CHIPMUNK7_OFFSETS = {"v": 80, "f": 96, "a": 112, "w": 120, "t": 128, "transform": 136}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where a body's fields sit (bytes from the ``cpBody`` pointer), and the address of ``cpSpaceStep``."""
+
+    v: int
+    f: int
+    a: int
+    w: int
+    t: int
+    transform: int
+    step: int
+
+
+def address(cdata: object) -> int:
+    """The address a cffi pointer holds, as a Python int."""
+    from pymunk._chipmunk import ffi
+
+    return int(ffi.cast("uintptr_t", cdata))
+
+
+@cache
+def layout() -> Layout | None:
+    """Chipmunk 7's offsets, if a round trip through Pymunk's API confirms each of them here."""
+    if sys.maxsize < 2**62:  # addresses are carried as int64
+        return None
+    try:
+        from pymunk._chipmunk import ffi, lib
+
+        step = address(ffi.addressof(lib, "cpSpaceStep"))
+    except (ImportError, AttributeError, TypeError):
+        return None
+    return layout_checked(CHIPMUNK7_OFFSETS, step)
+
+
+def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
+    """``Layout(**offsets)`` if the fields read here are what Pymunk's getters return, and the fields written
+    here are what its getters then see; else ``None``."""
+    from pymunk._chipmunk import ffi
+
+    if set(offsets) != set(CHIPMUNK7_OFFSETS) or any(off < 0 or off % 8 for off in offsets.values()):
+        return None
+    body = pymunk.Body(2.0, 3.0)
+    raw = np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), max(offsets.values()) + 48), dtype=np.uint8)
+    at = lambda k, n: raw[offsets[k] : offsets[k] + 8 * n].view(np.float64)
+    body.position, body.velocity, body.angle, body.angular_velocity = (1.5, -2.25), (3.125, -4.5), 0.875, -7.25
+    tr = at("transform", 6)
+    read = {
+        "position": (position(tr[0], tr[2], tr[4]), position(tr[1], tr[3], tr[5])),
+        "velocity": tuple(at("v", 2)),
+        "angle": at("a", 1)[0],
+        "angular_velocity": at("w", 1)[0],
+    }
+    if any(np.any(np.asarray(getattr(body, k), dtype=float) != np.asarray(v)) for k, v in read.items()):
+        return None
+    at("f", 2)[:], at("t", 1)[:] = (5.75, -6.5), 8.5  # what the direct path writes
+    if tuple(body.force) != (5.75, -6.5) or body.torque != 8.5:
+        return None
+    return Layout(step=step, **offsets)
+
+
+@jit
+def position(a: float, c: float, tx: float) -> float:
+    """One coordinate of ``cpBodyGetPosition``: the origin through the body's transform, as Chipmunk computes it."""
+    return a * 0.0 + c * 0.0 + tx
+
+
+@intrinsic
+def load(typingctx, addr):
+    """The float64 at an address."""
+    if not isinstance(addr, types.Integer):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.load(builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
+
+    return types.float64(addr), codegen
+
+
+@intrinsic
+def store(typingctx, addr, value):
+    """Write a float64 at an address."""
+    if not isinstance(addr, types.Integer):
+        return None
+
+    def codegen(context, builder, sig, args):
+        val = context.cast(builder, args[1], sig.args[1], types.float64)
+        builder.store(val, builder.inttoptr(args[0], ir.DoubleType().as_pointer()))
+        return context.get_dummy_value()
+
+    return types.void(addr, value), codegen
+
+
+@intrinsic
+def space_step(typingctx, fn, space, dt):
+    """Call ``cpSpaceStep(space, dt)`` through its address ``fn``."""
+    if not (isinstance(fn, types.Integer) and isinstance(space, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fnty = ir.FunctionType(ir.VoidType(), [ir.IntType(8).as_pointer(), ir.DoubleType()])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        dt = context.cast(builder, args[2], sig.args[2], types.float64)
+        builder.call(f, [builder.inttoptr(args[1], ir.IntType(8).as_pointer()), dt])
+        return context.get_dummy_value()
+
+    return types.void(fn, space, dt), codegen
