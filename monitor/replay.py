@@ -42,11 +42,15 @@ class EpisodeLog:
     @classmethod
     def from_rollout(cls, out: Outcome, strategy: np.ndarray, noise_u: np.ndarray) -> EpisodeLog:
         """The log of a traced rollout (``rollout(..., trace=True)``) in either world."""
-        a = out.trace.arrays()
+        return cls.from_arrays({**out.trace.arrays(), "payoff": out.payoff}, strategy, noise_u)
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray], strategy: np.ndarray, noise_u: np.ndarray) -> EpisodeLog:
+        """The log of ``Trace.arrays()`` with the payoffs under ``"payoff"``."""
         return cls(
             pos=a["pos"], heading=a["heading"], turn_rate=a["turn_rate"], vel=a["vel"], act_turn=a["act_turn"],
             act_speed=a["act_speed"], cmd_heading=a["cmd_heading"], cmd_speed=a["cmd_speed"], detected=a["detected"],
-            read_range=a["read_range"], payoff=out.payoff, strategy=np.asarray(strategy), noise_u=noise_u,
+            read_range=a["read_range"], payoff=a["payoff"], strategy=np.asarray(strategy), noise_u=noise_u,
         )  # fmt: skip
 
     @property

@@ -109,3 +109,26 @@ def test_restarts_follow_the_schedule_changes(table1) -> None:
     assert not any(e < changes[0] for e in eps), eps  # nothing before the first change at alpha 0.01
     assert r["restarts"][0]["mean"] > 300  # the first restart moves the model toward (400, 10)
     assert run(sc, "baseline", 0)["restarts"] == []
+
+
+def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
+    """A batch played ahead and cut short by an adoption gives each episode as one-at-a-time play does."""
+    from anytime_learning.world.task import TargetSpeed
+
+    env = TargetSpeed(300.0, 40.0)
+    seen = {}
+    for ahead in (1, 4, 7):
+        system, _ = system_with(table1, random_strategy(np.random.default_rng(9), 3))
+        obs = []
+        for k in range(1, 12):
+            obs.append(system.execute(k, env, ahead=min(ahead, 12 - k)))
+            if k == 5:  # mid-batch for ahead 4 and 7
+                assert system.consider(Hypothesis(default_strategies()[0], 0.5, 0), episode=k)
+        seen[ahead] = obs
+    for ahead in (4, 7):
+        for a, b in zip(seen[1], seen[ahead], strict=True):
+            assert a.payoff == b.payoff and np.array_equal(a.speeds, b.speeds)
+            assert all(np.array_equal(a.trace[k], b.trace[k]) for k in a.trace)
+            assert np.array_equal(a.log.noise_u, b.log.noise_u) and np.array_equal(a.log.pos, b.log.pos)
+    assert len({o.payoff for o in seen[1]}) > 3  # the episodes differ from each other
+    assert seen[1][5].log.strategy[0] == 1 and seen[1][4].log.strategy[0] == 0

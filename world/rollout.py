@@ -180,6 +180,14 @@ class Episodes:
                        trace=tr)  # fmt: skip
 
 
+def episodes_of(arrays: dict[str, np.ndarray], idx: slice | np.ndarray) -> dict[str, np.ndarray]:
+    """Episodes ``idx`` of ``Trace.arrays()`` (plus any per-episode ``(N,)`` arrays such as payoffs).
+
+    Time-major arrays carry the episode on axis 1 when they have no agent axis, else on axis 2."""
+    axis = lambda v: 0 if v.ndim == 1 else (1 if v.ndim == 2 else 2)
+    return {k: v[(slice(None),) * axis(v) + (idx,)] for k, v in arrays.items()}
+
+
 def rollout(
     mover: Mover,
     policy: Policy,

@@ -115,9 +115,14 @@ class EpisodeNoise:
         return EpisodeNoise(self._u, self._steps, np.tile(self.rows, groups))
 
 
+def noise_width(steps: int) -> int:
+    """Uniforms per episode of ``steps`` steps: a row of ``EpisodeNoise.u``."""
+    return _PLACE + steps * _PER_STEP
+
+
 def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
     """Draw ``n`` episodes' worth of randomness; row ``i`` does not depend on ``n``."""
-    u = rng.random((n, _PLACE + steps * _PER_STEP))
+    u = rng.random((n, noise_width(steps)))
     np.clip(u, 1e-12, 1.0 - 1e-12, out=u)
     return EpisodeNoise(u)
 

@@ -28,6 +28,8 @@ from .clock import LearningClock
 from .execution import ExecutionSystem, SpeedMonitor
 from .recording import record_run
 
+PLAY_AHEAD = 10  # executed episodes played per physics batch while the strategy holds (results do not depend on it)
+
 
 def run(
     scenario: Scenario,
@@ -55,7 +57,8 @@ def run(
     blocks: list[int] = []
     for k in range(1, ac.episodes + 1):
         seg = ac.segment(k)
-        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects, seg.task(task))
+        ahead = min(PLAY_AHEAD, seg.last - k + 1)
+        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects, seg.task(task), ahead)
         notice = system.check(obs)
         if notice is not None:
             learner.restart(notice.target, model=notice.model, task=notice.task)

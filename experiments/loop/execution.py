@@ -26,8 +26,8 @@ from ...monitor.replay import EpisodeLog
 from ...world.effects import Effects
 from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
-from ...world.rollout import rollout
-from ...world.task import TargetSpeed, TaskParams, draw_noise
+from ...world.rollout import episodes_of, rollout
+from ...world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise, noise_width
 from ..config.scenario import Scenario
 from ..runtime.build import decision_maker
 
@@ -164,6 +164,8 @@ class ExecutionSystem:
         self.strategies: list[Strategy] = [strategy]
         self.current_id = 0
         self._dm = decision_maker(scenario, [strategy])
+        self._pending = np.empty((0, 0))  # uniforms drawn for episodes not yet executed, in draw order
+        self._batch: tuple | None = None  # (key, next index, uniforms, arrays) of episodes played ahead
         self._since = 0  # the last restart: the performance test looks at episodes after it
         self._predictions: dict[tuple[int, int], float] = {}  # (strategy id, model epoch) -> predicted payoff
         self._expected: list[float] = []  # per executed episode: the model's prediction for the strategy that played
@@ -179,19 +181,26 @@ class ExecutionSystem:
         return self._worlds[effects]
 
     def execute(self, episode: int, env: TargetSpeed, effects: Effects | None = None,
-                task: TaskParams | None = None) -> Observation:  # fmt: skip
+                task: TaskParams | None = None, ahead: int = 1) -> Observation:  # fmt: skip
         """Play one episode of the physics world with the current strategy, under ``env`` (and, if
-        given, ``task``: a target that turns differently)."""
+        given, ``task``: a target that turns differently).
+
+        ``ahead``: how many episodes from this one on are known to share its setting. Those are played
+        in one batch with the current strategy and handed out one by one; a new strategy discards the
+        rest of the batch, and their draws are played again with it. Episodes do not depend on their
+        batch, so the observations are those of one-at-a-time play."""
         task = self.scenario.world.task if task is None else task
         effects = self.scenario.world.physics.effects if effects is None else effects
-        noise = draw_noise(self.rng, 1, task.steps)
-        rng = self.rng if self._dm.needs_rng else None
-        out = rollout(self.world(effects), self._dm.policy(np.zeros(1, np.int64), task.steps, rng), task, env, noise,
-                      trace=True)  # fmt: skip
-        arrays = out.trace.arrays()
-        speeds, turns = target_samples(arrays)
-        obs = Observation(episode, float(out.payoff[0]), speeds, turns, arrays,
-                          EpisodeLog.from_rollout(out, np.array([self.current_id]), noise.u))  # fmt: skip
+        key = (self.current_id, env, effects, task)
+        if self._batch is None or self._batch[0] != key or self._batch[1] >= len(self._batch[3]["payoff"]):
+            self._play_batch(key, 1 if self._dm.needs_rng else max(ahead, 1))
+        _, i, u, arrays = self._batch
+        self._batch = (key, i + 1, u, arrays)
+        self._pending = self._pending[1:]
+        one = episodes_of(arrays, slice(i, i + 1))
+        speeds, turns = target_samples(one)
+        obs = Observation(episode, float(one["payoff"][0]), speeds, turns, one,
+                          EpisodeLog.from_arrays(one, np.array([self.current_id]), u[i : i + 1]))  # fmt: skip
         log, ac = self.log, self.scenario.anytime
         log.payoff.append(obs.payoff)
         log.strategy_id.append(self.current_id)
@@ -201,6 +210,22 @@ class ExecutionSystem:
         if ac.record and (episode - 1) % ac.record_every == 0:
             log.traces.append((episode, arrays["pos"][:, :, 0, :]))  # (T+1, agent, xy)
         return obs
+
+    def _play_batch(self, key: tuple, n: int) -> None:
+        """Play the next ``n`` episodes' draws (those drawn and not yet played first) with the current strategy."""
+        _, env, effects, task = key
+        width = noise_width(task.steps)
+        if len(self._pending) and self._pending.shape[1] != width:
+            raise RuntimeError("episodes drawn ahead for another task were left unplayed")
+        if len(self._pending) < n:
+            self._pending = np.concatenate([self._pending.reshape(-1, width),
+                                            draw_noise(self.rng, n - len(self._pending), task.steps).u])  # fmt: skip
+        u = self._pending
+        noise = EpisodeNoise(u)
+        rng = self.rng if self._dm.needs_rng else None
+        out = rollout(self.world(effects), self._dm.policy(np.zeros(len(u), np.int64), task.steps, rng), task, env,
+                      noise, trace=True)  # fmt: skip
+        self._batch = (key, 0, u, {**out.trace.arrays(), "payoff": out.payoff})
 
     def check(self, obs: Observation) -> RestartNotice | None:
         """Run the monitors on what was seen; a notice when the learner's model must change. A
