@@ -132,3 +132,21 @@ def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
             assert np.array_equal(a.log.noise_u, b.log.noise_u) and np.array_equal(a.log.pos, b.log.pos)
     assert len({o.payoff for o in seen[1]}) > 3  # the episodes differ from each other
     assert seen[1][5].log.strategy[0] == 1 and seen[1][4].log.strategy[0] == 0
+
+
+def test_a_block_whose_strategy_already_scored_in_its_segment_keeps_that_score(table1) -> None:
+    from types import SimpleNamespace
+
+    from anytime_learning.experiments.loop.anytime import score_blocks
+
+    sc = quick(table1)  # segments of episodes 1-10, 11-50, 51-90, 91-130, 131-140; blocks of 10
+    ac = dataclasses.replace(sc.anytime, block_eval_episodes=30)
+    system = SimpleNamespace(strategies=default_strategies()[:2])
+    blocks = [0, 0, 0, 1, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1]  # block 1 opens segment 2; block 5 opens segment 3
+    once, at = score_blocks(dataclasses.replace(sc, anytime=ac), system, blocks, 0)
+    every, at_every = score_blocks(dataclasses.replace(sc, anytime=dataclasses.replace(ac, rescore_repeats=True)),
+                                   system, blocks, 0)  # fmt: skip
+    assert at == [0, 1, 1, 3, 1, 5, 6, 6, 6, 9, 9, 9, 9, 13] and at_every == list(range(14))
+    assert [once[a] for a in at] == once  # a repeat has the score of the block it names
+    assert all(once[b] == every[b] for b in set(at))  # the blocks that scored: the same episodes either way
+    assert once[2] != every[2] and len(set(every)) == len(every)  # a rescore draws fresh episodes

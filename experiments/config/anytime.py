@@ -37,6 +37,8 @@ class AnytimeConfig:
     learning_episodes_per_executed: int = field(default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"})
     schedule: tuple[Segment, ...] = ()
     block_eval_episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
+    rescore_repeats: bool = field(default=False, metadata={"doc": "score a block whose strategy scored an earlier block of "
+                                  "its segment again on fresh episodes (true), or give it that score (false)"})  # fmt: skip
     adopt_episodes: int = field(default=100, metadata={"min": 1, "max": 1_000_000})
     initial_strategy: str = field(default="pursue", metadata={"choices": ("pursue", "pursue-slow", "close-in")})
     seeds: int = field(default=5, metadata={"min": 1, "max": 10_000})

@@ -4,7 +4,8 @@ Per executed episode the execution system plays the current strategy in the phys
 the scheduled environment and runs its monitors (the anytime condition only); a restart notice
 goes to the learner; the learning clock grants the learner its generations on the model; each new
 hypothesis is offered to the execution system's adoption rule. Afterwards each block's strategy is
-scored on fresh physics episodes under that block's environment.
+scored on fresh physics episodes under that block's environment (once per strategy and segment, unless
+``anytime.rescore_repeats``).
 """
 
 from __future__ import annotations
@@ -74,13 +75,14 @@ def run(
         if progress is not None:
             progress(k)
     learn_s = time.perf_counter() - t0
-    block_scores = score_blocks(scenario, system, blocks, seed)
+    block_scores, scored_at = score_blocks(scenario, system, blocks, seed)
     log = system.log
     result = {
         "condition": condition,
         "seed": seed,
         "blocks": block_scores,
         "block_strategy": blocks,
+        "block_scored_at": scored_at,
         "restarts": log.restarts,
         "adoptions": log.adoptions,
         "model_fits": log.model_fits,
@@ -102,13 +104,22 @@ def run(
     return result
 
 
-def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int], seed: int) -> list[float]:
-    """Each block's strategy on fresh physics episodes under the block's environment."""
+def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int], seed: int) -> tuple[list[float], list[int]]:
+    """Each block's strategy on fresh physics episodes under the block's environment, and the block whose
+    episodes gave each score. A strategy that already scored an earlier block of the same segment keeps that
+    score (same strategy, same setting) unless ``anytime.rescore_repeats``."""
     ac, task = scenario.anytime, scenario.world.task
     scores: list[float] = []
+    scored_at: list[int] = []
+    first: dict[tuple[int, int], int] = {}  # (strategy, segment's first episode) -> the block that scored it
     worlds: dict = {}
     for b, sid in enumerate(blocks):
         seg = ac.segment(b * ac.block + 1)
+        at = b if ac.rescore_repeats else first.setdefault((sid, seg.first), b)
+        if at != b:
+            scores.append(scores[at])
+            scored_at.append(at)
+            continue
         effects = scenario.world.physics.effects if seg.effects is None else seg.effects
         phys = replace(scenario.world.physics, effects=effects)
         sc = replace(scenario, world=replace(scenario.world, target=TargetSpeed(seg.mean, seg.sd), physics=phys,
@@ -116,7 +127,8 @@ def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int],
         noise = draw_noise(generator(seed, "evaluation", b), ac.block_eval_episodes, task.steps)
         scores.append(ev.evaluate([system.strategies[sid]], sc, "physics", ac.block_eval_episodes, seed, noise=noise,
                                   mover=_world(worlds, phys)).mean)  # fmt: skip
-    return scores
+        scored_at.append(b)
+    return scores, scored_at
 
 
 def _world(cache: dict, physics: object) -> PhysicsWorld:

@@ -204,6 +204,13 @@ def _close(pool: Executor, handle: Any) -> None:
         cluster.close()
 
 
+SCORED_ONCE = (
+    "once per strategy and segment: a block whose strategy scored an earlier block of its segment "
+    "has that score (runs' block_scored_at)"
+)
+RESCORED = "every block on fresh episodes (anytime.rescore_repeats)"
+
+
 def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
     ac = scenario.anytime
     conditions = ac.conditions
@@ -227,6 +234,7 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
     return {
         "conditions": list(conditions),
         "block": ac.block,
+        "block_scoring": RESCORED if ac.rescore_repeats else SCORED_ONCE,
         "schedule": schedule,
         "blocks": blocks,
         "segments": segments(schedule, ac.block, blocks, _ordered(conditions)),
