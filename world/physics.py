@@ -2,8 +2,10 @@
 
 Both agents are rigid bodies with mass and moment, driven by thrust, a sideways grip force and
 torque, each bounded; so speed follows a command with lag and the turn rate is limited. All
-episodes of a batch share one ``pymunk.Space`` (bodies have no shapes, so nothing collides), and
-body state moves to and from numpy through ``pymunk.batch`` once per sub-step.
+episodes of a batch share one ``pymunk.Space`` (bodies have no shapes, so nothing collides). A
+decision's sub-steps run in one compiled call that writes the forces into Chipmunk's bodies and calls
+``cpSpaceStep`` itself (``world.chipmunk``); where that layout is not confirmed, body state moves to
+and from numpy through ``pymunk.batch`` once per sub-step, with the same results.
 """
 
 from __future__ import annotations

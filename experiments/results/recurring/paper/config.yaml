@@ -111,6 +111,7 @@ learning:
   hypothesis_every: 10
   hypothesis_top: 0.2
   hypothesis_episodes: 100
+  adopt_episodes: 100
 monitor:
   window: 50
   alpha: 0.01
@@ -191,6 +192,7 @@ anytime:
     effects: null
     max_turn_deg: null
   block_eval_episodes: 1000
+  rescore_repeats: false
   adopt_episodes: 100
   initial_strategy: pursue
   seeds: 5
