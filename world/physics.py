@@ -96,6 +96,7 @@ class PhysicsWorld:
         self._direct = self._direct_access(bodies) if self._want_direct else None
         self._rbuf = pb.Buffer()
         self._force = np.zeros((2, n, 3))
+        self._mid = np.zeros((2, n, 3))  # the controller's scratch: heading mid-sub-step, its cos and sin
         self._wbuf = pb.Buffer()
         self._wbuf.set_float_buf(self._force)
 
@@ -139,10 +140,10 @@ class PhysicsWorld:
         if self._direct is not None:
             space, step, bodies, offsets = self._direct
             _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, self._dt,
-                         *limits)  # fmt: skip
+                         *limits, self._force, self._mid)  # fmt: skip
         else:
             for _ in range(self.params.substeps):
-                _control(self._state, goal, cmd_speed, self._dt, *limits, self._force)
+                _control(self._state, goal, cmd_speed, self._dt, *limits, self._force, self._mid)
                 pb.set_space_bodies(self.space, _WRITE, self._wbuf)
                 self.space.step(self._dt)
                 self._read()
@@ -162,61 +163,71 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _force_one(ang, vx, vy, om, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip):
-    """Force (x, y) and torque on one body for one sub-step, from its state; velocity is water-relative.
+def _turn_one(ang, om, goal, dt, moment, torque, rate, alpha):
+    """Torque on one body for one sub-step, and its heading mid-way through the sub-step the torque acts in.
 
-    Chipmunk moves positions with the velocity from before the sub-step, so the forces are
-    computed in the frame of the heading at the middle of the sub-step the new velocity acts in. Speed is driven
-    toward the command as a first-order lag, sideways velocity is removed by a grip force (less
-    of it with lateral slip), drag acts on the water-relative velocity; all within the limits.
+    The turn rate is driven toward the goal angle as fast as the torque allows, and no faster than the rate
+    limit or than a stop at the goal allows. Chipmunk moves positions with the velocity from before the
+    sub-step, so the forces act in the frame of the heading at the middle of the next sub-step.
     """
     inv_dt = 1.0 / dt
-    k_thrust = mass * (1.0 - lag_keep) * inv_dt
-    k_grip = -mass * (1.0 - slip) * inv_dt
-    k_drag = -mass * (1.0 - drag) * inv_dt
     ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
     err = goal - ahead
     mag = min(rate, abs(err) * inv_dt, np.sqrt(2.0 * alpha * abs(err)))
     tq = min(max(moment * (np.copysign(mag, err) - om) * inv_dt, -torque), torque)
-    mid = ahead + 0.5 * (om + tq / moment * dt) * dt  # mid-way through the next sub-step
-    c, s = np.cos(mid), np.sin(mid)
-    fwd = vx * c + vy * s
-    lat = vy * c - vx * s
-    f = min(max(k_thrust * (cmd_s - fwd), -thrust), thrust)
-    grip = k_grip * lat
-    return f * c - grip * s + k_drag * vx, f * s + grip * c + k_drag * vy, tq
+    return tq, ahead + 0.5 * (om + tq / moment * dt) * dt
 
 
 @T.jit
-def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out):
-    """Forces and torques for one sub-step of every body (state ``(2, N, 6)``), for ``pymunk.batch``."""
+def _push_one(c, s, vx, vy, cmd_s, dt, mass, thrust, lag_keep, drag, slip):
+    """Force (x, y) on one body heading (cos, sin) = (c, s), from its water-relative velocity: speed is driven
+    toward the command as a first-order lag, sideways velocity is removed by a grip force (less of it with
+    lateral slip), drag acts on the water-relative velocity; thrust within its limit."""
+    inv_dt = 1.0 / dt
+    fwd = vx * c + vy * s
+    lat = vy * c - vx * s
+    f = min(max(mass * (1.0 - lag_keep) * inv_dt * (cmd_s - fwd), -thrust), thrust)
+    grip = -mass * (1.0 - slip) * inv_dt * lat
+    k_drag = -mass * (1.0 - drag) * inv_dt
+    return f * c - grip * s + k_drag * vx, f * s + grip * c + k_drag * vy
+
+
+@T.jit
+def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out, mid):
+    """Forces and torques ``out`` (2, N, 3) for one sub-step of every body, from their state (2, N, 6).
+
+    In three passes (torques, then the headings' cos and sin, then forces): the same arithmetic as one pass,
+    but the sine and cosine calls no longer wait on each body's chain of dependent steps. ``mid`` is scratch."""
     for a in range(2):
         for i in range(st.shape[1]):
-            out[a, i, 0], out[a, i, 1], out[a, i, 2] = _force_one(
-                st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5], goal[a, i], cmd_s[a, i], dt,
-                mass[a], moment[a], thrust[a], torque[a], rate[a], alpha[a], lag_keep[a], drag, slip,
-            )  # fmt: skip
+            out[a, i, 2], mid[a, i, 0] = _turn_one(st[a, i, 0], st[a, i, 5], goal[a, i], dt, moment[a], torque[a],
+                                                   rate[a], alpha[a])  # fmt: skip
+    for a in range(2):
+        for i in range(st.shape[1]):
+            mid[a, i, 1] = np.cos(mid[a, i, 0])
+            mid[a, i, 2] = np.sin(mid[a, i, 0])
+    for a in range(2):
+        for i in range(st.shape[1]):
+            out[a, i, 0], out[a, i, 1] = _push_one(mid[a, i, 1], mid[a, i, 2], st[a, i, 3] - cx, st[a, i, 4] - cy,
+                                                   cmd_s[a, i], dt, mass[a], thrust[a], lag_keep[a], drag, slip)  # fmt: skip
 
 
 @T.jit
 def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, mass, moment, thrust, torque, rate, alpha,
-                 lag_keep, drag, slip, cx, cy):  # fmt: skip
+                 lag_keep, drag, slip, cx, cy, out, mid):  # fmt: skip
     """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     for _ in range(substeps):
+        _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out, mid)
         for a in range(2):
             for i in range(st.shape[1]):
-                fx, fy, tq = _force_one(
-                    st[a, i, 0], st[a, i, 3] - cx, st[a, i, 4] - cy, st[a, i, 5], goal[a, i], cmd_s[a, i], dt,
-                    mass[a], moment[a], thrust[a], torque[a], rate[a], alpha[a], lag_keep[a], drag, slip,
-                )  # fmt: skip
                 b = bodies[a, i]
-                CP.store(b + f, fx)
-                CP.store(b + f + 8, fy)
-                CP.store(b + t, tq)
+                CP.store(b + f, out[a, i, 0])
+                CP.store(b + f + 8, out[a, i, 1])
+                CP.store(b + t, out[a, i, 2])
         CP.space_step(step, space, dt)
         for a in range(2):
             for i in range(st.shape[1]):
