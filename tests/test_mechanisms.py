@@ -117,8 +117,10 @@ def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
 
     env = TargetSpeed(300.0, 40.0)
     seen = {}
+    drawn = {}
     for ahead in (1, 4, 7):
         system, _ = system_with(table1, random_strategy(np.random.default_rng(9), 3))
+        drawn[ahead] = system.log.traces
         obs = []
         for k in range(1, 12):
             obs.append(system.execute(k, env, ahead=min(ahead, 12 - k)))
@@ -130,6 +132,9 @@ def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
             assert a.payoff == b.payoff and np.array_equal(a.speeds, b.speeds)
             assert all(np.array_equal(a.trace[k], b.trace[k]) for k in a.trace)
             assert np.array_equal(a.log.noise_u, b.log.noise_u) and np.array_equal(a.log.pos, b.log.pos)
+        assert len(drawn[ahead]) == len(drawn[1]) == 11  # the recording's paths: each episode its own
+        for (k, a), (j, b) in zip(drawn[1], drawn[ahead], strict=True):
+            assert k == j and np.array_equal(a, b)
     assert len({o.payoff for o in seen[1]}) > 3  # the episodes differ from each other
     assert seen[1][5].log.strategy[0] == 1 and seen[1][4].log.strategy[0] == 0
 

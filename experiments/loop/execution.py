@@ -40,7 +40,7 @@ class Observation:
     payoff: float
     speeds: np.ndarray  # target speed samples
     turns: np.ndarray  # target turn samples (deg)
-    trace: dict[str, np.ndarray]  # Trace.arrays() of the episode
+    trace: dict[str, np.ndarray]  # Trace.arrays() of the episode, and its "payoff" (1,)
     log: EpisodeLog  # the same episode in the form the diagnosis reads
 
 
@@ -208,7 +208,7 @@ class ExecutionSystem:
         log.samples.append(speeds)
         log.physics_effects.append(physics_settings(self.scenario, effects))
         if ac.record and (episode - 1) % ac.record_every == 0:
-            log.traces.append((episode, arrays["pos"][:, :, 0, :]))  # (T+1, agent, xy)
+            log.traces.append((episode, one["pos"][:, :, 0, :]))  # (T+1, agent, xy)
         return obs
 
     def _play_batch(self, key: tuple, n: int) -> None:
