@@ -6,7 +6,8 @@ are read and written in place, at the offsets of Chipmunk 7's ``cpBody`` (pymunk
 opaque), and ``cpSpaceStep`` is called through its address. The offsets are not trusted: ``layout()``
 writes through them and reads back through Pymunk's own API, and any mismatch (another Pymunk build,
 another platform) means ``None``, and the physics world keeps the batch path. Addresses are run-time
-arguments, never constants in compiled code, so the kernels cache safely across processes.
+arguments, never constants in compiled code, so the kernels cache safely across processes. (Numba's cache
+of a kernel watches only the kernel's own file: after editing this one, clear ``__pycache__``.)
 """
 
 from __future__ import annotations
@@ -23,9 +24,11 @@ from numba.extending import intrinsic
 
 from .task import jit
 
-# Chipmunk 7 (chipmunk_structs.h): velocity_func, position_func, m, m_inv, i, i_inv, cog, p, then these.
-# The transform is (a, b, c, d, tx, ty); Chipmunk's position getter maps the origin through it.
+# Chipmunk 7's cpBody (chipmunk_structs.h; Pymunk 7 builds its Munk2D fork of it): velocity_func,
+# position_func, m, m_inv, i, i_inv, cog, p, then these. The transform is (a, b, c, d, tx, ty); the position
+# getter maps the origin through it.
 CHIPMUNK7_OFFSETS = {"v": 80, "f": 96, "a": 112, "w": 120, "t": 128, "transform": 136}
+WIDTHS = {"v": 16, "f": 16, "a": 8, "w": 8, "t": 8, "transform": 48}  # bytes of each field
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,8 @@ def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
     if set(offsets) != set(CHIPMUNK7_OFFSETS) or any(off < 0 or off % 8 for off in offsets.values()):
         return None
     body = pymunk.Body(2.0, 3.0)
-    raw = np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), max(offsets.values()) + 48), dtype=np.uint8)
+    size = max(off + WIDTHS[k] for k, off in offsets.items())
+    raw = np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), size), dtype=np.uint8)
     at = lambda k, n: raw[offsets[k] : offsets[k] + 8 * n].view(np.float64)
     body.position, body.velocity, body.angle, body.angular_velocity = (1.5, -2.25), (3.125, -4.5), 0.875, -7.25
     tr = at("transform", 6)

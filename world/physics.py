@@ -197,7 +197,7 @@ def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag
     """Forces and torques ``out`` (2, N, 3) for one sub-step of every body, from their state (2, N, 6).
 
     In three passes (torques, then the headings' cos and sin, then forces): the same arithmetic as one pass,
-    but the sine and cosine calls no longer wait on each body's chain of dependent steps. ``mid`` is scratch."""
+    so the sine and cosine calls do not wait on each body's chain of dependent steps. ``mid`` is scratch."""
     for a in range(2):
         for i in range(st.shape[1]):
             out[a, i, 2], mid[a, i, 0] = _turn_one(st[a, i, 0], st[a, i, 5], goal[a, i], dt, moment[a], torque[a],
