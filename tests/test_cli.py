@@ -84,3 +84,12 @@ def test_calibration_in_the_physics_world(normal) -> None:
     scores = evaluate(default_strategies(), normal, "physics", n, seed=1).per_strategy()
     for strategy, (m, _) in zip(default_strategies(), scores, strict=True):
         assert 0.4 <= m <= 0.6, (strategy.name, m)
+
+
+def test_the_learn_line_names_the_model_it_learned_on() -> None:
+    from anytime_learning.experiments.cli.commands import _learned_on
+
+    assert _learned_on({"model": "plain"}) == "plain model"
+    assert _learned_on({"model": "calibrate", "effects": {"speed_lag": {}}, "calibration_episodes": 30}) == "calibrated model"
+    nothing = _learned_on({"model": "calibrate", "effects": {}, "calibration_episodes": 3})
+    assert nothing.startswith("plain model") and "3 episodes fitted nothing" in nothing

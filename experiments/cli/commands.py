@@ -113,9 +113,18 @@ def cmd_learn(a: argparse.Namespace) -> int:
     if a.json:
         print(dumps(res))
     else:
-        print(f"after {res['generations']} generations on the {a.model} model: model {r.model_score:.3f}, physics "
-              f"{r.physics_score:.3f} (1000 episodes each), {res['rules']} rules, {res['wall_s']:.1f} s")  # fmt: skip
+        print(f"after {res['generations']} generations on the {_learned_on(model_info)}: model {r.model_score:.3f}, "
+              f"physics {r.physics_score:.3f} (1000 episodes each), {res['rules']} rules, {res['wall_s']:.1f} s")  # fmt: skip
     return 0
+
+
+def _learned_on(info: dict) -> str:
+    """The model in words; a calibration that fitted nothing leaves the plain model, and says so."""
+    if info["model"] != "calibrate":
+        return f"{info['model']} model"
+    if not info["effects"]:
+        return f"plain model (calibration on {info['calibration_episodes']} episodes fitted nothing)"
+    return "calibrated model"
 
 
 def cmd_study_learning(a: argparse.Namespace) -> int:
