@@ -118,7 +118,7 @@ def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
     env = TargetSpeed(300.0, 40.0)
     seen = {}
     drawn = {}
-    for ahead in (1, 4, 7):
+    for ahead in (1, 4, 7, 11):  # 11: the rest of the batch is all that is left to play
         system, _ = system_with(table1, random_strategy(np.random.default_rng(9), 3))
         drawn[ahead] = system.log.traces
         obs = []
@@ -127,7 +127,7 @@ def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
             if k == 5:  # mid-batch for ahead 4 and 7
                 assert system.consider(Hypothesis(default_strategies()[0], 0.5, 0), episode=k)
         seen[ahead] = obs
-    for ahead in (4, 7):
+    for ahead in (4, 7, 11):
         for a, b in zip(seen[1], seen[ahead], strict=True):
             assert a.payoff == b.payoff and np.array_equal(a.speeds, b.speeds)
             assert all(np.array_equal(a.trace[k], b.trace[k]) for k in a.trace)

@@ -75,18 +75,18 @@ def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
     body = pymunk.Body(2.0, 3.0)
     size = max(off + WIDTHS[k] for k, off in offsets.items())
     raw = np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), size), dtype=np.uint8)
-    at = lambda k, n: raw[offsets[k] : offsets[k] + 8 * n].view(np.float64)
+    at = lambda k: raw[offsets[k] : offsets[k] + WIDTHS[k]].view(np.float64)
     body.position, body.velocity, body.angle, body.angular_velocity = (1.5, -2.25), (3.125, -4.5), 0.875, -7.25
-    tr = at("transform", 6)
+    tr = at("transform")
     read = {
         "position": (position(tr[0], tr[2], tr[4]), position(tr[1], tr[3], tr[5])),
-        "velocity": tuple(at("v", 2)),
-        "angle": at("a", 1)[0],
-        "angular_velocity": at("w", 1)[0],
+        "velocity": tuple(at("v")),
+        "angle": at("a")[0],
+        "angular_velocity": at("w")[0],
     }
     if any(np.any(np.asarray(getattr(body, k), dtype=float) != np.asarray(v)) for k, v in read.items()):
         return None
-    at("f", 2)[:], at("t", 1)[:] = (5.75, -6.5), 8.5  # what the direct path writes
+    at("f")[:], at("t")[:] = (5.75, -6.5), 8.5  # what the direct path writes
     if tuple(body.force) != (5.75, -6.5) or body.torque != 8.5:
         return None
     return Layout(step=step, **offsets)

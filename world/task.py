@@ -89,7 +89,9 @@ class EpisodeNoise:
         self._u = u
         if steps is None:
             n = u.shape[0]
-            steps = u[:, _PLACE:].reshape(n, -1, _PER_STEP).transpose(1, 2, 0).copy()  # (T, k, N); a copy, never a view of u
+            steps = (
+                u[:, _PLACE:].reshape(n, (u.shape[1] - _PLACE) // _PER_STEP, _PER_STEP).transpose(1, 2, 0).copy()
+            )  # (T, k, N); a copy
             steps[:, _NORMAL, :] = ndtri(steps[:, _NORMAL, :])
         self._steps = steps
         self.rows = np.arange(u.shape[0]) if rows is None else np.asarray(rows, np.int64)

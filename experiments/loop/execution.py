@@ -32,6 +32,17 @@ from ..config.scenario import Scenario
 from ..runtime.build import decision_maker
 
 
+@dataclass
+class _Ahead:
+    """Episodes played in one batch: the setting and strategy they were played under (``key``), their
+    uniforms (rows in draw order), what they showed, and the next one to hand out."""
+
+    key: tuple
+    u: np.ndarray
+    arrays: dict[str, np.ndarray]
+    next: int = 0
+
+
 @dataclass(frozen=True)
 class Observation:
     """What one executed episode showed the execution system."""
@@ -164,8 +175,7 @@ class ExecutionSystem:
         self.strategies: list[Strategy] = [strategy]
         self.current_id = 0
         self._dm = decision_maker(scenario, [strategy])
-        self._pending = np.empty((0, 0))  # uniforms drawn for episodes not yet executed, in draw order
-        self._batch: tuple | None = None  # (key, next index, uniforms, arrays) of episodes played ahead
+        self._ahead: _Ahead | None = None  # episodes played ahead and not yet handed out
         self._since = 0  # the last restart: the performance test looks at episodes after it
         self._predictions: dict[tuple[int, int], float] = {}  # (strategy id, model epoch) -> predicted payoff
         self._expected: list[float] = []  # per executed episode: the model's prediction for the strategy that played
@@ -192,15 +202,14 @@ class ExecutionSystem:
         task = self.scenario.world.task if task is None else task
         effects = self.scenario.world.physics.effects if effects is None else effects
         key = (self.current_id, env, effects, task)
-        if self._batch is None or self._batch[0] != key or self._batch[1] >= len(self._batch[3]["payoff"]):
-            self._play_batch(key, 1 if self._dm.needs_rng else max(ahead, 1))
-        _, i, u, arrays = self._batch
-        self._batch = (key, i + 1, u, arrays)
-        self._pending = self._pending[1:]
-        one = episodes_of(arrays, slice(i, i + 1))
+        b = self._ahead
+        if b is None or b.key != key or b.next == len(b.u):
+            b = self._ahead = self._play_ahead(key, 1 if self._dm.needs_rng else max(ahead, 1))
+        i, b.next = b.next, b.next + 1
+        one = episodes_of(b.arrays, slice(i, i + 1))
         speeds, turns = target_samples(one)
         obs = Observation(episode, float(one["payoff"][0]), speeds, turns, one,
-                          EpisodeLog.from_arrays(one, np.array([self.current_id]), u[i : i + 1]))  # fmt: skip
+                          EpisodeLog.from_arrays(one, np.array([self.current_id]), b.u[i : i + 1]))  # fmt: skip
         log, ac = self.log, self.scenario.anytime
         log.payoff.append(obs.payoff)
         log.strategy_id.append(self.current_id)
@@ -211,21 +220,20 @@ class ExecutionSystem:
             log.traces.append((episode, one["pos"][:, :, 0, :]))  # (T+1, agent, xy)
         return obs
 
-    def _play_batch(self, key: tuple, n: int) -> None:
-        """Play the next ``n`` episodes' draws (those drawn and not yet played first) with the current strategy."""
+    def _play_ahead(self, key: tuple, n: int) -> _Ahead:
+        """The next ``n`` episodes (first those drawn and not handed out, then fresh draws) played with the
+        current strategy."""
         _, env, effects, task = key
-        width = noise_width(task.steps)
-        if len(self._pending) and self._pending.shape[1] != width:
+        left = self._ahead.u[self._ahead.next :] if self._ahead is not None else np.empty((0, noise_width(task.steps)))
+        if left.shape[1] != noise_width(task.steps):
             raise RuntimeError("episodes drawn ahead for another task were left unplayed")
-        if len(self._pending) < n:
-            self._pending = np.concatenate([self._pending.reshape(-1, width),
-                                            draw_noise(self.rng, n - len(self._pending), task.steps).u])  # fmt: skip
-        u = self._pending
-        noise = EpisodeNoise(u)
+        noise = draw_noise(self.rng, max(n - len(left), 0), task.steps)
+        if len(left):
+            noise = EpisodeNoise(np.concatenate([left, noise.u]))
         rng = self.rng if self._dm.needs_rng else None
-        out = rollout(self.world(effects), self._dm.policy(np.zeros(len(u), np.int64), task.steps, rng), task, env,
+        out = rollout(self.world(effects), self._dm.policy(np.zeros(noise.n, np.int64), task.steps, rng), task, env,
                       noise, trace=True)  # fmt: skip
-        self._batch = (key, 0, u, {**out.trace.arrays(), "payoff": out.payoff})
+        return _Ahead(key, noise.u, {**out.trace.arrays(), "payoff": out.payoff})
 
     def check(self, obs: Observation) -> RestartNotice | None:
         """Run the monitors on what was seen; a notice when the learner's model must change. A
