@@ -28,3 +28,10 @@ class Constant:
 
 def replace(obj, **kw):
     return dataclasses.replace(obj, **kw)
+
+
+@pytest.fixture(scope="session")
+def ideal() -> Scenario:
+    """The normal case on the ideal vehicle: the physics that the calibrated model reproduces exactly."""
+    s = load("normal")
+    return replace(s, world=replace(s.world, physics=replace(s.world.physics, vehicle="ideal")))

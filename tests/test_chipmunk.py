@@ -9,21 +9,29 @@ from anytime_learning.agents.defaults import default_strategies
 from anytime_learning.experiments.runtime.build import decision_maker
 from anytime_learning.world import chipmunk as CP
 from anytime_learning.world.effects import Current, Drag, Effects, LateralSlip
+from anytime_learning.world.obstacles import Obstacles, Rock, Shore
 from anytime_learning.world.physics import PhysicsWorld
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import draw_noise
 from tests.conftest import replace
 
-EFFECTS = {
-    "none": Effects(),
-    "current, drag and slip": Effects(
-        current=Current(velocity=(30.0, -20.0)), drag=Drag(coefficient=0.2), lateral_slip=LateralSlip(slip=0.3)
-    ),
+ROCKS = Obstacles(rocks=(Rock(x=700.0, y=300.0, radius=250.0), Rock(x=-600.0, y=-500.0, radius=300.0)),
+                  shores=(Shore(start=(-4000.0, 1600.0), end=(4000.0, 1600.0), radius=200.0),))  # fmt: skip
+ALL = Effects(current=Current(velocity=(30.0, -20.0)), drag=Drag(coefficient=0.2), lateral_slip=LateralSlip(slip=0.3))
+SWIRL = Effects(current=Current(velocity=(10.0, 5.0), shear=0.05, vortex_speed=120.0, vortex_radius=600.0))
+CASES = {  # (vehicle, effects, obstacles)
+    "boat": ("boat", Effects(), Obstacles()),
+    "boat, current, drag and slip": ("boat", ALL, Obstacles()),
+    "boat, shear and vortex, among rocks": ("boat", SWIRL, ROCKS),
+    "ideal": ("ideal", Effects(), Obstacles()),
+    "ideal, current, drag and slip, among rocks": ("ideal", ALL, ROCKS),
 }
+EFFECTS = CASES
 
 
-def _traces(normal, effects: Effects, direct: bool, n: int) -> tuple[PhysicsWorld, dict[str, np.ndarray]]:
-    physics = replace(normal.world.physics, effects=effects)
+def _traces(normal, case: tuple, direct: bool, n: int) -> tuple[PhysicsWorld, dict[str, np.ndarray]]:
+    vehicle, effects, obstacles = case
+    physics = replace(normal.world.physics, vehicle=vehicle, effects=effects, obstacles=obstacles)
     world = PhysicsWorld(physics, direct=direct)
     dm = decision_maker(normal, default_strategies()[:2])
     noise = draw_noise(np.random.default_rng(3), n, normal.world.task.steps)
@@ -45,6 +53,16 @@ def test_direct_and_batch_paths_give_the_same_episodes(normal, effects, n) -> No
     for key, value in batch.items():
         assert np.array_equal(direct[key], value), key
     assert direct["pos"].std() > 0  # the episodes moved
+    if EFFECTS[effects][2].any and n > 1:  # the episodes met the rocks: contacts, and a blocked line of sight
+        assert direct["occluded"].any()
+        assert len(direct_world.space.shapes) > len(EFFECTS[effects][2].rocks)
+        assert _touched(direct["pos"], EFFECTS[effects][2]), "no body touched a rock: the contact path is untested"
+
+
+def _touched(pos: np.ndarray, obstacles: Obstacles) -> bool:
+    """Whether a body was in contact with a rock at some step (``pos`` (T+1, agent, N, 2))."""
+    d = [np.hypot(pos[..., 0] - r.x, pos[..., 1] - r.y) - r.radius - obstacles.agent_radius for r in obstacles.rocks]
+    return bool((np.stack(d) < 1.0).any())
 
 
 def test_a_wrong_offset_is_refused() -> None:
@@ -59,7 +77,7 @@ def test_a_wrong_offset_is_refused() -> None:
 
 
 def test_reusing_a_world_after_a_batch_of_another_size_stays_on_the_direct_path(normal) -> None:
-    world, first = _traces(normal, Effects(), direct=True, n=5)
+    world, first = _traces(normal, CASES["boat"], direct=True, n=5)
     dm = decision_maker(normal, default_strategies()[:2])
     task = normal.world.task
     for n in (3, 5):

@@ -9,7 +9,7 @@ from anytime_learning.experiments.config.scenario import dump, load
 from anytime_learning.experiments.config.schema import ConfigError
 
 BAD = [
-    ("world:\n  physics:\n    tracker:\n      max_turn_rate_deg: fast\n", "world.physics.tracker.max_turn_rate_deg"),
+    ("world:\n  physics:\n    ideal:\n      tracker:\n        max_turn_rate_deg: fast\n", "world.physics.ideal.tracker.max_turn_rate_deg"),
     ("world:\n  physics:\n    effects:\n      wind: {}\n", "world.physics.effects.wind"),
     ("world:\n  task: {detection_p0: 3}\n", "world.task.detection_p0"),
     ("world:\n  task: {steps: 2.5}\n", "world.task.steps"),

@@ -14,14 +14,25 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Current:
-    """A uniform drift of both agents, in distance per step."""
+    """The water's velocity, in distance per step. In the physics world it moves the bodies through their
+    hydrodynamic forces, and may vary in space (shear, a vortex); the model's extension is uniform."""
 
     velocity: tuple[float, float] = field(default=(0.0, 0.0), metadata={"min": -1000.0, "max": 1000.0, "doc": "[vx, vy] per step"})
+    shear: float = field(default=0.0, metadata={"min": -1.0, "max": 1.0, "doc": "extra x-velocity per unit of y, per step"})
+    vortex_speed: float = field(default=0.0, metadata={"min": -1000.0, "max": 1000.0, "doc": "counter-clockwise, at the radius"})
+    vortex_radius: float = field(default=1000.0, metadata={"min": 1.0, "max": 1e5, "doc": "solid core inside, 1/r outside"})
+    vortex_center: tuple[float, float] = field(default=(0.0, 0.0), metadata={"min": -1e5, "max": 1e5})
+
+    @property
+    def uniform(self) -> bool:
+        return self.shear == 0.0 and self.vortex_speed == 0.0
 
 
 @dataclass(frozen=True)
 class Drag:
-    """The fraction of (water-relative) velocity lost per step; with bounded thrust, top speed falls."""
+    """The fraction of (water-relative) velocity lost per step. In the model, a velocity decay; in the physics
+    world, extra hull drag (a force of mass x -ln(1 - coefficient) per unit speed) that the boat's
+    autopilot then fights, so top speed falls and the response slows."""
 
     coefficient: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
 
@@ -35,7 +46,8 @@ class ActuationDelay:
 
 @dataclass(frozen=True)
 class LateralSlip:
-    """The fraction of sideways velocity kept per step (0 = the body never slides)."""
+    """The fraction of sideways velocity kept per step (0 = the body never slides). On the boat: less keel,
+    its sway drag scaled by 1 - slip."""
 
     slip: float = field(default=0.0, metadata={"min": 0.0, "max": 0.99})
 
@@ -84,6 +96,10 @@ class Extensions(Effects):
 
     speed_lag: SpeedLag | None = None
     turn_rate_limit: TurnRateLimit | None = None
+
+    def __post_init__(self) -> None:
+        if self.current is not None and not self.current.uniform:
+            raise ValueError("current: the model's current is uniform; shear and vortex_speed are physics only")
 
 
 CATALOGUE: dict[str, type] = {

@@ -66,6 +66,10 @@ class KinematicModel:
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
 
+    def occluded(self) -> None:
+        """The model has no obstacles: nothing ever blocks the line of sight."""
+        return None
+
     def kernel_args(self) -> tuple[bool, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, float]:
         """The parameters :func:`move_one` takes after the state and the command, in its order."""
         cx, cy = self._current

@@ -1,47 +1,48 @@
 """The physics world (Pymunk): the operational environment, and the ground truth of the task.
 
-Both agents are rigid bodies with mass and moment, driven by thrust, a sideways grip force and
-torque, each bounded; so speed follows a command with lag and the turn rate is limited. All
-episodes of a batch share one ``pymunk.Space`` (bodies have no shapes, so nothing collides). A
-decision's sub-steps run in one compiled call that writes the forces into Chipmunk's bodies and calls
-``cpSpaceStep`` itself (``world.chipmunk``); where that layout is not confirmed, body state moves to
-and from numpy through ``pymunk.batch`` once per sub-step, with the same results.
+Both agents are rigid bodies with mass and moment, moved by forces. The default vehicle is a boat
+(``world.boat``: thrust with force and power limits, hull drag, a rudder that needs way, an autopilot);
+``vehicle: ideal`` keeps the controller that realises the kinematic model's lag and clamps
+(``world.ideal``), for comparison. Effects are physics: a current is a flow field the hydrodynamic forces
+act in, drag is extra hull drag, lateral slip is less keel; obstacles (``world.obstacles``) are static
+shapes the bodies collide with and that block the sensors. All episodes of a batch share one
+``pymunk.Space``; agents of different episodes never touch. A decision's sub-steps run in one compiled call
+that writes the forces into Chipmunk's bodies and calls ``cpSpaceStep`` itself (``world.chipmunk``); where
+that layout is not confirmed, body state moves to and from numpy through ``pymunk.batch`` once per
+sub-step, with the same results (a test holds the two equal, obstacles and contacts included).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from . import boat as B
 from . import chipmunk as CP
+from . import ideal as I
+from . import obstacles as O
 from . import task as T
-from .effects import Effects, current_velocity, drag_keep, slip_keep
+from .effects import Effects, drag_keep, slip_keep
+from .flow import field_args, flow_at, flow_into
 
+BodyParams = I.BodyParams  # the ideal vehicle's body, under its old name
+VEHICLES = ("boat", "ideal")
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
 
 
 @dataclass(frozen=True)
-class BodyParams:
-    """One agent's body and actuators. Time is in decision steps, distance in task units."""
-
-    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "max": 1e9, "doc": "force; accel = thrust / mass"})
-    max_torque: float = field(default=60.0, metadata={"min": 0.0, "max": 1e9, "doc": "rad/step^2 times moment"})
-    speed_time_constant: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
-    max_turn_rate_deg: float = field(default=45.0, metadata={"min": 1.0, "max": 3600.0})
-
-
-@dataclass(frozen=True)
 class PhysicsParams:
+    vehicle: str = field(default="boat", metadata={"choices": VEHICLES})
     substeps: int = field(default=8, metadata={"min": 1, "max": 100})
-    tracker: BodyParams = BodyParams()
-    target: BodyParams = BodyParams(max_thrust=1400.0, speed_time_constant=0.5, max_turn_rate_deg=60.0)
+    boat: B.BoatPair = B.BoatPair()
+    ideal: I.IdealPair = I.IdealPair()
     effects: Effects = Effects()
+    obstacles: O.Obstacles = O.Obstacles()
 
 
 class PhysicsWorld:
@@ -52,53 +53,72 @@ class PhysicsWorld:
         self.params = params
         self._want_direct = direct
         self.effects = params.effects
+        self.path = "direct" if direct else "batch"
         self._dt = 1.0 / params.substeps
-        bodies = (params.tracker, params.target)
-        col = lambda f: np.array([f(b) for b in bodies])[:, None]
-        self._mass = col(lambda b: b.mass)
-        self._moment = col(lambda b: b.moment)
-        self._thrust = col(lambda b: b.max_thrust)
-        self._torque = col(lambda b: b.max_torque)
-        self._rate = col(lambda b: np.deg2rad(b.max_turn_rate_deg))
-        self._alpha = self._torque / self._moment
-        tau = col(lambda b: b.speed_time_constant)
-        with np.errstate(divide="ignore"):
-            self._lag_keep = np.where(tau > 0, np.exp(-self._dt / np.maximum(tau, 1e-300)), 0.0)
-        self._current = current_velocity(params.effects)
-        self._drag = drag_keep(params.effects, self._dt)
-        self._slip = slip_keep(params.effects, self._dt)
+        fx = params.effects
+        self._flow_f = field_args(fx.current)
+        self._uniform = fx.current is None or fx.current.uniform
+        if params.vehicle == "ideal":
+            self._table = I.table(params.ideal, self._dt)
+            self._k1, self._k2 = drag_keep(fx, self._dt), slip_keep(fx, self._dt)
+            self._masses = [(b.mass, b.moment) for b in (params.ideal.tracker, params.ideal.target)]
+        else:
+            self._table = B.table(params.boat)
+            coef = 0.0 if fx.drag is None else fx.drag.coefficient
+            # extra hull drag per unit speed: a force of mass x -ln(1 - c) per unit speed (per agent: x mass)
+            self._k1 = -math.log1p(-coef)
+            self._k2 = 1.0 - (0.0 if fx.lateral_slip is None else fx.lateral_slip.slip)
+            self._masses = [(b.mass, b.moment) for b in (params.boat.tracker, params.boat.target)]
+        self.occlusion = params.obstacles.any
+
+    # --- building and resetting -------------------------------------------------------------------------
 
     def reset(self, placement: T.Placement) -> None:
         n = placement.pos.shape[1]
         if getattr(self, "_n", None) != n:
             self._build(n)
+        pos = placement.pos
+        if self.occlusion:
+            pos = pos + O.clear_offsets(self.space, self.params.obstacles, pos)[None]
         h, v = placement.heading, placement.speed
-        init = np.zeros((2, n, 6))
+        full = np.zeros((self._listed, 6))  # the static body, if listed, keeps its zeros
+        init = full[: 2 * n].reshape(2, n, 6)
         init[..., 0] = h
-        init[..., 1:3] = placement.pos
-        init[..., 3] = v * np.cos(h) + self._current[0]
-        init[..., 4] = v * np.sin(h) + self._current[1]
+        init[..., 1:3] = pos
+        flow = flow_at(self._flow_f, pos)
+        init[..., 3] = v * np.cos(h) + flow[..., 0]
+        init[..., 4] = v * np.sin(h) + flow[..., 1]
         buf = pb.Buffer()
-        buf.set_float_buf(init)
+        buf.set_float_buf(full)
         pb.set_space_bodies(self.space, _READ, buf)
         self._read()
         if self._direct is not None:
             self._state = self._state.copy()  # the direct path writes the state in place
+        self._out[:] = 0.0
         self._publish()
 
     def _build(self, n: int) -> None:
         """One space per batch size, reused across resets (building bodies is the slow part)."""
         self._n = n
         self.space = pymunk.Space()
-        bodies = [pymunk.Body(bp.mass, bp.moment) for bp in (self.params.tracker, self.params.target) for _ in range(n)]
+        bodies = [pymunk.Body(m, i) for m, i in self._masses for _ in range(n)]
         self.space.add(*bodies)
+        if self.occlusion:
+            O.add_to(self.space, self.params.obstacles)
+            self.space.add(*[O.agent_shape(b, self.params.obstacles) for b in bodies])
         self._bodies = bodies  # the addresses below are valid while the bodies live
         self._direct = self._direct_access(bodies) if self._want_direct else None
+        self.path = "direct" if self._direct is not None else "batch"
         self._rbuf = pb.Buffer()
-        self._force = np.zeros((2, n, 3))
-        self._mid = np.zeros((2, n, 3))  # the controller's scratch: heading mid-sub-step, its cos and sin
+        self._out = np.zeros((2, n, 5))  # fx, fy, torque, thrust, rudder
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        self._listed = len(ids.int_buf()) // 8  # what pymunk.batch lists: the agents, then the static body if it has shapes
+        self._all = np.zeros((self._listed, 3))
+        self._force = self._all[: 2 * n].reshape(2, n, 3)
+        self._mid = np.zeros((2, n, 3))  # the controllers' scratch
+        self._flow = np.zeros((2, n, 2))
         self._wbuf = pb.Buffer()
-        self._wbuf.set_float_buf(self._force)
 
     def _direct_access(self, bodies: list[pymunk.Body]) -> tuple[int, int, np.ndarray, np.ndarray] | None:
         """(space, cpSpaceStep, body addresses, field offsets) for ``_move_direct``, or ``None`` for the batch path.
@@ -109,8 +129,8 @@ class PhysicsWorld:
             return None  # sleeping bodies would need Chipmunk's activation, which only the setters do
         ids = pb.Buffer()
         pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
-        if np.frombuffer(ids.int_buf(), dtype=np.uint64).tolist() != [b.id for b in bodies]:
-            return None
+        if np.frombuffer(ids.int_buf(), dtype=np.uint64).tolist()[: len(bodies)] != [b.id for b in bodies]:
+            return None  # the static body (obstacles) comes after the agents; nothing moves it
         addr = np.array([CP.address(b._body) for b in bodies], dtype=np.int64).reshape(2, -1)
         offsets = np.array([lay.transform, lay.v, lay.f, lay.a, lay.w, lay.t], dtype=np.int64)
         return CP.address(self.space._space), lay.step, addr, offsets
@@ -118,7 +138,7 @@ class PhysicsWorld:
     def _read(self) -> None:
         self._rbuf.clear()
         pb.get_space_bodies(self.space, _READ, self._rbuf)
-        self._state = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64).reshape(2, self._n, 6)
+        self._state = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64)[: 12 * self._n].reshape(2, self._n, 6)
 
     def _publish(self) -> None:
         s = self._state
@@ -126,24 +146,33 @@ class PhysicsWorld:
         self.turn_rate = s[..., 5].copy()  # rad per step
         self.pos = s[..., 1:3].copy()
         self.vel = s[..., 3:5].copy()
-        vrel = self.vel - self._current
+        vrel = self.vel - (self._flow_f[:2] if self._uniform else flow_at(self._flow_f, self.pos))
         self.speed = np.hypot(vrel[..., 0], vrel[..., 1])
+        self.actuators = self._out[..., 3:5].copy()  # thrust and rudder angle (ideal: torque) of the last sub-step
+
+    # --- what the episode loop asks -----------------------------------------------------------------------
+
+    def occluded(self) -> np.ndarray | None:
+        """Per episode, whether an obstacle blocks the tracker's line of sight to the target (``None``: none can)."""
+        if not self.occlusion:
+            return None
+        return O.occluded(self.space, self.params.obstacles, self.pos[T.TRACKER], self.pos[T.TARGET])
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         """Advance one decision step in ``substeps`` Pymunk steps."""
-        cx, cy = self._current
         goal = _goal(self._state, cmd_heading, self.heading)
-        limits = (
-            self._mass[:, 0], self._moment[:, 0], self._thrust[:, 0], self._torque[:, 0], self._rate[:, 0],
-            self._alpha[:, 0], self._lag_keep[:, 0], self._drag, self._slip, cx, cy,
-        )  # fmt: skip
+        ideal = self.params.vehicle == "ideal"
+        args = (goal, cmd_speed, self.params.substeps, self._dt, self._table, self._k1, self._k2, self._flow_f,
+                self._uniform, ideal, self._out, self._mid, self._flow)  # fmt: skip
         if self._direct is not None:
             space, step, bodies, offsets = self._direct
-            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, self._dt,
-                         *limits, self._force, self._mid)  # fmt: skip
+            _move_direct(space, step, bodies, offsets, self._state, *args)
         else:
             for _ in range(self.params.substeps):
-                _control(self._state, goal, cmd_speed, self._dt, *limits, self._force, self._mid)
+                _substep_forces(self._state, *args)
+                self._force[:] = self._out[..., :3]
+                self._wbuf.clear()
+                self._wbuf.set_float_buf(self._all)
                 pb.set_space_bodies(self.space, _WRITE, self._wbuf)
                 self.space.step(self._dt)
                 self._read()
@@ -163,65 +192,30 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _turn_one(ang, om, goal, dt, moment, torque, rate, alpha):
-    """Torque on one body for one sub-step, and its heading mid-way through the sub-step the torque acts in.
-
-    The turn rate is driven toward the goal angle as fast as the torque allows, and no faster than the rate
-    limit or than a stop at the goal allows. Chipmunk moves positions with the velocity from before the
-    sub-step, so the forces act in the frame of the heading at the middle of the next sub-step.
-    """
-    inv_dt = 1.0 / dt
-    ahead = ang + om * dt  # the angle after this sub-step (body angles are not wrapped)
-    err = goal - ahead
-    mag = min(rate, abs(err) * inv_dt, np.sqrt(2.0 * alpha * abs(err)))
-    tq = min(max(moment * (np.copysign(mag, err) - om) * inv_dt, -torque), torque)
-    return tq, ahead + 0.5 * (om + tq / moment * dt) * dt
-
-
-@T.jit
-def _push_one(c, s, vx, vy, cmd_s, dt, mass, thrust, lag_keep, drag, slip):
-    """Force (x, y) on one body heading (cos, sin) = (c, s), from its water-relative velocity: speed is driven
-    toward the command as a first-order lag, sideways velocity is removed by a grip force (less of it with
-    lateral slip), drag acts on the water-relative velocity; thrust within its limit."""
-    inv_dt = 1.0 / dt
-    fwd = vx * c + vy * s
-    lat = vy * c - vx * s
-    f = min(max(mass * (1.0 - lag_keep) * inv_dt * (cmd_s - fwd), -thrust), thrust)
-    grip = -mass * (1.0 - slip) * inv_dt * lat
-    k_drag = -mass * (1.0 - drag) * inv_dt
-    return f * c - grip * s + k_drag * vx, f * s + grip * c + k_drag * vy
+def _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid, flow):
+    """Every body's force, torque and actuators for one sub-step into ``out``, from the state and the water."""
+    if uniform:
+        for a in range(2):
+            for i in range(st.shape[1]):
+                flow[a, i, 0], flow[a, i, 1] = flow_f[0], flow_f[1]
+    else:
+        flow_into(flow_f, st, flow)
+    if ideal:
+        I.control(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
+    else:
+        B.control(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
 
 
 @T.jit
-def _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out, mid):
-    """Forces and torques ``out`` (2, N, 3) for one sub-step of every body, from their state (2, N, 6).
-
-    In three passes (torques, then the headings' cos and sin, then forces): the same arithmetic as one pass,
-    so the sine and cosine calls do not wait on each body's chain of dependent steps. ``mid`` is scratch."""
-    for a in range(2):
-        for i in range(st.shape[1]):
-            out[a, i, 2], mid[a, i, 0] = _turn_one(st[a, i, 0], st[a, i, 5], goal[a, i], dt, moment[a], torque[a],
-                                                   rate[a], alpha[a])  # fmt: skip
-    for a in range(2):
-        for i in range(st.shape[1]):
-            mid[a, i, 1] = np.cos(mid[a, i, 0])
-            mid[a, i, 2] = np.sin(mid[a, i, 0])
-    for a in range(2):
-        for i in range(st.shape[1]):
-            out[a, i, 0], out[a, i, 1] = _push_one(mid[a, i, 1], mid[a, i, 2], st[a, i, 3] - cx, st[a, i, 4] - cy,
-                                                   cmd_s[a, i], dt, mass[a], thrust[a], lag_keep[a], drag, slip)  # fmt: skip
-
-
-@T.jit
-def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, mass, moment, thrust, torque, rate, alpha,
-                 lag_keep, drag, slip, cx, cy, out, mid):  # fmt: skip
+def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid,
+                 flow):  # fmt: skip
     """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     for _ in range(substeps):
-        _control(st, goal, cmd_s, dt, mass, moment, thrust, torque, rate, alpha, lag_keep, drag, slip, cx, cy, out, mid)
+        _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid, flow)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]

@@ -37,6 +37,10 @@ class Mover(Protocol):
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None: ...
 
+    def occluded(self) -> np.ndarray | None:
+        """Per episode, whether something blocks the tracker's line of sight (``None``: nothing can)."""
+        ...
+
 
 @dataclass
 class Trace:
@@ -54,6 +58,8 @@ class Trace:
     readings: list[T.Readings] = field(default_factory=list)
     detected: list[np.ndarray] = field(default_factory=list)  # T x (N,)
     speed_drawn: list[np.ndarray] = field(default_factory=list)  # T x (N,) new speed drawn
+    occluded: list[np.ndarray] = field(default_factory=list)  # T x (N,) line of sight blocked (worlds with obstacles)
+    actuators: list[np.ndarray] = field(default_factory=list)  # T x (2, N, 2) thrust and rudder (the physics world)
 
     def arrays(self) -> dict[str, np.ndarray]:
         out = {
@@ -74,6 +80,9 @@ class Trace:
         }
         for k in ("range", "bearing", "heading", "speed"):
             out[f"read_{k}"] = np.stack([getattr(r, k) for r in self.readings])
+        for k in ("occluded", "actuators"):
+            if getattr(self, k):
+                out[k] = np.stack(getattr(self, k))
         return out
 
 
@@ -132,6 +141,11 @@ class Episodes:
             values = np.empty((4, self.n))
             T.read_sensors(self._c, self._z, self._rows, self.t, mover.pos, mover.heading, mover.speed[T.TARGET],
                            self._bias, values)  # fmt: skip
+            blocked = mover.occluded()
+            if blocked is not None:  # a blocked line of sight reads as out of range
+                values[T.R_RANGE, blocked] = np.inf
+                if tr is not None:
+                    tr.occluded.append(blocked)
             self._readings = T.Readings(self.t, values)
         return self._readings
 
@@ -154,6 +168,8 @@ class Episodes:
         T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos,
                          self._drawn)  # fmt: skip
         mover.move(cmd_h, cmd_s)
+        if tr is not None and getattr(mover, "actuators", None) is not None:
+            tr.actuators.append(mover.actuators.copy())
         T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], self.detected, self.detected_at,
                            self.tracked)  # fmt: skip
         if tr is not None:

@@ -109,6 +109,10 @@ def load(path: str | Path) -> Scenario:
     t = scenario.world.task
     if t.placement_min > t.placement_max:
         raise ConfigError(f"{path}: world.task.placement_min: must not exceed placement_max ({t.placement_max})")
+    ph = scenario.world.physics
+    fastest = max(t.flee_speed, t.tracker_max_speed) * 1.5  # the boats' top speeds, with margin for a current
+    if ph.obstacles.any and (why := ph.obstacles.check_speed(fastest, ph.substeps)):
+        raise ConfigError(f"{path}: world.physics.obstacles.{why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")
     return scenario

@@ -141,8 +141,11 @@ def turn_noise_sd(task: TaskParams) -> float:
 def physics_settings(scenario: Scenario, effects: Effects) -> dict:
     """The physics world's settings in the catalogue's terms (for the recording and results only)."""
     p = scenario.world.physics
-    out = {"speed_lag": [p.tracker.speed_time_constant, p.target.speed_time_constant],
-           "turn_rate_limit": [p.tracker.max_turn_rate_deg, p.target.max_turn_rate_deg]}  # fmt: skip
+    out = {}
+    if p.vehicle == "ideal":  # the boat has no lag or clamp of the catalogue's form: its response follows from forces
+        i = p.ideal
+        out = {"speed_lag": [i.tracker.speed_time_constant, i.target.speed_time_constant],
+               "turn_rate_limit": [i.tracker.max_turn_rate_deg, i.target.max_turn_rate_deg]}  # fmt: skip
     for name in effects.active():
         e = getattr(effects, name)
         out[name] = [float(x) for x in (e.velocity if name == "current" else [getattr(e, f) for f in vars(e)])]

@@ -13,7 +13,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..config.scenario import Scenario
-from ..runtime.recording import Recording, log_curves, log_world
+from ..runtime.recording import Recording, log_curves, log_obstacles, log_world
 from .execution import RunLog
 
 BLUE, RED, GREEN, GREY, ORANGE, PURPLE = (
@@ -79,6 +79,7 @@ def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, histor
         pos = np.stack([p for _, p in log.traces])  # (E, T+1, agent, xy)
         starts = (ks - 1) * pos.shape[1]
         log_world(rec, pos, ks, starts, "executed_episode", task.detection_radius, task.tracking_distance)
+        log_obstacles(rec, scenario.world.physics.obstacles)
     n = len(log.payoff)
     episodes = np.arange(1, n + 1)
 

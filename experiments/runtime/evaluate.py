@@ -111,5 +111,6 @@ def record(
     log_episodes(
         rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(len(group)),
         task.detection_radius, task.tracking_distance,
+        obstacles=scenario.world.physics.obstacles if world == "physics" else None,
     )  # fmt: skip
     rec.close()

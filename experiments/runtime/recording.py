@@ -14,6 +14,7 @@ import rerun.blueprint as rrb
 
 from ...agents.rules import Strategy, to_dict
 from ...agents.sensors import SENSORS
+from ...world.obstacles import Obstacles
 from ...world.rollout import Trace
 from .files import finish, temp_path
 
@@ -48,6 +49,8 @@ def episode_blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="sensors/raw/angles", name="bearing and relative heading (deg)"),
                 rrb.TimeSeriesView(origin="sensors/raw/speed", name="target speed reading"),
                 rrb.TimeSeriesView(origin="sensors/coarse", name="coarse sensor values the rules see (steps)"),
+                rrb.TimeSeriesView(origin="vehicle/thrust", name="thrust (force; ideal vehicle: along the heading)"),
+                rrb.TimeSeriesView(origin="vehicle/rudder_deg", name="rudder angle (deg; ideal vehicle: torque)"),
                 rrb.TextLogView(origin="decision", name="rule fired"),
             ),
             column_shares=[2, 1],
@@ -94,6 +97,27 @@ def log_world(
             strips=list(centres[:, None, :] + radius * _CIRCLE[None]), colors=[color] * rows))  # fmt: skip
 
 
+def log_obstacles(rec: rr.RecordingStream, obstacles: Obstacles | None) -> None:
+    """The rocks and shores, once, as outlines (static: they never move)."""
+    if obstacles is None or not obstacles.any:
+        return
+    strips = [np.array([r.x, r.y]) + r.radius * _CIRCLE for r in obstacles.rocks]
+    for sh in obstacles.shores:
+        a, b = np.asarray(sh.start, float), np.asarray(sh.end, float)
+        d = (b - a) / max(np.hypot(*(b - a)), 1e-9)
+        n = np.array([-d[1], d[0]]) * sh.radius
+        strips.append(np.array([a + n, b + n, b - n, a - n, a + n]))
+    rec.log("world/obstacles", rr.LineStrips2D(strips, colors=[(120, 120, 120)] * len(strips)), static=True)
+
+
+def log_sight(rec: rr.RecordingStream, pos: np.ndarray, occluded: np.ndarray, idx: list) -> None:
+    """The tracker's line of sight, drawn at the steps where an obstacle blocks it (``pos`` (T+1, agent, xy))."""
+    t = occluded.shape[0]
+    strips = [pos[k] if occluded[k] else np.zeros((0, 2)) for k in range(t)]
+    rec.send_columns("world/line_of_sight_blocked", indexes=idx,
+                     columns=rr.LineStrips2D.columns(strips=strips, colors=[(200, 200, 200)] * t))  # fmt: skip
+
+
 def log_episodes(
     rec: rr.RecordingStream,
     trace: Trace,
@@ -105,6 +129,7 @@ def log_episodes(
     detection_radius: float,
     tracking_distance: float,
     first_step: int = 0,
+    obstacles: Obstacles | None = None,
 ) -> int:
     """Log the chosen episodes of one traced batch on the ``episode`` and ``step`` timelines.
 
@@ -118,6 +143,7 @@ def log_episodes(
     pos = np.moveaxis(a["pos"][:, :, episodes, :], 2, 0)  # (E, T+1, agent, xy)
     starts = step + np.arange(len(episodes)) * (steps + 1)
     log_world(rec, pos, np.asarray(episodes), starts, "episode", detection_radius, tracking_distance)
+    log_obstacles(rec, obstacles)
     for i in episodes:
         t_idx = np.arange(step, step + steps + 1)
         sidx = [rr.TimeColumn("step", sequence=t_idx[:-1]), rr.TimeColumn("episode", sequence=np.full(steps, i))]
@@ -131,6 +157,14 @@ def log_episodes(
                 rec.send_columns(
                     f"sensors/coarse/{s.name}", indexes=sidx, columns=rr.Scalars.columns(scalars=values[:, k, i] * 1.0)
                 )
+        if "occluded" in a:
+            log_sight(rec, a["pos"][:-1, :, i], a["occluded"][:, i], sidx)
+        if "actuators" in a:
+            for agent, name in ((0, "tracker"), (1, "target")):
+                thrust, rudder = a["actuators"][:, agent, i, 0], a["actuators"][:, agent, i, 1]
+                rec.send_columns(f"vehicle/thrust/{name}", indexes=sidx, columns=rr.Scalars.columns(scalars=thrust))
+                rec.send_columns(f"vehicle/rudder_deg/{name}", indexes=sidx,
+                                 columns=rr.Scalars.columns(scalars=np.rad2deg(rudder)))  # fmt: skip
         st = strategies[group[i]]
         rec.send_columns("decision", indexes=sidx, columns=rr.TextLog.columns(text=[rule_text(st, j) for j in fired[i]]))
         step += steps + 1

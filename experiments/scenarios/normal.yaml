@@ -27,22 +27,65 @@ world:
     mean: 250.0               # the monitored parameters of the target's speed distribution
     sd: 33.3
   physics:
-    substeps: 8               # Pymunk steps per decision step (45 deg/step turns in 5.6 deg sub-steps)
-    tracker:
-      mass: 1.0
-      moment: 1.0
-      max_thrust: 700.0       # accel limit 700/step^2: above what the 1-step lag asks (<= 600), so the lag shapes speed
-      max_torque: 60.0        # angular accel limit; the turn-rate limit binds first
-      speed_time_constant: 1.0  # speed follows the command as a first-order lag of 1 step
-      max_turn_rate_deg: 45.0   # turn-rate limit per decision step (a 90 deg command takes 2 steps)
-    target:
-      mass: 1.0
-      moment: 1.0
-      max_thrust: 1400.0      # above what the 0.5-step lag asks when fleeing (~1300/step^2)
-      max_torque: 60.0
-      speed_time_constant: 0.5
-      max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late
+    vehicle: boat             # boat: a vehicle made of forces (world/boat.py); ideal: the controller that realises the
+                              # model's own lag and clamps (world/ideal.py), kept for comparison
+    substeps: 8               # Pymunk steps per decision step
+    boat:                     # forces in mass x distance / step^2; speed, turn rate and turning circle follow from them
+      tracker:
+        mass: 1.0
+        moment: 1.0
+        max_thrust: 400.0     # 0 -> 600 reaches 345, 538, 594 after 1, 2, 3 steps: thrust-limited up to 550,
+        max_power: 220000.0   # then power-limited (thrust x speed); top speed 620, where thrust meets drag
+        reverse: 0.5          # astern, half the thrust and power
+        surge_linear: 0.2     # hull drag along the heading: 0.2 u + 6e-4 u^2 (336 at 600)
+        surge_quadratic: 0.0006
+        sway_linear: 6.0      # the keel: sideways drag 30 times the surge drag, quadratic too, so hard turns at speed skid
+        sway_quadratic: 0.02
+        yaw_linear: 4.0       # yaw damping
+        yaw_quadratic: 2.0
+        rudder_gain: 0.042    # rudder torque per unit forward speed per rad: no way, no turn
+        max_rudder_deg: 35.0  # at 300 a 45 deg command is met in about a step, 90 deg in two; at 50, 16 deg/step
+        speed_gain: 1.2       # autopilot: thrust = drag at the commanded speed + mass x gain x speed error
+        heading_gain: 30.0    # autopilot: torque asked = moment x (gain x heading error - rate_gain x turn rate)
+        rate_gain: 7.0
+      target:
+        mass: 1.0
+        moment: 1.0
+        max_thrust: 1600.0    # flees at 900: a faster boat, with a finer hull
+        max_power: 600000.0
+        reverse: 0.5
+        surge_linear: 0.2
+        surge_quadratic: 0.0004
+        sway_linear: 6.0
+        sway_quadratic: 0.02
+        yaw_linear: 4.0
+        yaw_quadratic: 2.0
+        rudder_gain: 0.03     # at 250, full rudder holds about 50 deg/step; the random walk asks for up to 90: it turns late
+        max_rudder_deg: 35.0
+        speed_gain: 1.5
+        heading_gain: 30.0
+        rate_gain: 7.0
+    ideal:                    # vehicle: ideal only (the reference studies before the boat)
+      tracker:
+        mass: 1.0
+        moment: 1.0
+        max_thrust: 700.0       # accel limit 700/step^2: above what the 1-step lag asks (<= 600), so the lag shapes speed
+        max_torque: 60.0        # angular accel limit; the turn-rate limit binds first
+        speed_time_constant: 1.0  # speed follows the command as a first-order lag of 1 step
+        max_turn_rate_deg: 45.0   # turn-rate limit per decision step (a 90 deg command takes 2 steps)
+      target:
+        mass: 1.0
+        moment: 1.0
+        max_thrust: 1400.0      # above what the 0.5-step lag asks when fleeing (~1300/step^2)
+        max_torque: 60.0
+        speed_time_constant: 0.5
+        max_turn_rate_deg: 60.0   # the random walk asks for up to 90 deg: the target turns late
     effects: {}               # none of the catalogue (current, drag, actuation_delay, lateral_slip, sensor_bias)
+    obstacles:                # static rocks and shores (world/obstacles.py); none in the normal case
+      rocks: []
+      shores: []
+      agent_radius: 20.0
+      friction: 0.5
   model:
     substeps: 8               # used only with continuous extensions; as many as the physics world, so fitted lags are physical
     extensions: {}            # the plain kinematic model: instant turns and speed changes

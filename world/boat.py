@@ -1,0 +1,129 @@
+"""The boat (``world.physics.vehicle: boat``, the default): a vehicle made of forces.
+
+Propulsion is thrust along the heading, bounded by a force and a power limit (thrust x speed <= P) and
+weaker in reverse. The hull feels drag on its water-relative velocity: surge drag linear plus quadratic,
+a much larger sway drag (the keel), also quadratic, so hard turns at speed skid, and yaw damping. A rudder
+makes a torque that grows with the forward speed through the water, within a rudder angle, so a boat at
+rest cannot turn in place. A low-level autopilot turns the decision maker's (heading, speed) command into
+thrust and rudder within their limits: a speed loop (the clean hull's drag at the commanded speed plus a
+proportional term) and a heading loop (proportional-derivative, scheduled on the forward speed). Top
+speed, the speed step response, the turn rate and the turning circle all follow from these forces; none of
+them is set, and none is a form of the kinematic model's catalogue.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .task import jit
+
+
+@dataclass(frozen=True)
+class BoatParams:
+    """One boat. Time is in decision steps, distance in task units, so a force is mass x distance / step^2."""
+
+    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
+    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6, "doc": "angular inertia"})
+    max_thrust: float = field(default=400.0, metadata={"min": 1e-3, "max": 1e9, "doc": "force limit"})
+    max_power: float = field(default=2.2e5, metadata={"min": 1e-3, "max": 1e12, "doc": "thrust x forward speed <= this"})
+    reverse: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "share of thrust and power astern"})
+    surge_linear: float = field(default=0.2, metadata={"min": 0.0, "max": 1e4, "doc": "drag force per unit speed"})
+    surge_quadratic: float = field(default=6.0e-4, metadata={"min": 0.0, "max": 1e2, "doc": "per unit speed squared"})
+    sway_linear: float = field(default=6.0, metadata={"min": 0.0, "max": 1e5, "doc": "the keel's grip"})
+    sway_quadratic: float = field(default=0.02, metadata={"min": 0.0, "max": 1e3})
+    yaw_linear: float = field(default=4.0, metadata={"min": 0.0, "max": 1e5, "doc": "torque per rad/step"})
+    yaw_quadratic: float = field(default=2.0, metadata={"min": 0.0, "max": 1e5})
+    rudder_gain: float = field(default=0.042, metadata={"min": 0.0, "max": 1e4, "doc": "torque per unit forward speed per rad"})
+    max_rudder_deg: float = field(default=35.0, metadata={"min": 0.0, "max": 90.0})
+    speed_gain: float = field(default=1.2, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
+    heading_gain: float = field(default=30.0, metadata={"min": 0.0, "max": 1e4, "doc": "autopilot: per step^2"})
+    rate_gain: float = field(default=7.0, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
+
+
+@dataclass(frozen=True)
+class BoatPair:
+    tracker: BoatParams = BoatParams()
+    target: BoatParams = BoatParams(max_thrust=1600.0, max_power=6.0e5, surge_quadratic=4.0e-4, rudder_gain=0.03,
+                                    speed_gain=1.5)
+
+
+# Columns of the per-agent parameter table the kernels read.
+(B_MASS, B_MOMENT, B_THRUST, B_POWER, B_REVERSE, B_SURGE1, B_SURGE2, B_SWAY1, B_SWAY2, B_YAW1, B_YAW2, B_RUDDER,
+ B_RUDDER_MAX, B_KV, B_KH, B_KR) = range(16)  # fmt: skip
+
+
+def table(pair: BoatPair) -> np.ndarray:
+    """(2, 16) per-agent constants, in the ``B_*`` columns."""
+    row = lambda b: [b.mass, b.moment, b.max_thrust, b.max_power, b.reverse, b.surge_linear, b.surge_quadratic,
+                     b.sway_linear, b.sway_quadratic, b.yaw_linear, b.yaw_quadratic, b.rudder_gain,
+                     np.deg2rad(b.max_rudder_deg), b.speed_gain, b.heading_gain, b.rate_gain]  # fmt: skip
+    return np.array([row(pair.tracker), row(pair.target)], dtype=float)
+
+
+@jit
+def damp(vel, k1, k2, inertia, dt):
+    """A drag force on ``vel`` (linear plus quadratic), at most what stops that motion within one sub-step:
+    drag never reverses a motion, which keeps stiff hulls stable at any sub-step."""
+    f = (k1 + k2 * abs(vel)) * vel
+    cap = inertia * abs(vel) / dt
+    return -min(max(f, -cap), cap)
+
+
+@jit
+def thrust_one(p, u, cmd_s):
+    """The autopilot's thrust for forward water speed ``u``, within the force, power and reverse limits."""
+    want = p[B_SURGE1] * cmd_s + p[B_SURGE2] * cmd_s * abs(cmd_s) + p[B_MASS] * p[B_KV] * (cmd_s - u)
+    hi, lo = p[B_THRUST], -p[B_REVERSE] * p[B_THRUST]
+    if u > 0.0:
+        hi = min(hi, p[B_POWER] / u)
+    elif u < 0.0:
+        lo = max(lo, p[B_REVERSE] * p[B_POWER] / u)
+    return min(max(want, lo), hi)
+
+
+@jit
+def rudder_one(p, ang, w, goal, u):
+    """The autopilot's rudder angle and the torque it makes: a PD heading loop asks for a torque, the rudder
+    gives it as far as its angle and the flow past it (``u``) allow."""
+    want = p[B_MOMENT] * (p[B_KH] * (goal - ang) - p[B_KR] * w)
+    auth = p[B_RUDDER] * u
+    lim = p[B_RUDDER_MAX]
+    if abs(auth) > 1e-12:
+        delta = min(max(want / auth, -lim), lim)
+    else:
+        delta = np.copysign(lim, want)
+    return delta, auth * delta
+
+
+@jit
+def force_one(p, ang, w, vx, vy, c, s, goal, cmd_s, extra, sway_keep, dt):
+    """Force (x, y), torque, thrust and rudder angle of one boat heading (c, s) with water-relative velocity
+    (vx, vy). ``extra`` is added hull drag per unit speed (the drag effect), ``sway_keep`` the share of the
+    keel's grip left (the lateral-slip effect)."""
+    u = vx * c + vy * s
+    v = vy * c - vx * s
+    thrust = thrust_one(p, u, cmd_s)
+    delta, rudder = rudder_one(p, ang, w, goal, u)
+    fu = thrust + damp(u, p[B_SURGE1] + extra, p[B_SURGE2], p[B_MASS], dt)
+    fv = damp(v, p[B_SWAY1] * sway_keep + extra, p[B_SWAY2] * sway_keep, p[B_MASS], dt)
+    tq = rudder + damp(w, p[B_YAW1], p[B_YAW2], p[B_MOMENT], dt)
+    return fu * c - fv * s, fu * s + fv * c, tq, thrust, delta
+
+
+@jit
+def control(st, goal, cmd_s, dt, p, extra, sway_keep, flow, out, mid):
+    """Forces ``out`` (2, N, 5: fx, fy, torque, thrust, rudder) for one sub-step of every boat, from their state
+    (2, N, 6) and the water's velocity ``flow`` (2, N, 2) at each. Two passes (cos and sin of every heading,
+    then forces) so the trigonometry does not wait on each body's chain; ``mid`` is scratch."""
+    for a in range(2):
+        for i in range(st.shape[1]):
+            mid[a, i, 1] = np.cos(st[a, i, 0])
+            mid[a, i, 2] = np.sin(st[a, i, 0])
+    for a in range(2):
+        for i in range(st.shape[1]):
+            out[a, i, 0], out[a, i, 1], out[a, i, 2], out[a, i, 3], out[a, i, 4] = force_one(
+                p[a], st[a, i, 0], st[a, i, 5], st[a, i, 3] - flow[a, i, 0], st[a, i, 4] - flow[a, i, 1], mid[a, i, 1],
+                mid[a, i, 2], goal[a, i], cmd_s[a, i], extra, sway_keep, dt,
+            )  # fmt: skip

@@ -1,0 +1,143 @@
+"""Obstacles of the physics world: static Pymunk shapes (rocks, a shore) that the bodies collide with and
+that block the tracker's sensors along the line of sight (Pymunk's segment queries).
+
+Every episode of a batch shares the one field of obstacles in world coordinates. An episode whose
+placement would start an agent inside an obstacle, or with the line of sight blocked, is moved as a whole
+(both agents by one offset, so what the task and the model see, which is relative, is unchanged) to the
+first clear spot on a spiral around the origin; where none is clear the world says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+
+from .errors import InputError
+
+ROCK, AGENT = 0b01, 0b10
+_SEES_ROCKS = pymunk.ShapeFilter(mask=ROCK)
+MAX_OBSTACLES = 1000
+_TRIES = 400  # spiral points tried per episode
+_SPACING = 150.0  # distance units between spiral points
+
+
+@dataclass(frozen=True)
+class Rock:
+    x: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
+    y: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
+    radius: float = field(default=200.0, metadata={"min": 1.0, "max": 1e5})
+
+
+@dataclass(frozen=True)
+class Shore:
+    """A straight shore: a segment from ``start`` to ``end`` with a half-thickness ``radius``."""
+
+    start: tuple[float, float] = field(default=(-3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
+    end: tuple[float, float] = field(default=(3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
+    radius: float = field(default=150.0, metadata={"min": 1.0, "max": 1e5})
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    rocks: tuple[Rock, ...] = ()
+    shores: tuple[Shore, ...] = ()
+    agent_radius: float = field(default=20.0, metadata={"min": 1.0, "max": 1000.0, "doc": "each agent's collision circle"})
+    friction: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0, "doc": "0 slides freely along a rock"})
+
+    def __post_init__(self) -> None:
+        if len(self.rocks) + len(self.shores) > MAX_OBSTACLES:
+            raise ValueError(f"at most {MAX_OBSTACLES} rocks and shores, got {len(self.rocks) + len(self.shores)}")
+
+    @property
+    def any(self) -> bool:
+        return bool(self.rocks or self.shores)
+
+    def check_speed(self, fastest: float, substeps: int) -> str | None:
+        """Why an agent at ``fastest`` per step could pass through an obstacle in one sub-step, or ``None``.
+
+        Chipmunk has no continuous collision: a body must not move a whole obstacle's depth in a sub-step."""
+        travel = fastest / substeps
+        for kind, items in (("rocks", self.rocks), ("shores", self.shores)):
+            for i, o in enumerate(items):
+                if o.radius + self.agent_radius <= travel:
+                    return (f"{kind}[{i}].radius: {o.radius:g} plus agent_radius {self.agent_radius:g} is within one "
+                            f"sub-step's travel ({travel:g} at {fastest:g} per step); allowed: more than "
+                            f"{travel - self.agent_radius:g}, or more substeps")  # fmt: skip
+        return None
+
+
+def add_to(space: pymunk.Space, obstacles: Obstacles) -> None:
+    """The obstacles as static shapes of ``space``: rigid, without bounce."""
+    shapes: list[pymunk.Shape] = [pymunk.Circle(space.static_body, r.radius, (r.x, r.y)) for r in obstacles.rocks]
+    shapes += [pymunk.Segment(space.static_body, s.start, s.end, s.radius) for s in obstacles.shores]
+    for sh in shapes:
+        sh.elasticity = 0.0
+        sh.friction = obstacles.friction
+        sh.filter = pymunk.ShapeFilter(categories=ROCK, mask=AGENT)
+    space.add(*shapes)
+
+
+def agent_shape(body: pymunk.Body, obstacles: Obstacles) -> pymunk.Circle:
+    """An agent's collision circle: it meets obstacles only, never another agent (of any episode)."""
+    sh = pymunk.Circle(body, obstacles.agent_radius)
+    sh.elasticity = 0.0
+    sh.friction = obstacles.friction
+    sh.filter = pymunk.ShapeFilter(categories=AGENT, mask=ROCK)
+    return sh
+
+
+def _bounds(obstacles: Obstacles) -> np.ndarray:
+    """(k, 4) bounding boxes (x0, y0, x1, y1) of the obstacles."""
+    boxes = [(r.x - r.radius, r.y - r.radius, r.x + r.radius, r.y + r.radius) for r in obstacles.rocks]
+    for s in obstacles.shores:
+        (ax, ay), (bx, by) = s.start, s.end
+        boxes.append((min(ax, bx) - s.radius, min(ay, by) - s.radius, max(ax, bx) + s.radius, max(ay, by) + s.radius))
+    return np.array(boxes, dtype=float).reshape(-1, 4)
+
+
+def occluded(space: pymunk.Space, obstacles: Obstacles, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether an obstacle cuts the segment from ``a`` to ``b`` (each (N, 2)), by Pymunk's segment query.
+
+    Only segments whose bounding box meets an obstacle's are asked."""
+    n = a.shape[0]
+    out = np.zeros(n, dtype=bool)
+    if not obstacles.any or n == 0:
+        return out
+    box = _bounds(obstacles)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    near = ((lo[:, None, 0] <= box[None, :, 2]) & (hi[:, None, 0] >= box[None, :, 0]) & (lo[:, None, 1] <= box[None, :, 3])
+            & (hi[:, None, 1] >= box[None, :, 1])).any(axis=1)  # fmt: skip
+    for i in np.flatnonzero(near):
+        out[i] = space.segment_query_first(tuple(a[i]), tuple(b[i]), 0.0, _SEES_ROCKS) is not None
+    return out
+
+
+def _inside(space: pymunk.Space, p: tuple[float, float], clearance: float) -> bool:
+    return space.point_query_nearest(p, clearance, _SEES_ROCKS) is not None
+
+
+def clear_offsets(space: pymunk.Space, obstacles: Obstacles, pos: np.ndarray) -> np.ndarray:
+    """(N, 2) offsets that move each episode's agents (pos (2, N, 2)) clear of every obstacle, with a line of
+    sight: the first clear point of a spiral around the origin (0 when the placement is clear already)."""
+    n = pos.shape[1]
+    off = np.zeros((n, 2))
+    if not obstacles.any:
+        return off
+    k = np.arange(_TRIES)
+    ang = k * np.pi * (3.0 - np.sqrt(5.0))  # golden-angle spiral: evenly spread, the first point is the origin
+    spiral = np.stack([np.cos(ang), np.sin(ang)], axis=1) * (_SPACING * np.sqrt(k))[:, None]
+    clearance = obstacles.agent_radius * 1.5
+    for i in range(n):
+        for d in spiral:
+            a, b = pos[0, i] + d, pos[1, i] + d
+            if (not _inside(space, tuple(a), clearance) and not _inside(space, tuple(b), clearance)
+                    and space.segment_query_first(tuple(a), tuple(b), 0.0, _SEES_ROCKS) is None):  # fmt: skip
+                off[i] = d
+                break
+        else:
+            raise InputError(f"world.physics.obstacles: no clear start for an episode within {_SPACING * np.sqrt(_TRIES):g} "
+                             "of the origin (both agents outside every obstacle, with a line of sight); the obstacles "
+                             "cover the arena: leave room")  # fmt: skip
+    return off
