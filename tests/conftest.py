@@ -35,3 +35,8 @@ def ideal() -> Scenario:
     """The normal case on the ideal vehicle: the physics that the calibrated model reproduces exactly."""
     s = load("normal")
     return replace(s, world=replace(s.world, physics=replace(s.world.physics, vehicle="ideal")))
+
+
+def on_ideal(s: Scenario) -> Scenario:
+    """``s`` on the ideal vehicle (see the ``ideal`` fixture)."""
+    return replace(s, world=replace(s.world, physics=replace(s.world.physics, vehicle="ideal")))

@@ -9,7 +9,10 @@ from anytime_learning.experiments.config.scenario import dump, load
 from anytime_learning.experiments.config.schema import ConfigError
 
 BAD = [
-    ("world:\n  physics:\n    ideal:\n      tracker:\n        max_turn_rate_deg: fast\n", "world.physics.ideal.tracker.max_turn_rate_deg"),
+    (
+        "world:\n  physics:\n    ideal:\n      tracker:\n        max_turn_rate_deg: fast\n",
+        "world.physics.ideal.tracker.max_turn_rate_deg",
+    ),
     ("world:\n  physics:\n    effects:\n      wind: {}\n", "world.physics.effects.wind"),
     ("world:\n  task: {detection_p0: 3}\n", "world.task.detection_p0"),
     ("world:\n  task: {steps: 2.5}\n", "world.task.steps"),
@@ -42,7 +45,7 @@ def test_cli_reports_one_line_and_exit_code_2(tmp_path) -> None:
     )
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
-    assert "world.physics.tracker.max_turn_rate_deg" in r.stderr
+    assert "world.physics.ideal.tracker.max_turn_rate_deg" in r.stderr
 
 
 def test_resolved_config_round_trips(tmp_path) -> None:

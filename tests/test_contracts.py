@@ -69,6 +69,8 @@ def test_the_catalogue_registry_names_every_extension() -> None:
 @pytest.mark.parametrize("world,name", [("physics", n) for n in PHYSICS_EFFECTS] + [("model", n) for n in MODEL_EFFECTS])
 def test_every_effect_in_both_worlds(world: str, name: str) -> None:
     fx = example(E.CATALOGUE[name])
+    if world == "model" and name == "current":  # the model's current is uniform: shear and vortex are physics only
+        fx = dataclasses.replace(fx, shear=0.0, vortex_speed=0.0)
     frozen = copy.deepcopy(fx)
     # in the model, on top of the physics world's built-in limits (drag, say, acts against the lag)
     under = {} if world == "physics" else {k: example(E.CATALOGUE[k]) for k in ("speed_lag", "turn_rate_limit") if k != name}

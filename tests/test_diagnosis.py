@@ -22,8 +22,10 @@ BUILT_IN = {"speed_lag", "turn_rate_limit"}
 
 
 def physics_with(**effects):
+    """The ideal vehicle with ``effects``: a world the catalogue can close exactly, so each check is of the diagnosis
+    itself (the boat's out-of-family gap is measured in ``anytime diagnose normal``)."""
     sc = load("normal")
-    phys = dataclasses.replace(sc.world.physics, effects=E.Effects(**effects))
+    phys = dataclasses.replace(sc.world.physics, vehicle="ideal", effects=E.Effects(**effects))
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=phys))
 
 
@@ -41,7 +43,7 @@ def plain() -> dict:
 def test_from_the_plain_model_the_built_in_limits_come_out_at_their_settings(plain) -> None:
     v = plain["verdict"]
     assert set(v["effects"]) == BUILT_IN and v["explained"] and not v["remaining_gap"]["significant"]
-    phys = load("normal").world.physics
+    phys = load("normal").world.physics.ideal
     (lag_t, lag_m), (turn_t, turn_m) = v["params"]["speed_lag"], v["params"]["turn_rate_limit"]
     # the model moves in the engine's order, so the fitted values are the physical settings themselves
     assert lag_t == pytest.approx(phys.tracker.speed_time_constant, rel=0.01)
@@ -116,7 +118,9 @@ def test_a_parameter_the_residuals_do_not_depend_on_is_flagged_unidentifiable() 
 
 def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -> None:
     out = tmp_path / "d"
-    assert main(["diagnose", "normal", "--episodes", "120", "--out", str(out), "--json"]) == 0
+    ideal = tmp_path / "ideal.yaml"
+    ideal.write_text("extends: normal\nworld:\n  physics:\n    vehicle: ideal\n")
+    assert main(["diagnose", str(ideal), "--episodes", "120", "--out", str(out), "--json"]) == 0
     text = capsys.readouterr().out
     res = json.loads(text, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
     v = res["verdict"]
@@ -138,7 +142,7 @@ def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -
     report = (out / "report.md").read_text()
     assert "What remains" in report and "floor" in report and "Forward selection" in report
     # the diagnosed model, passed back, agrees with the world
-    assert main(["diagnose", "normal", "--episodes", "120", "--model", str(out / "model.yaml"), "--json"]) == 0
+    assert main(["diagnose", str(ideal), "--episodes", "120", "--model", str(out / "model.yaml"), "--json"]) == 0
     again = json.loads(capsys.readouterr().out)["verdict"]
     assert again["effects"] == [] and not again["remaining_gap"]["significant"] and not again["significant_gap"]
     assert main(["diagnose", "normal", "--candidates", "drag,wind"]) == 2

@@ -90,9 +90,9 @@ def test_model_speed_lag_and_turn_rate_limit_bound_the_response(normal) -> None:
     np.testing.assert_allclose(turn[0], np.deg2rad(30.0 * 7 / 8), rtol=1e-9)
 
 
-def test_physics_built_in_limits_match_their_settings(normal) -> None:
+def test_the_ideal_vehicle_s_limits_match_their_settings(ideal) -> None:
     p = Constant(turn=np.deg2rad(90), speed=600.0)
-    a = run(normal, "physics", {}, p)
+    a = run(ideal, "physics", {}, p)
     turn = np.abs(wrap_angle(np.diff(a["heading"][:, TRACKER], axis=0)))
-    assert turn.max() <= np.deg2rad(normal.world.physics.tracker.max_turn_rate_deg) * 1.01
+    assert turn.max() <= np.deg2rad(ideal.world.physics.ideal.tracker.max_turn_rate_deg) * 1.01
     assert a["speed"][1, TRACKER].max() < 600.0 * 0.8  # speed lags the command

@@ -90,11 +90,11 @@ def test_a_state_shifted_out_of_range_is_refused_not_run(learned, tmp_path) -> N
 
 
 @pytest.mark.parametrize("text,key", [
-    ("world:\n  physics:\n    tracker: {mass: .inf}\n", "world.physics.tracker.mass"),
-    ("world:\n  physics:\n    target: {moment: .inf}\n", "world.physics.target.moment"),
+    ("world:\n  physics:\n    boat:\n      tracker: {mass: .inf}\n", "world.physics.boat.tracker.mass"),
+    ("world:\n  physics:\n    ideal:\n      target: {moment: .inf}\n", "world.physics.ideal.target.moment"),
     ("world:\n  physics:\n    effects: {current: {velocity: [.inf, 0]}}\n", "world.physics.effects.current.velocity[0]"),
     ("world:\n  task: {placement_max: 1.0e+300}\n", "world.task.placement_max"),
-    ("world:\n  physics:\n    tracker: {max_thrust: .nan}\n", "world.physics.tracker.max_thrust"),
+    ("world:\n  physics:\n    boat:\n      tracker: {max_thrust: .nan}\n", "world.physics.boat.tracker.max_thrust"),
 ])  # fmt: skip
 def test_infinite_or_absurd_physics_is_refused_before_chipmunk(tmp_path, text, key) -> None:
     refused(anytime("evaluate", "--scenario", scenario(tmp_path, "extends: normal\n" + text), "--episodes", "4"), key)

@@ -110,9 +110,10 @@ def test_lamarckian_operators_never_grow_a_strategy_past_the_cap_even_without_de
     ("model", "expected"),
     [("plain", (0.9493333333333331, 0.8115)), ("calibrated", (0.8806666666666668, 0.8806666666666668))],
 )
-def test_a_short_run_scores_what_the_reference_code_scored(normal, model: str, expected: tuple) -> None:
+def test_a_short_run_scores_what_the_reference_code_scored(ideal, model: str, expected: tuple) -> None:
     """30 generations from seed 0, the best strategy scored on 300 episodes in both worlds: the figures the
-    code gave before the compiled playout and operators (commit b65617c). The compiled paths change no result."""
+    code gave before the compiled playout and operators (commit b65617c), on the ideal vehicle, which was the
+    physics world then. The compiled paths and the boat's arrival change no result of the ideal preset."""
     import dataclasses
 
     from anytime_learning.experiments.runtime import evaluate as ev
@@ -120,7 +121,7 @@ def test_a_short_run_scores_what_the_reference_code_scored(normal, model: str, e
     from anytime_learning.world.effects import Extensions, SpeedLag, TurnRateLimit
     from anytime_learning.world.model import ModelParams
 
-    sc = normal
+    sc = ideal
     if model == "calibrated":
         ext = Extensions(speed_lag=SpeedLag(1.0, 0.5), turn_rate_limit=TurnRateLimit(45.0, 60.0))
         sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, model=ModelParams(extensions=ext)))

@@ -13,6 +13,10 @@ from anytime_learning.experiments.studies.lesion import quick
 from anytime_learning.monitor.fitting import CANDIDATES
 from anytime_learning.monitor.model_monitor import ModelMonitor
 from anytime_learning.world import effects as E
+from tests.conftest import on_ideal
+
+# On the ideal vehicle the catalogue closes the gap exactly, so these checks are of the monitor's mechanics: the
+# fitted values are the physical settings. (On the boat no catalogue model agrees; that case is a test of its own.)
 
 
 def short(scenario, schedule, **anytime):
@@ -28,7 +32,7 @@ def seg(first, last, **fx):
 
 
 def test_after_the_first_calibration_the_model_predicts_the_physics_payoff() -> None:
-    sc = short(load("table1"), [seg(1, 30)])
+    sc = short(on_ideal(load("table1")), [seg(1, 30)])
     r = run(sc, "anytime_model", 0)
     (cal,) = [f for f in r["model_fits"] if f["reason"] == "calibration"]
     assert cal["episode"] == sc.monitor.model.calibrate_after and cal["explained"] and cal["restart"]
@@ -50,7 +54,7 @@ def test_after_the_first_calibration_the_model_predicts_the_physics_payoff() -> 
 
 
 def test_an_effect_that_comes_is_fitted_at_its_size_and_one_that_goes_is_dropped() -> None:
-    sc = short(load("table1"), [seg(1, 30), seg(31, 80, sensor_bias=E.SensorBias(-300.0)), seg(81, 120)])
+    sc = short(on_ideal(load("table1")), [seg(1, 30), seg(31, 80, sensor_bias=E.SensorBias(-300.0)), seg(81, 120)])
     r = run(sc, "anytime_model", 1)
     fits = [f for f in r["model_fits"] if f["restart"]]
     came = [f for f in fits if "sensor_bias" in f["effects"] and 31 <= f["episode"] <= 80]
@@ -63,7 +67,7 @@ def test_an_effect_that_comes_is_fitted_at_its_size_and_one_that_goes_is_dropped
 
 
 def test_an_effect_left_out_of_the_candidates_is_a_disagreement_and_the_performance_trigger_fires() -> None:
-    sc = short(load("table1"), [seg(1, 30), seg(31, 110, actuation_delay=E.ActuationDelay(3))])
+    sc = short(on_ideal(load("table1")), [seg(1, 30), seg(31, 110, actuation_delay=E.ActuationDelay(3))])
     mm = dataclasses.replace(sc.monitor.model, candidates=tuple(c for c in CANDIDATES if c != "actuation_delay"))
     sc = dataclasses.replace(sc, monitor=dataclasses.replace(sc.monitor, model=mm))
     r = run(sc, "anytime_model", 2)
@@ -74,7 +78,7 @@ def test_an_effect_left_out_of_the_candidates_is_a_disagreement_and_the_performa
 
 
 def test_the_model_monitor_is_a_river_style_estimator() -> None:
-    sc = load("table1")
+    sc = on_ideal(load("table1"))
     m = ModelMonitor(sc.monitor.model, sc.diagnosis, sc.world.task, sc.world.model)
     assert m.config is sc.monitor.model and m.initial_model is sc.world.model  # arguments kept as given
     assert m.checks == 0 and m.n == 0 and m.agrees is None and m.changed is None and m.fits == []

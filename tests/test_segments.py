@@ -11,6 +11,7 @@ from anytime_learning.experiments.config.anytime import Segment
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.loop.anytime import run
 from anytime_learning.experiments.studies.segments import compare, recovery_blocks, segments
+from tests.conftest import on_ideal
 
 SCHEDULE = [{"first": 1, "last": 40, "mean": 250.0, "sd": 33.3}, {"first": 41, "last": 80, "mean": 450.0, "sd": 10.0}]
 
@@ -73,7 +74,7 @@ def test_compare_command_refuses_studies_of_different_schedules(tmp_path, capsys
 
 
 def test_a_segment_with_its_own_turn_range_is_what_the_target_plays_and_the_turn_monitor_sees() -> None:
-    sc = load("turns")
+    sc = on_ideal(load("turns"))  # the ideal target turns as commanded; the boat's rudder caps what it can show
     short = (Segment(1, 20, 250.0, 33.3), Segment(21, 60, 250.0, 33.3, max_turn_deg=180.0))
     ac = dataclasses.replace(sc.anytime, episodes=60, schedule=short, block_eval_episodes=50, record=False,
                              learning_episodes_per_executed=100)  # fmt: skip

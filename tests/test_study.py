@@ -77,7 +77,8 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
     assert rows["/execution/payoff/adoption"] == len(res["adoptions"]["anytime-seed0"])
     # the learner's curves on both timelines: one generation per executed episode
     assert rows["/learning/score/best"] == 2 * episodes
-    assert rows["/effects/speed_lag/0/physics"] == episodes
+    # the paper's condition fits no model, and the boat has no lag or clamp of the catalogue's form to set against one
+    assert not any(e.startswith("/effects/") for e in rows), sorted(rows)
     assert sum("restart" in t for t in text) == len(res["restarts"]["anytime-seed0"])
     assert sum("adopted" in t for t in text) == len(res["adoptions"]["anytime-seed0"])
     env = {**os.environ, "HOME": str(tmp_path)}

@@ -5,6 +5,7 @@ import pytest
 
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.runtime.evaluate import evaluate
+from anytime_learning.world.ideal import IdealPair
 from anytime_learning.world.physics import BodyParams
 from tests.conftest import replace
 
@@ -25,8 +26,9 @@ def test_same_seed_same_results_for_any_batch_size(normal, world) -> None:
 
 
 def _unlimited(normal, substeps):
+    """The ideal vehicle with actuators that never bind: the plain model's instant response, through forces."""
     big = BodyParams(max_thrust=1e9, max_torque=1e9, speed_time_constant=0.0, max_turn_rate_deg=3600.0)
-    phys = replace(normal.world.physics, substeps=substeps, tracker=big, target=big)
+    phys = replace(normal.world.physics, vehicle="ideal", substeps=substeps, ideal=IdealPair(tracker=big, target=big))
     return replace(normal, world=replace(normal.world, physics=phys))
 
 

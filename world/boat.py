@@ -45,8 +45,7 @@ class BoatParams:
 @dataclass(frozen=True)
 class BoatPair:
     tracker: BoatParams = BoatParams()
-    target: BoatParams = BoatParams(max_thrust=1600.0, max_power=6.0e5, surge_quadratic=4.0e-4, rudder_gain=0.03,
-                                    speed_gain=1.5)
+    target: BoatParams = BoatParams(max_thrust=1600.0, max_power=6.0e5, surge_quadratic=4.0e-4, rudder_gain=0.03, speed_gain=2.5)
 
 
 # Columns of the per-agent parameter table the kernels read.

@@ -62,7 +62,7 @@ world:
         yaw_quadratic: 2.0
         rudder_gain: 0.03     # at 250, full rudder holds about 50 deg/step; the random walk asks for up to 90: it turns late
         max_rudder_deg: 35.0
-        speed_gain: 1.5
+        speed_gain: 2.5       # a tighter speed loop: settles within 2% in two steps, where the monitor samples
         heading_gain: 30.0
         rate_gain: 7.0
     ideal:                    # vehicle: ideal only (the reference studies before the boat)

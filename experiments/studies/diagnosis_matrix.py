@@ -54,11 +54,13 @@ def _effect(name: str, value: object) -> object:
 
 
 def one(job: tuple[dict, int, bool]) -> dict:
-    """One diagnosis of the normal scenario's physics world with ``spec``'s effects on."""
+    """One diagnosis of the normal scenario's physics world with ``spec``'s effects on, on the ideal vehicle: there
+    each effect lies in the catalogue's family, so the matrix measures the diagnosis's naming and closure. (On the
+    boat the physics itself is out of the family; ``anytime diagnose normal`` says what remains there.)"""
     spec, seed, withhold = job
     fx = {k: _effect(k, v) for k, v in spec.items()}
     sc = load("normal")
-    phys = dataclasses.replace(sc.world.physics, effects=E.Effects(**fx))
+    phys = dataclasses.replace(sc.world.physics, vehicle="ideal", effects=E.Effects(**fx))
     sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=phys))
     cands = tuple(c for c in CANDIDATES if c not in fx) if withhold else None
     r, _, _ = run_diagnosis(sc, ModelParams(), seed=seed, candidates=cands, bootstrap=0)
