@@ -33,11 +33,12 @@ def flow_one(f, x, y):
 
 
 @jit
-def flow_into(f, st, out):
-    """The water's velocity at every body of the state (2, N, 6) into ``out`` (2, N, 2)."""
+def flow_into(f, st, origin, out):
+    """The water's velocity at every body of the state (2, N, 6) into ``out`` (2, N, 2); episode ``i``'s field is
+    centred on ``origin[i]`` (where it sits in a shared space)."""
     for a in range(st.shape[0]):
         for i in range(st.shape[1]):
-            out[a, i, 0], out[a, i, 1] = flow_one(f, st[a, i, 1], st[a, i, 2])
+            out[a, i, 0], out[a, i, 1] = flow_one(f, st[a, i, 1] - origin[i, 0], st[a, i, 2] - origin[i, 1])
 
 
 def flow_at(f: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -47,5 +48,5 @@ def flow_at(f: np.ndarray, pos: np.ndarray) -> np.ndarray:
     st = np.zeros((1, flat.shape[1], 6))
     st[..., 1:3] = flat
     out = np.empty((1, flat.shape[1], 2))
-    flow_into(f, st, out)
+    flow_into(f, st, np.zeros((flat.shape[1], 2)), out)
     return out.reshape(p.shape)

@@ -1,7 +1,8 @@
 """Obstacles of the physics world: static Pymunk shapes (rocks, a shore) that the bodies collide with and
 that block the tracker's sensors along the line of sight (Pymunk's segment queries).
 
-Every episode of a batch shares the one field of obstacles in world coordinates. An episode whose
+Each episode of a batch has its own copy of the field of obstacles, far from every other episode's in the one
+space, so Chipmunk's broad phase never pairs bodies of different episodes. An episode whose
 placement would start an agent inside an obstacle, or with the line of sight blocked, is moved as a whole
 (both agents by one offset, so what the task and the model see, which is relative, is unchanged) to the
 first clear spot on a spiral around the origin; where none is clear the world says so.
@@ -68,10 +69,23 @@ class Obstacles:
         return None
 
 
-def add_to(space: pymunk.Space, obstacles: Obstacles) -> None:
-    """The obstacles as static shapes of ``space``: rigid, without bounce."""
-    shapes: list[pymunk.Shape] = [pymunk.Circle(space.static_body, r.radius, (r.x, r.y)) for r in obstacles.rocks]
-    shapes += [pymunk.Segment(space.static_body, s.start, s.end, s.radius) for s in obstacles.shores]
+REACH = 40_000.0  # farther than any agent gets from its start in an episode (flight at 900 for 200 steps is 180,000:
+# the spacing below adds the episode's length)
+
+
+def spacing(obstacles: Obstacles, steps: int, fastest: float) -> float:
+    """How far apart episodes sit in the shared space, so that no agent ever meets another episode's obstacles."""
+    box = _bounds(obstacles)
+    extent = float(np.abs(box).max()) if len(box) else 0.0
+    return 2.0 * (extent + steps * fastest) + REACH
+
+
+def add_to(space: pymunk.Space, obstacles: Obstacles, at: tuple[float, float] = (0.0, 0.0)) -> None:
+    """The obstacles as static shapes of ``space``, shifted by ``at``: rigid, without bounce."""
+    ox, oy = at
+    shapes: list[pymunk.Shape] = [pymunk.Circle(space.static_body, r.radius, (r.x + ox, r.y + oy)) for r in obstacles.rocks]
+    shapes += [pymunk.Segment(space.static_body, (s.start[0] + ox, s.start[1] + oy), (s.end[0] + ox, s.end[1] + oy), s.radius)
+               for s in obstacles.shores]  # fmt: skip
     for sh in shapes:
         sh.elasticity = 0.0
         sh.friction = obstacles.friction

@@ -45,6 +45,11 @@ class PhysicsParams:
     obstacles: O.Obstacles = O.Obstacles()
 
 
+def physics_path() -> str:
+    """Which way the sub-steps reach Chipmunk here: ``direct`` (compiled, into its bodies) or ``batch``."""
+    return "direct" if CP.layout() is not None else "batch"
+
+
 class PhysicsWorld:
     """Steps a batch of episodes in one space; state arrays are (agent, episode, ...)."""
 
@@ -79,12 +84,12 @@ class PhysicsWorld:
             self._build(n)
         pos = placement.pos
         if self.occlusion:
-            pos = pos + O.clear_offsets(self.space, self.params.obstacles, pos)[None]
+            pos = pos + O.clear_offsets(self._probe, self.params.obstacles, pos)[None]
         h, v = placement.heading, placement.speed
         full = np.zeros((self._listed, 6))  # the static body, if listed, keeps its zeros
         init = full[: 2 * n].reshape(2, n, 6)
         init[..., 0] = h
-        init[..., 1:3] = pos
+        init[..., 1:3] = pos + self._origin[None]
         flow = flow_at(self._flow_f, pos)
         init[..., 3] = v * np.cos(h) + flow[..., 0]
         init[..., 4] = v * np.sin(h) + flow[..., 1]
@@ -103,9 +108,17 @@ class PhysicsWorld:
         self.space = pymunk.Space()
         bodies = [pymunk.Body(m, i) for m, i in self._masses for _ in range(n)]
         self.space.add(*bodies)
+        self._origin = np.zeros((n, 2))  # where each episode sits in the space
         if self.occlusion:
-            O.add_to(self.space, self.params.obstacles)
-            self.space.add(*[O.agent_shape(b, self.params.obstacles) for b in bodies])
+            obs = self.params.obstacles
+            self._probe = pymunk.Space()  # one copy of the obstacles, for placement and the line of sight
+            O.add_to(self._probe, obs)
+            side = int(np.ceil(np.sqrt(n)))
+            gap = O.spacing(obs, 200, 2000.0)
+            self._origin = np.stack([np.arange(n) % side, np.arange(n) // side], axis=1) * gap
+            for o in self._origin:
+                O.add_to(self.space, obs, (float(o[0]), float(o[1])))
+            self.space.add(*[O.agent_shape(b, obs) for b in bodies])
         self._bodies = bodies  # the addresses below are valid while the bodies live
         self._direct = self._direct_access(bodies) if self._want_direct else None
         self.path = "direct" if self._direct is not None else "batch"
@@ -144,7 +157,7 @@ class PhysicsWorld:
         s = self._state
         self.heading = T.wrap_angle(s[..., 0])
         self.turn_rate = s[..., 5].copy()  # rad per step
-        self.pos = s[..., 1:3].copy()
+        self.pos = s[..., 1:3] - self._origin[None]
         self.vel = s[..., 3:5].copy()
         vrel = self.vel - (self._flow_f[:2] if self._uniform else flow_at(self._flow_f, self.pos))
         self.speed = np.hypot(vrel[..., 0], vrel[..., 1])
@@ -156,14 +169,14 @@ class PhysicsWorld:
         """Per episode, whether an obstacle blocks the tracker's line of sight to the target (``None``: none can)."""
         if not self.occlusion:
             return None
-        return O.occluded(self.space, self.params.obstacles, self.pos[T.TRACKER], self.pos[T.TARGET])
+        return O.occluded(self._probe, self.params.obstacles, self.pos[T.TRACKER], self.pos[T.TARGET])
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         """Advance one decision step in ``substeps`` Pymunk steps."""
         goal = _goal(self._state, cmd_heading, self.heading)
         ideal = self.params.vehicle == "ideal"
         args = (goal, cmd_speed, self.params.substeps, self._dt, self._table, self._k1, self._k2, self._flow_f,
-                self._uniform, ideal, self._out, self._mid, self._flow)  # fmt: skip
+                self._uniform, ideal, self._origin, self._out, self._mid, self._flow)  # fmt: skip
         if self._direct is not None:
             space, step, bodies, offsets = self._direct
             _move_direct(space, step, bodies, offsets, self._state, *args)
@@ -192,14 +205,14 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid, flow):
+def _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow):
     """Every body's force, torque and actuators for one sub-step into ``out``, from the state and the water."""
     if uniform:
         for a in range(2):
             for i in range(st.shape[1]):
                 flow[a, i, 0], flow[a, i, 1] = flow_f[0], flow_f[1]
     else:
-        flow_into(flow_f, st, flow)
+        flow_into(flow_f, st, origin, flow)
     if ideal:
         I.control(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
     else:
@@ -207,15 +220,15 @@ def _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, i
 
 
 @T.jit
-def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid,
-                 flow):  # fmt: skip
+def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out,
+                 mid, flow):  # fmt: skip
     """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     for _ in range(substeps):
-        _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, out, mid, flow)
+        _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]

@@ -15,7 +15,7 @@ from ...learning.samuel import Learner
 from ...world.model import KinematicModel
 from ...world.physics import PhysicsWorld
 from ...world.task import draw_noise
-from ..config.scenario import Scenario
+from ..config.scenario import Scenario, load
 from ..runtime.build import decision_maker
 from ..runtime.seeding import generator
 
@@ -53,6 +53,8 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
 
     physics_s, physics_best = _timed(physics_batch, repeats)
     chipmunk_s = _timed(lambda: _space_alone(physics, task.steps), repeats)[0]
+    rocky = PhysicsWorld(load("obstacles").world.physics)  # the same batch among the shipped rocks and shore
+    rocky_s = _timed(lambda: rollout(rocky, one.policy(np.zeros(1000, np.int64), task.steps), task, speed, noise1), repeats)[0]
     learner = Learner(sc.learning, task, speed, sc.world.model, generator(0, "learner"))
 
     def twenty() -> None:
@@ -72,6 +74,10 @@ def bench(scenario: Scenario | None = None, repeats: int = 10) -> dict[str, floa
         "physics_agent_steps_per_s_best": steps / physics_best,
         "chipmunk_agent_steps_per_s": steps / chipmunk_s,
         "physics_substeps": sc.world.physics.substeps,
+        "physics_vehicle": sc.world.physics.vehicle,
+        "physics_path": physics.path,  # direct: the compiled sub-steps into Chipmunk's bodies; batch: pymunk.batch
+        "physics_obstacles_agent_steps_per_s": steps / rocky_s,
+        "physics_obstacles_path": rocky.path,
         "generation_s": generation,
         "hundred_generations_s": 100 * generation,
         "gym_vector_env_steps_per_s": 1000 * task.steps / env_s if env_s else None,

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from ...world.physics import physics_path
 from ..config.scenario import Scenario, config_hash, dump
 from ..loop.anytime import run
 from ..runtime.files import note, write_json_atomic, write_text_atomic
@@ -235,6 +236,7 @@ def aggregate(scenario: Scenario, results: dict, seeds: int) -> dict:
         "conditions": list(conditions),
         "block": ac.block,
         "block_scoring": RESCORED if ac.rescore_repeats else SCORED_ONCE,
+        "physics": {"vehicle": scenario.world.physics.vehicle, "path": physics_path()},
         "schedule": schedule,
         "blocks": blocks,
         "segments": segments(schedule, ac.block, blocks, _ordered(conditions)),
