@@ -26,7 +26,6 @@ CASES = {  # (vehicle, effects, obstacles)
     "ideal": ("ideal", Effects(), Obstacles()),
     "ideal, current, drag and slip, among rocks": ("ideal", ALL, ROCKS),
 }
-EFFECTS = CASES
 
 
 def _traces(normal, case: tuple, direct: bool, n: int) -> tuple[PhysicsWorld, dict[str, np.ndarray]]:
@@ -44,19 +43,19 @@ def test_this_pymunk_has_the_layout_the_direct_path_reads() -> None:
     assert CP.layout() is not None, "the physics world would fall back to pymunk.batch (slower, same results)"
 
 
-@pytest.mark.parametrize("effects", list(EFFECTS))
+@pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("n", [1, 37])
-def test_direct_and_batch_paths_give_the_same_episodes(normal, effects, n) -> None:
-    batch_world, batch = _traces(normal, EFFECTS[effects], direct=False, n=n)
-    direct_world, direct = _traces(normal, EFFECTS[effects], direct=True, n=n)
+def test_direct_and_batch_paths_give_the_same_episodes(normal, case, n) -> None:
+    batch_world, batch = _traces(normal, CASES[case], direct=False, n=n)
+    direct_world, direct = _traces(normal, CASES[case], direct=True, n=n)
     assert batch_world._direct is None and direct_world._direct is not None
     for key, value in batch.items():
         assert np.array_equal(direct[key], value), key
     assert direct["pos"].std() > 0  # the episodes moved
-    if EFFECTS[effects][2].any and n > 1:  # the episodes met the rocks: contacts, and a blocked line of sight
+    if CASES[case][2].any and n > 1:  # the episodes met the rocks: contacts, and a blocked line of sight
         assert direct["occluded"].any()
-        assert len(direct_world.space.shapes) > len(EFFECTS[effects][2].rocks)
-        assert _touched(direct["pos"], EFFECTS[effects][2]), "no body touched a rock: the contact path is untested"
+        assert len(direct_world.space.shapes) > len(CASES[case][2].rocks)
+        assert _touched(direct["pos"], CASES[case][2]), "no body touched a rock: the contact path is untested"
 
 
 def _touched(pos: np.ndarray, obstacles: Obstacles) -> bool:

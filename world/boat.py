@@ -112,14 +112,17 @@ def force_one(p, ang, w, vx, vy, c, s, goal, cmd_s, extra, sway_keep, dt):
 
 
 @jit
-def control(st, goal, cmd_s, dt, p, extra, sway_keep, flow, out, mid):
-    """Forces ``out`` (2, N, 5: fx, fy, torque, thrust, rudder) for one sub-step of every boat, from their state
-    (2, N, 6) and the water's velocity ``flow`` (2, N, 2) at each. Two passes (cos and sin of every heading,
-    then forces) so the trigonometry does not wait on each body's chain; ``mid`` is scratch."""
+def frames(st, mid):
+    """First pass of a sub-step: the boat's forces act in the frame of its heading at the sub-step's start."""
     for a in range(2):
         for i in range(st.shape[1]):
-            mid[a, i, 1] = np.cos(st[a, i, 0])
-            mid[a, i, 2] = np.sin(st[a, i, 0])
+            mid[a, i, 0] = st[a, i, 0]
+
+
+@jit
+def forces(st, goal, cmd_s, dt, p, extra, sway_keep, flow, out, mid):
+    """Last pass: forces ``out`` (2, N, 5: fx, fy, torque, thrust, rudder) of every boat, from its state (2, N, 6),
+    its frame's (cos, sin) in ``mid[..., 1:3]`` and the water's velocity ``flow`` (2, N, 2) at it."""
     for a in range(2):
         for i in range(st.shape[1]):
             out[a, i, 0], out[a, i, 1], out[a, i, 2], out[a, i, 3], out[a, i, 4] = force_one(

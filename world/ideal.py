@@ -77,21 +77,20 @@ def push_one(c, s, vx, vy, cmd_s, dt, mass, thrust, lag_keep, drag, slip):
 
 
 @jit
-def control(st, goal, cmd_s, dt, p, drag, slip, flow, out, mid):
-    """Forces and torques ``out`` (2, N, 5) for one sub-step of every body, from their state (2, N, 6).
-
-    In three passes (torques, then the headings' cos and sin, then forces): the same arithmetic as one pass,
-    so the sine and cosine calls do not wait on each body's chain of dependent steps. ``mid`` is scratch;
-    ``flow`` (2, N, 2) is the water's velocity at each body. Columns 3 and 4 of ``out`` are the thrust
-    and the torque (this vehicle has no rudder)."""
+def frames(st, goal, dt, p, out, mid):
+    """First pass of a sub-step: every body's torque into ``out[..., 2]`` and the angle its forces act at (mid-way
+    through the sub-step the torque acts in) into ``mid[..., 0]``."""
     for a in range(2):
         for i in range(st.shape[1]):
             out[a, i, 2], mid[a, i, 0] = turn_one(st[a, i, 0], st[a, i, 5], goal[a, i], dt, p[a, I_MOMENT], p[a, I_TORQUE],
                                                   p[a, I_RATE], p[a, I_ALPHA])  # fmt: skip
-    for a in range(2):
-        for i in range(st.shape[1]):
-            mid[a, i, 1] = np.cos(mid[a, i, 0])
-            mid[a, i, 2] = np.sin(mid[a, i, 0])
+
+
+@jit
+def forces(st, cmd_s, dt, p, drag, slip, flow, out, mid):
+    """Last pass: every body's force from its frame's (cos, sin) in ``mid[..., 1:3]`` and its velocity relative to
+    the water ``flow`` (2, N, 2). Columns 3 and 4 of ``out`` are the thrust along the heading and the torque (this
+    vehicle has no rudder), for the recordings."""
     for a in range(2):
         for i in range(st.shape[1]):
             c, s = mid[a, i, 1], mid[a, i, 2]

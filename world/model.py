@@ -24,6 +24,8 @@ class ModelParams:
 class KinematicModel:
     """Moves a batch of episodes; state arrays are (agent, episode, ...)."""
 
+    actuators = None  # commands are met by kinematics, not by thrust and rudder
+
     def __init__(self, params: ModelParams = ModelParams()) -> None:
         self.params = params
         ext = params.extensions

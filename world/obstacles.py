@@ -69,15 +69,14 @@ class Obstacles:
         return None
 
 
-REACH = 40_000.0  # farther than any agent gets from its start in an episode (flight at 900 for 200 steps is 180,000:
-# the spacing below adds the episode's length)
+MAX_TRAVEL = 200 * 2000.0  # farther than an agent gets in an episode: the longest one (200 steps) at 2000 per step
 
 
-def spacing(obstacles: Obstacles, steps: int, fastest: float) -> float:
+def spacing(obstacles: Obstacles) -> float:
     """How far apart episodes sit in the shared space, so that no agent ever meets another episode's obstacles."""
     box = _bounds(obstacles)
     extent = float(np.abs(box).max()) if len(box) else 0.0
-    return 2.0 * (extent + steps * fastest) + REACH
+    return 2.0 * (extent + MAX_TRAVEL)
 
 
 def add_to(space: pymunk.Space, obstacles: Obstacles, at: tuple[float, float] = (0.0, 0.0)) -> None:
@@ -124,12 +123,18 @@ def occluded(space: pymunk.Space, obstacles: Obstacles, a: np.ndarray, b: np.nda
     near = ((lo[:, None, 0] <= box[None, :, 2]) & (hi[:, None, 0] >= box[None, :, 0]) & (lo[:, None, 1] <= box[None, :, 3])
             & (hi[:, None, 1] >= box[None, :, 1])).any(axis=1)  # fmt: skip
     for i in np.flatnonzero(near):
-        out[i] = space.segment_query_first(tuple(a[i]), tuple(b[i]), 0.0, _SEES_ROCKS) is not None
+        out[i] = _blocked(space, a[i], b[i])
     return out
 
 
-def _inside(space: pymunk.Space, p: tuple[float, float], clearance: float) -> bool:
-    return space.point_query_nearest(p, clearance, _SEES_ROCKS) is not None
+def _blocked(space: pymunk.Space, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether an obstacle of ``space`` cuts the segment from ``a`` to ``b``."""
+    return space.segment_query_first(tuple(a), tuple(b), 0.0, _SEES_ROCKS) is not None
+
+
+def _inside(space: pymunk.Space, p: np.ndarray, clearance: float) -> bool:
+    """Whether ``p`` lies within ``clearance`` of an obstacle of ``space``."""
+    return space.point_query_nearest(tuple(p), clearance, _SEES_ROCKS) is not None
 
 
 def clear_offsets(space: pymunk.Space, obstacles: Obstacles, pos: np.ndarray) -> np.ndarray:
@@ -146,8 +151,7 @@ def clear_offsets(space: pymunk.Space, obstacles: Obstacles, pos: np.ndarray) ->
     for i in range(n):
         for d in spiral:
             a, b = pos[0, i] + d, pos[1, i] + d
-            if (not _inside(space, tuple(a), clearance) and not _inside(space, tuple(b), clearance)
-                    and space.segment_query_first(tuple(a), tuple(b), 0.0, _SEES_ROCKS) is None):  # fmt: skip
+            if not (_inside(space, a, clearance) or _inside(space, b, clearance) or _blocked(space, a, b)):
                 off[i] = d
                 break
         else:

@@ -29,7 +29,6 @@ from . import task as T
 from .effects import Effects, drag_keep, slip_keep
 from .flow import field_args, flow_at, flow_into
 
-BodyParams = I.BodyParams  # the ideal vehicle's body, under its old name
 VEHICLES = ("boat", "ideal")
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
@@ -114,7 +113,7 @@ class PhysicsWorld:
             self._probe = pymunk.Space()  # one copy of the obstacles, for placement and the line of sight
             O.add_to(self._probe, obs)
             side = int(np.ceil(np.sqrt(n)))
-            gap = O.spacing(obs, 200, 2000.0)
+            gap = O.spacing(obs)
             self._origin = np.stack([np.arange(n) % side, np.arange(n) // side], axis=1) * gap
             for o in self._origin:
                 O.add_to(self.space, obs, (float(o[0]), float(o[1])))
@@ -131,6 +130,7 @@ class PhysicsWorld:
         self._force = self._all[: 2 * n].reshape(2, n, 3)
         self._mid = np.zeros((2, n, 3))  # the controllers' scratch
         self._flow = np.zeros((2, n, 2))
+        self._flow[:] = self._flow_f[:2]  # a uniform current, once; a field is evaluated every sub-step
         self._wbuf = pb.Buffer()
 
     def _direct_access(self, bodies: list[pymunk.Body]) -> tuple[int, int, np.ndarray, np.ndarray] | None:
@@ -175,14 +175,14 @@ class PhysicsWorld:
         """Advance one decision step in ``substeps`` Pymunk steps."""
         goal = _goal(self._state, cmd_heading, self.heading)
         ideal = self.params.vehicle == "ideal"
-        args = (goal, cmd_speed, self.params.substeps, self._dt, self._table, self._k1, self._k2, self._flow_f,
-                self._uniform, ideal, self._origin, self._out, self._mid, self._flow)  # fmt: skip
+        forces = (self._dt, self._table, self._k1, self._k2, self._flow_f, self._uniform, ideal, self._origin, self._out,
+                  self._mid, self._flow)  # fmt: skip
         if self._direct is not None:
             space, step, bodies, offsets = self._direct
-            _move_direct(space, step, bodies, offsets, self._state, *args)
+            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, *forces)
         else:
             for _ in range(self.params.substeps):
-                _substep_forces(self._state, *args)
+                _substep_forces(self._state, goal, cmd_speed, *forces)
                 self._force[:] = self._out[..., :3]
                 self._wbuf.clear()
                 self._wbuf.set_float_buf(self._all)
@@ -205,18 +205,26 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow):
-    """Every body's force, torque and actuators for one sub-step into ``out``, from the state and the water."""
-    if uniform:
-        for a in range(2):
-            for i in range(st.shape[1]):
-                flow[a, i, 0], flow[a, i, 1] = flow_f[0], flow_f[1]
-    else:
+def _substep_forces(st, goal, cmd_s, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow):
+    """Every body's force, torque and actuators for one sub-step into ``out``, from the state and the water.
+
+    In three passes over all bodies (the vehicle's frame angle, then every frame's cos and sin, then the forces),
+    so the sine and cosine calls do not wait on each body's chain of dependent steps. A uniform ``flow`` is
+    filled once per batch; a field is evaluated at every body here."""
+    if not uniform:
         flow_into(flow_f, st, origin, flow)
     if ideal:
-        I.control(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
+        I.frames(st, goal, dt, p, out, mid)
     else:
-        B.control(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
+        B.frames(st, mid)
+    for a in range(2):
+        for i in range(st.shape[1]):
+            mid[a, i, 1] = np.cos(mid[a, i, 0])
+            mid[a, i, 2] = np.sin(mid[a, i, 0])
+    if ideal:
+        I.forces(st, cmd_s, dt, p, k1, k2, flow, out, mid)
+    else:
+        B.forces(st, goal, cmd_s, dt, p, k1, k2, flow, out, mid)
 
 
 @T.jit
@@ -228,7 +236,7 @@ def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, p, k1,
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     for _ in range(substeps):
-        _substep_forces(st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow)
+        _substep_forces(st, goal, cmd_s, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]

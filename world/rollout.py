@@ -32,6 +32,7 @@ class Mover(Protocol):
     turn_rate: np.ndarray  # (2, N) rad per step
     speed: np.ndarray  # (2, N) water-relative speed
     vel: np.ndarray  # (2, N, 2) ground velocity
+    actuators: np.ndarray | None  # (2, N, 2) thrust and rudder of the last move, where the mover has actuators
 
     def reset(self, placement: T.Placement) -> None: ...
 
@@ -168,7 +169,7 @@ class Episodes:
         T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos,
                          self._drawn)  # fmt: skip
         mover.move(cmd_h, cmd_s)
-        if tr is not None and getattr(mover, "actuators", None) is not None:
+        if tr is not None and mover.actuators is not None:
             tr.actuators.append(mover.actuators.copy())
         T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], self.detected, self.detected_at,
                            self.tracked)  # fmt: skip
