@@ -151,6 +151,7 @@ def test_placement_moves_an_episode_clear_of_the_rocks_or_says_why_it_cannot(nor
         ("obstacles:\n      rocks: [{x: 0, y: 0, radius: .inf}]", "world.physics.obstacles.rocks[0].radius"),
         ("obstacles:\n      rocks: [{x: 0, y: 0, radius: 20}]", "world.physics.obstacles.rocks[0].radius"),
         ("effects:\n      current: {velocity: [1, 2], shear: 5}", "world.physics.effects.current.shear"),
+        ("obstacles:\n      rocks: [{x: 0, y: 0, radius: 100000}]", "world.physics.obstacles: no clear start"),
     ],
 )
 def test_bad_vehicle_and_obstacle_settings_are_one_line_errors(tmp_path, text, key) -> None:
@@ -176,3 +177,52 @@ def test_a_shear_current_carries_bodies_with_the_water(normal) -> None:
     down = _drive(_world(params, x0=(0.0, -1000.0)), 8, speed=0.0)
     # a boat at rest in the water drifts with it: +100 per step at y = 1000, -100 at y = -1000
     assert up["pos"][-1, 0] > 500.0 and down["pos"][-1, 0] < -500.0
+
+
+# Hulls no shipped scenario uses: the laws that follow from the forces for any hull. (How far the speed response is from
+# a first-order lag depends on the hull: material where thrust or power bind, as on the default boat; with ample thrust
+# the autopilot's proportional loop makes it nearly one. The turning circle grows with the speed the boat holds in the
+# turn, which a heavy hull cannot raise above a point however fast it is told to go.)
+OTHER_HULLS = {
+    "heavy, weak rudder": dict(mass=4.0, moment=4.0, max_thrust=900.0, max_power=3.0e5, rudder_gain=0.05),
+    "light, low power": dict(
+        mass=0.5,
+        moment=0.3,
+        max_thrust=300.0,
+        max_power=1.2e5,
+        surge_linear=0.1,
+        sway_linear=3.0,
+        rudder_gain=0.02,
+        max_rudder_deg=25.0,
+    ),
+    "draggy, strong": dict(max_thrust=1500.0, max_power=6.0e5, surge_linear=0.6, surge_quadratic=1.5e-3, yaw_linear=8.0),
+}
+
+
+def _hull(normal, **kw) -> PhysicsParams:
+    boat = normal.world.physics.boat
+    return replace(normal.world.physics, boat=replace(boat, tracker=replace(boat.tracker, **kw)))
+
+
+@pytest.mark.parametrize("hull", list(OTHER_HULLS))
+def test_other_hulls_keep_the_physics(normal, hull) -> None:
+    params = _hull(normal, **OTHER_HULLS[hull])
+    b = params.boat.tracker
+    drag = lambda u: b.surge_linear * u + b.surge_quadratic * u * u
+    top = brentq(lambda u: min(b.max_thrust, b.max_power / u) - drag(u), 1.0, 1e5)
+    assert _drive(_world(params), 40, speed=5000.0)["speed"][-1] == pytest.approx(top, rel=1e-3)
+    turns = [_drive(_world(params, speed=f * top), 14, speed=f * top, turn_deg=90.0) for f in (0.2, 0.4, 0.7, 0.95)]
+    held = np.array([r["speed"][6:].mean() for r in turns])  # the speed the boat holds in its hardest turn
+    radii = np.array([_circle_radius(r["pos"][6:]) for r in turns])
+    faster = np.diff(held) > 0.02 * held[1:]
+    assert np.all(np.diff(radii)[faster] > 0), (held, radii)  # where the boat turns faster it turns wider
+    still = _drive(_world(params), 5, speed=0.0, turn_deg=90.0)
+    assert np.all(still["heading"] == still["heading"][0])
+    rock = replace(params, obstacles=Obstacles(rocks=(Rock(x=1500.0, y=0.0, radius=300.0),)))
+    w = _world(rock, speed=top)
+    d = []
+    for _ in range(12):
+        w.move(np.array([[0.0], [0.0]]), np.array([[top], [0.0]]))
+        d.append(np.hypot(*(w.pos[0, 0] - (1500.0, 0.0))))
+    travel = top / params.substeps  # Chipmunk has no continuous collision: a body can sink one sub-step's travel into it
+    assert min(d) > 300.0 + 20.0 - travel and w.pos[0, 0, 0] < 1500.0, (d, travel)

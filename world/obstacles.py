@@ -159,3 +159,20 @@ def clear_offsets(space: pymunk.Space, obstacles: Obstacles, pos: np.ndarray) ->
                              "of the origin (both agents outside every obstacle, with a line of sight); the obstacles "
                              "cover the arena: leave room")  # fmt: skip
     return off
+
+
+def room(obstacles: Obstacles, near: float, far: float) -> str | None:
+    """Why some start (the tracker at the origin, the target ``near`` to ``far`` away on any bearing) would find no
+    clear spot, or ``None``: the load-time check of what :func:`clear_offsets` does per episode."""
+    if not obstacles.any:
+        return None
+    probe = pymunk.Space()
+    add_to(probe, obstacles)
+    r, b = np.meshgrid(np.linspace(near, far, 3), np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False))
+    pos = np.zeros((2, r.size, 2))
+    pos[1] = np.stack([(r * np.cos(b)).ravel(), (r * np.sin(b)).ravel()], axis=1)
+    try:
+        clear_offsets(probe, obstacles, pos)
+    except InputError as e:
+        return str(e).removeprefix("world.physics.obstacles: ")
+    return None

@@ -19,6 +19,7 @@ from ...learning.config import LearnerConfig
 from ...monitor.config import MonitorConfig
 from ...monitor.diagnosis import DiagnosisConfig
 from ...world.model import ModelParams
+from ...world.obstacles import room
 from ...world.physics import PhysicsParams
 from ...world.task import TargetSpeed, TaskParams
 from .anytime import AnytimeConfig
@@ -113,6 +114,8 @@ def load(path: str | Path) -> Scenario:
     fastest = max(t.flee_speed, t.tracker_max_speed) * 1.5  # the boats' top speeds, with margin for a current
     if ph.obstacles.any and (why := ph.obstacles.check_speed(fastest, ph.substeps)):
         raise ConfigError(f"{path}: world.physics.obstacles.{why}")
+    if why := room(ph.obstacles, t.placement_min, t.placement_max):
+        raise ConfigError(f"{path}: world.physics.obstacles: {why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")
     return scenario
