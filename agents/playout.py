@@ -58,16 +58,15 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     sensed = np.empty((steps, N_SENSORS, n), np.int64)
     tracked = np.zeros((n, steps), dtype=bool)
     detected_at = np.full(n, -1, dtype=np.int64)
-    c, model = T.constants(task), mover.kernel_args()
+    c, model = T.constants(task), mover.table
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
     state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, cmd_h, cmd_s)
     one = (T.TARGET, first)  # each episode's target, where its first run starts
     paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
-                          mover.turn_rate[one], mover._vrel[one], cmd_h[one], cmd_s[one],
-                          *mover.agent_args(T.TARGET))  # fmt: skip
+                          mover.turn_rate[one], mover._vrel[one], cmd_h[one], cmd_s[one], model[T.TARGET])  # fmt: skip
     args = (
         paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
-        range_bias(mover.effects), *model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
+        range_bias(mover.effects), model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
         tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed,
         policy.fired, policy.kind, sensed, tracked, np.zeros(n, dtype=bool), detected_at,
     )  # fmt: skip
@@ -82,10 +81,9 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 
 
 @T.jit
-def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, plain, k, lag_keep,
-                  max_turn, turn_c, turn_s, drag, slip, cx, cy):  # fmt: skip
+def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, m):
     """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; the target's
-    own model parameters): its state after every step, (steps, episodes, 9): x, y, heading, turn rate,
+    own row of the model's table): its state after every step, (steps, episodes, 9): x, y, heading, turn rate,
     vx, vy, speed, and the commanded heading and speed it walks on."""
     out = np.empty((steps, rows.shape[0], 9))
     for j in range(rows.shape[0]):
@@ -95,8 +93,7 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cm
         for t in range(steps):
             ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
                                      z[t, T._SPEED, r])  # fmt: skip
-            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, plain, k, lag_keep, max_turn, turn_c,
-                                                 turn_s, drag, slip, cx, cy)  # fmt: skip
+            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, m)
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
     return out
@@ -104,7 +101,7 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cm
 
 @T.jit
 def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias,
-           plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip, cx, cy, masks, valid, default, turn_tab, speed_tab,
+           m, masks, valid, default, turn_tab, speed_tab,
            order, strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed,
            tracked, detected, detected_at):  # fmt: skip
     """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``)."""
@@ -115,8 +112,7 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
 
     def move(a, i):  # a closure: compiled inline, without passing the arrays
         x, y, h, w, vx, vy, v = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
-                                         vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], plain, k, lag_keep[a], max_turn[a],
-                                         turn_c[a], turn_s[a], drag, slip, cx, cy)  # fmt: skip
+                                         vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], m[a])  # fmt: skip
         pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
         speed[a, i] = v
 

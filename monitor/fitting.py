@@ -37,6 +37,11 @@ SPACE: dict[str, tuple[Param, ...]] = {
     "actuation_delay": (Param("steps", 0, 8, 0, 0),),
     "lateral_slip": (Param("slip", 0.0, 0.99, 0.3, 0.0),),
     "sensor_bias": (Param("range", -1500.0, 1500.0, 0.0, 0.0),),
+    "acceleration_limit": tuple(Param(f"{a}{p}", 1.0, hi, start, hi) for a in ("tracker", "target")
+                                for p, hi, start in (("", 1e4, 800.0), ("_power", 1e7, 4e5), ("_brake", 1e4, 800.0))),
+    "turn_acceleration": (Param("tracker_deg", 1.0, 1e3, 300.0, 1e3), Param("target_deg", 1.0, 1e3, 300.0, 1e3)),
+    "speed_turn_limit": (Param("tracker_deg", 0.1, 200.0, 30.0, 200.0), Param("target_deg", 0.1, 200.0, 30.0, 200.0)),
+    "lag_by_speed": (Param("tracker", -5.0, 20.0, 0.0, 0.0), Param("target", -5.0, 20.0, 0.0, 0.0)),
 }
 CANDIDATES = tuple(SPACE)
 
@@ -111,11 +116,12 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     best_cost = np.inf
     for d in delays:
         extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
+        scales = _screen_bounds(log, base, fixed, names, extra)
         start, lo, hi = [], [], []
         for nm in names:
             cur = fixed.get(nm)
             for j, p in enumerate(SPACE[nm]):
-                start.append(cur[j] if cur is not None else p.start)
+                start.append(cur[j] if cur is not None else p.start * scales.get(nm, 1.0))
                 lo.append(p.lo)
                 hi.append(p.hi)
 
@@ -136,7 +142,7 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             x0 = np.clip(np.array(start, float), lo, hi)
             r = optimize.least_squares(
                 lambda x: _vector(residuals(log, with_effects(base, unpack(x)))), x0, bounds=(lo, hi),
-                diff_step=1e-3, x_scale="jac", max_nfev=60,
+                diff_step=1e-3, x_scale="jac", max_nfev=60 + 15 * len(x0),
             )  # fmt: skip
             values = unpack(r.x)
             cost = gap(residuals(log, with_effects(base, values)))
@@ -152,6 +158,26 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         ok = np.nonzero(screen <= screen[d] + tol)[0]
         best.ci["actuation_delay"] = np.array([[float(min(ok.min(), d)), float(max(ok.max(), d))]])
     return best
+
+
+SCREEN = 2.0 ** np.arange(-4, 4)  # multiples of an actuator bound's start, screened before the fit
+
+
+def _screen_bounds(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names: list[str],
+                   extra: dict[str, np.ndarray]) -> dict[str, float]:  # fmt: skip
+    """For each new effect made of bounds only (absent at the top of each range: an acceleration, a turn
+    acceleration, a turn per speed), the multiple of its starting values that fits best, the others at their
+    starts. A bound that does not bind has no gradient, so a local fit started there would never move."""
+    out = {}
+    starts = {nm: np.array([p.start for p in SPACE[nm]], float) for nm in names if nm not in fixed}
+    for nm in starts:
+        if not all(p.null == p.hi for p in SPACE[nm]):
+            continue
+        lo, hi = np.array([p.lo for p in SPACE[nm]]), np.array([p.hi for p in SPACE[nm]])
+        cost = [gap(residuals(log, with_effects(base, {**starts, **fixed, **extra, nm: np.clip(starts[nm] * m, lo, hi)})))
+                for m in SCREEN]  # fmt: skip
+        out[nm] = float(SCREEN[int(np.argmin(cost))])
+    return out
 
 
 def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1,

@@ -73,7 +73,9 @@ def test_every_effect_in_both_worlds(world: str, name: str) -> None:
         fx = dataclasses.replace(fx, shear=0.0, vortex_speed=0.0)
     frozen = copy.deepcopy(fx)
     # in the model, on top of the physics world's built-in limits (drag, say, acts against the lag)
-    under = {} if world == "physics" else {k: example(E.CATALOGUE[k]) for k in ("speed_lag", "turn_rate_limit") if k != name}
+    # (an actuator effect bounds what the plain model does at once: on top of a slow lag it would not bind)
+    built_in = () if world == "physics" else ("turn_rate_limit",) if name in E.ACTUATOR else ("speed_lag", "turn_rate_limit")
+    under = {k: example(E.CATALOGUE[k]) for k in built_in if k != name}
     a, out_a = play(make(world, {**under, name: fx}))
     b, _ = play(make(world, {**under, name: fx}))
     base, _ = play(make(world, under))

@@ -75,6 +75,56 @@ class TurnRateLimit:
     target_deg: float = field(default=180.0, metadata={"min": 1.0, "max": 180.0})
 
 
+NO_BOUND = "at its maximum: no bound"
+
+
+@dataclass(frozen=True)
+class AccelerationLimit:
+    """Speeding up is bounded by min(accel, power / speed), slowing down by ``brake`` (distance per step^2):
+    what a thrust and a power limit look like kinematically, without a mass or a force. A value at its
+    maximum is no bound."""
+
+    tracker: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4, "doc": "from rest; " + NO_BOUND})
+    tracker_power: float = field(default=1e7, metadata={"min": 1.0, "max": 1e7, "doc": "accel x speed <= this"})
+    tracker_brake: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
+    target: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
+    target_power: float = field(default=1e7, metadata={"min": 1.0, "max": 1e7})
+    target_brake: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
+
+
+@dataclass(frozen=True)
+class TurnAcceleration:
+    """The turn rate changes by at most this many degrees per step, per step: a turn takes time to start
+    and to stop (angular inertia, kinematically; the heading brakes in time to stop on the command)."""
+
+    tracker_deg: float = field(default=1e3, metadata={"min": 1.0, "max": 1e3, "doc": NO_BOUND})
+    target_deg: float = field(default=1e3, metadata={"min": 1.0, "max": 1e3})
+
+
+@dataclass(frozen=True)
+class SpeedTurnLimit:
+    """The turn rate is at most this many degrees per step per 100 units of forward speed: no way, no turn
+    (a rudder's authority, kinematically). The turn-rate limit still caps it."""
+
+    tracker_deg: float = field(default=200.0, metadata={"min": 0.1, "max": 200.0, "doc": NO_BOUND})
+    target_deg: float = field(default=200.0, metadata={"min": 0.1, "max": 200.0})
+
+
+@dataclass(frozen=True)
+class LagBySpeed:
+    """The speed lag's time constant grows by this many steps per 1000 units of forward speed (negative:
+    shrinks), and stays at least 0: how a drag that grows with speed shows in the response, kinematically."""
+
+    tracker: float = field(default=0.0, metadata={"min": -5.0, "max": 20.0})
+    target: float = field(default=0.0, metadata={"min": -5.0, "max": 20.0})
+
+
+def bound(value: float, cls: type, name: str) -> float:
+    """A bound of an actuator effect, infinite at its field's maximum (there, the effect is absent)."""
+    top = next(f for f in fields(cls) if f.name == name).metadata["max"]
+    return np.inf if value >= top else float(value)
+
+
 @dataclass(frozen=True)
 class Effects:
     """Optional effects of the physics world (``world.physics.effects``); ``None`` = off."""
@@ -91,11 +141,15 @@ class Effects:
 
 @dataclass(frozen=True)
 class Extensions(Effects):
-    """Extensions of the kinematic model (``world.model.extensions``): the catalogue plus the
-    built-in inertia and turn-rate limits of the physics world."""
+    """Extensions of the kinematic model (``world.model.extensions``): the catalogue, the ideal vehicle's
+    lag and turn-rate limit, and the actuator effects a vehicle made of forces shows (:data:`ACTUATOR`)."""
 
     speed_lag: SpeedLag | None = None
     turn_rate_limit: TurnRateLimit | None = None
+    acceleration_limit: AccelerationLimit | None = None
+    turn_acceleration: TurnAcceleration | None = None
+    speed_turn_limit: SpeedTurnLimit | None = None
+    lag_by_speed: LagBySpeed | None = None
 
     def __post_init__(self) -> None:
         if self.current is not None and not self.current.uniform:
@@ -110,7 +164,13 @@ CATALOGUE: dict[str, type] = {
     "actuation_delay": ActuationDelay,
     "lateral_slip": LateralSlip,
     "sensor_bias": SensorBias,
+    "acceleration_limit": AccelerationLimit,
+    "turn_acceleration": TurnAcceleration,
+    "speed_turn_limit": SpeedTurnLimit,
+    "lag_by_speed": LagBySpeed,
 }
+ACTUATOR = ("acceleration_limit", "turn_acceleration", "speed_turn_limit", "lag_by_speed")  # model only: what the
+# boat's thrust, power, inertia and rudder look like kinematically
 
 
 def current_velocity(effects: Effects) -> np.ndarray:

@@ -12,13 +12,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import task as T
-from .effects import Extensions, current_velocity, drag_keep, slip_keep
+from .effects import ACTUATOR, Extensions, bound, current_velocity, drag_keep, slip_keep
 
 
 @dataclass(frozen=True)
 class ModelParams:
     extensions: Extensions = Extensions()
     substeps: int = field(default=8, metadata={"min": 1, "max": 50, "doc": "used only with extensions"})
+
+
+# Columns of the per-agent parameter row that :func:`move_one` reads (one row per agent, :meth:`KinematicModel.table`).
+(M_PLAIN, M_K, M_LAG_KEEP, M_MAX_TURN, M_TURN_C, M_TURN_S, M_DRAG, M_SLIP, M_CX, M_CY, M_ACTUATED, M_TAU, M_TAU_SLOPE,
+ M_ACCEL, M_POWER, M_BRAKE, M_TURN_ACC, M_TURN_PER_SPEED) = range(18)  # fmt: skip
+CONTINUOUS = ("speed_lag", "turn_rate_limit", "drag", "lateral_slip", *ACTUATOR)
 
 
 class KinematicModel:
@@ -31,21 +37,8 @@ class KinematicModel:
         ext = params.extensions
         self.effects = ext
         self._current = current_velocity(ext)
-        continuous = any(getattr(ext, k) is not None for k in ("speed_lag", "turn_rate_limit", "drag", "lateral_slip"))
-        self._k = params.substeps if continuous else 1
-        h = 1.0 / self._k
-        lag = ext.speed_lag
-        taus = np.array([lag.tracker, lag.target]) if lag else np.zeros(2)
-        self._lag_keep = np.exp(-h / np.maximum(taus, 1e-300))
-        lim = ext.turn_rate_limit
-        rates = np.deg2rad([lim.tracker_deg, lim.target_deg]) if lim else np.full(2, np.inf)
-        self._max_turn = rates * h
-        # a full-rate sub-step's rotation, worked out once, with the C library's cos and sin as in the kernel
-        self._turn_cos = np.array([math.cos(x) if math.isfinite(x) else 1.0 for x in self._max_turn])
-        self._turn_sin = np.array([math.sin(x) if math.isfinite(x) else 0.0 for x in self._max_turn])
-        self._drag = drag_keep(ext, h)
-        self._slip = slip_keep(ext, h)
-        self._plain = not continuous
+        self._table = table(params)
+        self._plain = bool(self._table[0, M_PLAIN])
 
     def reset(self, placement: T.Placement) -> None:
         self.pos = placement.pos.copy()
@@ -72,51 +65,83 @@ class KinematicModel:
         """The model has no obstacles: nothing ever blocks the line of sight."""
         return None
 
-    def kernel_args(self) -> tuple[bool, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, float]:
-        """The parameters :func:`move_one` takes after the state and the command, in its order."""
-        cx, cy = self._current
-        return (self._plain, self._k, self._lag_keep, self._max_turn, self._turn_cos, self._turn_sin, self._drag, self._slip,
-                float(cx), float(cy))  # fmt: skip
-
-    def agent_args(self, a: int) -> tuple[bool, int, float, float, float, float, float, float, float, float]:
-        """:meth:`kernel_args` for agent ``a`` alone: :func:`move_one`'s own parameters, as scalars."""
-        plain, k, lag, turn, c, s, drag, slip, cx, cy = self.kernel_args()
-        return plain, k, float(lag[a]), float(turn[a]), float(c[a]), float(s[a]), drag, slip, cx, cy
+    @property
+    def table(self) -> np.ndarray:
+        """(2, 18) per-agent parameters in the ``M_*`` columns: what :func:`move_one` takes after the command."""
+        return self._table
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
-        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, *self.kernel_args())
+        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, self._table)
+
+
+def table(params: ModelParams) -> np.ndarray:
+    """The model's parameters per agent (rows tracker, target), worked out once: sub-step keeps, the full-rate
+    rotation's cos and sin (with the C library's, as the kernel would), the actuator bounds."""
+    ext = params.extensions
+    continuous = any(getattr(ext, k) is not None for k in CONTINUOUS)
+    k = params.substeps if continuous else 1
+    h = 1.0 / k
+    lag = ext.speed_lag
+    taus = np.array([lag.tracker, lag.target]) if lag else np.zeros(2)
+    lim = ext.turn_rate_limit
+    rates = np.deg2rad([lim.tracker_deg, lim.target_deg]) if lim else np.full(2, np.inf)
+    max_turn = rates * h
+    cx, cy = current_velocity(ext)
+    acc, ta, st, lb = ext.acceleration_limit, ext.turn_acceleration, ext.speed_turn_limit, ext.lag_by_speed
+    out = np.empty((2, 18))
+    for a in range(2):
+        r = out[a]
+        r[M_PLAIN], r[M_K] = float(not continuous), float(k)
+        r[M_LAG_KEEP] = np.exp(-h / np.maximum(taus[a], 1e-300))
+        r[M_MAX_TURN] = max_turn[a]
+        r[M_TURN_C] = math.cos(max_turn[a]) if math.isfinite(max_turn[a]) else 1.0
+        r[M_TURN_S] = math.sin(max_turn[a]) if math.isfinite(max_turn[a]) else 0.0
+        r[M_DRAG], r[M_SLIP], r[M_CX], r[M_CY] = drag_keep(ext, h), slip_keep(ext, h), cx, cy
+        r[M_ACTUATED] = float(any(e is not None for e in (acc, ta, st, lb)))
+        r[M_TAU] = taus[a]
+        r[M_TAU_SLOPE] = 0.0 if lb is None else (lb.tracker, lb.target)[a] / 1000.0
+        who = ("tracker", "target")[a]
+        for col, e, name, scale in ((M_ACCEL, acc, "", 1.0), (M_POWER, acc, "_power", 1.0), (M_BRAKE, acc, "_brake", 1.0),
+                                    (M_TURN_ACC, ta, "_deg", np.pi / 180.0),
+                                    (M_TURN_PER_SPEED, st, "_deg", np.pi / 180.0 / 100.0)):  # fmt: skip
+            r[col] = np.inf if e is None else bound(getattr(e, who + name), type(e), who + name) * scale
+    return out
 
 
 @T.jit
-def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, plain, k, lag_keep, max_turn, turn_c, turn_s, drag, slip,
-          cx, cy):  # fmt: skip
-    """``k`` sub-steps of every agent of every episode, in place (see :func:`move_one`)."""
+def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, m):
+    """One decision step of every agent of every episode, in place (see :func:`move_one`)."""
     for a in range(2):
         for i in range(pos.shape[1]):
             pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = move_one(
                 pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], cmd_h[a, i],
-                cmd_s[a, i], plain, k, lag_keep[a], max_turn[a], turn_c[a], turn_s[a], drag, slip, cx, cy,
+                cmd_s[a, i], m[a],
             )  # fmt: skip
 
 
 @T.jit
 def move_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, cmd_h: float, cmd_s: float,
-             plain: bool, k: int, lag_keep: float, max_turn: float, turn_c: float, turn_s: float, drag: float, slip: float,
-             cx: float, cy: float) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
-    """One agent's ``k`` sub-steps, each in the physics engine's order: move with the velocity and
-    turn rate the sub-step starts with (plus the current); then set the turn rate toward the
+             m: np.ndarray) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """One agent's decision step of ``k`` sub-steps, each in the physics engine's order: move with the
+    velocity and turn rate the sub-step starts with (plus the current); then set the turn rate toward the
     commanded heading (rate-limited), and the forward speed (lagged toward the command, less drag)
     and sideways velocity (slipping) in the frame half-way through the coming turn, both less drag.
     So a command acts one sub-step late, as in Chipmunk, and fitted lags and limits are the physical
-    ones. Plain (no lag, turn limit, drag or slip): the command is met at once.
+    ones. Plain (no lag, turn limit, drag or slip): the command is met at once. With an actuator effect,
+    :func:`_actuated` takes the step.
 
-    ``turn_c`` and ``turn_s`` are cos and sin of ``max_turn`` (the same values ``np.cos`` and
-    ``np.sin`` would give). Returns the new (x, y, heading, turn rate, vx, vy, speed); scalars in
-    and out, so the batched loop and the learner's compiled playout share this one copy."""
-    h = 1.0 / k
-    if plain:
+    ``m`` is the agent's row of :meth:`KinematicModel.table`. Returns the new (x, y, heading, turn rate,
+    vx, vy, speed); scalars in and out, so the batched loop and the learner's compiled playout share this
+    one copy."""
+    cx, cy = m[M_CX], m[M_CY]
+    if m[M_PLAIN] != 0.0:
         vx, vy = cmd_s * np.cos(cmd_h), cmd_s * np.sin(cmd_h)
         return px + (vx + cx), py + (vy + cy), cmd_h, 0.0, vx, vy, abs(cmd_s)
+    if m[M_ACTUATED] != 0.0:
+        return _actuated(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
+    k = int(m[M_K])
+    lag_keep, max_turn, turn_c, turn_s, drag, slip = m[M_LAG_KEEP], m[M_MAX_TURN], m[M_TURN_C], m[M_TURN_S], m[M_DRAG], m[M_SLIP]
+    h = 1.0 / k
     lost = 1.0 - drag  # the share of velocity drag takes in one sub-step
     gain = 1.0 - lag_keep
     u = turn_rate * h  # the turn of one sub-step
@@ -154,6 +179,61 @@ def move_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: f
         fwd = vx * c + vy * s
         lat = -vx * s + vy * c
         fwd += gain * (goal - fwd) - lost * fwd
+        lat = lat * slip - lost * lat
+        vx, vy = fwd * c - lat * s, fwd * s + lat * c
+    return px, py, T.wrap(hd), u / h, vx, vy, np.sqrt(vx * vx + vy * vy)
+
+
+@T.jit
+def _actuated(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m):
+    """:func:`move_one`'s sub-steps with the actuator effects. The turn per sub-step heads for what is left
+    of the commanded turn, no faster than the heading can still stop in (the turn acceleration's braking
+    curve), within the turn-rate limit and the speed's share of it, and changes by at most the turn
+    acceleration. The forward speed's lagged step (its time constant growing with speed) is bounded by
+    min(accel, power / speed) when it speeds the body up, by the brake when it slows it down."""
+    k = int(m[M_K])
+    h = 1.0 / k
+    cx, cy, drag, slip = m[M_CX], m[M_CY], m[M_DRAG], m[M_SLIP]
+    lost = 1.0 - drag
+    max_turn = m[M_MAX_TURN]
+    alpha = m[M_TURN_ACC] * h * h  # the largest change of a sub-step's turn from one sub-step to the next
+    per_speed = m[M_TURN_PER_SPEED] * h
+    tau, slope = m[M_TAU], m[M_TAU_SLOPE]
+    accel, power, brake = m[M_ACCEL] * h, m[M_POWER] * h, m[M_BRAKE] * h
+    fixed_gain = 1.0 - m[M_LAG_KEEP]
+    u = turn_rate * h
+    goal = cmd_s
+    err = T.wrap(cmd_h - hd)
+    for _ in range(k):
+        px += (vx + cx) * h
+        py += (vy + cy) * h
+        hd += u
+        err -= u
+        c0, s0 = np.cos(hd), np.sin(hd)
+        fwd0 = vx * c0 + vy * s0
+        cap = min(max_turn, per_speed * abs(fwd0))
+        want = err
+        if np.isfinite(alpha):  # no faster than what can stop within the turn that is left
+            room = np.sqrt(2.0 * alpha * abs(err))
+            want = min(max(want, -room), room)
+            want = min(max(want, u - alpha), u + alpha)
+        u_new = min(max(want, -cap), cap)
+        mid = hd + 0.5 * u_new
+        c, s = np.cos(mid), np.sin(mid)
+        u = u_new
+        fwd = vx * c + vy * s
+        lat = -vx * s + vy * c
+        gain = fixed_gain
+        if slope != 0.0:
+            t = max(tau + slope * abs(fwd), 0.0)
+            gain = 1.0 - np.exp(-h / t) if t > 0.0 else 1.0
+        dv = gain * (goal - fwd)
+        if dv * fwd > 0.0 or (fwd == 0.0 and dv != 0.0):  # speeding up: thrust and power bound it
+            bound = min(accel, power / max(abs(fwd), 1e-9))
+            dv = min(max(dv, -bound), bound)
+        else:
+            dv = min(max(dv, -brake), brake)
+        fwd += dv - lost * fwd
         lat = lat * slip - lost * lat
         vx, vy = fwd * c - lat * s, fwd * s + lat * c
     return px, py, T.wrap(hd), u / h, vx, vy, np.sqrt(vx * vx + vy * vy)
