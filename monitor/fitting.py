@@ -37,8 +37,11 @@ SPACE: dict[str, tuple[Param, ...]] = {
     "actuation_delay": (Param("steps", 0, 8, 0, 0),),
     "lateral_slip": (Param("slip", 0.0, 0.99, 0.3, 0.0),),
     "sensor_bias": (Param("range", -1500.0, 1500.0, 0.0, 0.0),),
-    "acceleration_limit": tuple(Param(f"{a}{p}", 1.0, hi, start, hi) for a in ("tracker", "target")
-                                for p, hi, start in (("", 1e4, 800.0), ("_power", 1e7, 4e5), ("_brake", 1e4, 800.0))),
+    "acceleration_limit": tuple(
+        Param(f"{a}{p}", 1.0, hi, start, hi)
+        for a in ("tracker", "target")
+        for p, hi, start in (("", 1e4, 800.0), ("_power", 1e7, 4e5), ("_brake", 1e4, 800.0))
+    ),
     "turn_acceleration": (Param("tracker_deg", 1.0, 1e3, 300.0, 1e3), Param("target_deg", 1.0, 1e3, 300.0, 1e3)),
     "speed_turn_limit": (Param("tracker_deg", 0.1, 200.0, 30.0, 200.0), Param("target_deg", 0.1, 200.0, 30.0, 200.0)),
     "lag_by_speed": (Param("tracker", -5.0, 20.0, 0.0, 0.0), Param("target", -5.0, 20.0, 0.0, 0.0)),
