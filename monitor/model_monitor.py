@@ -8,7 +8,8 @@ properties. Every ``check_every`` executed episodes it runs the remaining-gap te
 diagnosis on its window of logged episodes; when that fails, it locates the change in the
 per-episode gaps, waits for ``min_episodes`` episodes after it, and refits the catalogue from the
 current model (forward selection warm-started there). A refit whose parameters stay inside their
-intervals and whose effects are the same changes nothing.
+intervals and whose effects are the same changes nothing. When no model of the catalogue agrees, the gap the
+best one left is the reference: the monitor refits only when the gap grows materially beyond it.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import time
 from collections import deque
 
 import numpy as np
+from scipy import stats
 
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
@@ -79,6 +81,7 @@ class ModelMonitor:
         self._calibrated = self.config.calibrate_after == 0
         self._disagreeing = False
         self._agrees: bool | None = None
+        self._left: np.ndarray | None = None  # per-episode gaps the best model left when no model agreed
         self._seconds = 0.0
         self._cfg = dataclasses.replace(self.diagnosis, candidates=self.config.candidates, bootstrap=0)
 
@@ -120,6 +123,9 @@ class ModelMonitor:
         both = EpisodeLog.concat(logs)
         idx = np.arange(both.n)
         fit, ho = both.subset(idx[idx % 2 == 0]), both.subset(idx[idx % 2 == 1])
+        if self._disagreeing and self._left is not None and not self._worse(both):
+            self._agrees = False  # the disagreement the last fit left, no larger: the world has not changed
+            return
         r = check(fit, ho, self._model, strategies, self.task, target, self._cfg, self.decision, self.rng)
         if not r["remaining_gap"]["significant"]:
             self._agrees, self._disagreeing = True, False
@@ -170,7 +176,17 @@ class ModelMonitor:
             first = entries[0][0]
             while self._window and self._window[0][0] < first:  # older episodes belong to the old world
                 self._window.popleft()
+        self._left = None if explained else episode_gaps(residuals(both, self._model))
         self._fits.append(record)
+
+    def _worse(self, log: EpisodeLog) -> bool:
+        """Is the model's gap on ``log`` materially and significantly above what it left at its last fit? With no
+        model of the catalogue in agreement, that, not the floor, tells a changed world from the same one."""
+        now = episode_gaps(residuals(log, self._model))
+        left = self._left
+        if now.mean() <= left.mean() * (1.0 + self._cfg.min_closure):
+            return False
+        return bool(stats.ttest_ind(now, left, equal_var=False, alternative="greater").pvalue < self._cfg.alpha)
 
     def _moved(self, v: dict) -> bool:
         """Did the refit change the model: other effects, or a parameter outside its new interval?"""
