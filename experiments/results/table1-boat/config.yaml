@@ -96,6 +96,10 @@ world:
       sensor_bias: null
       speed_lag: null
       turn_rate_limit: null
+      acceleration_limit: null
+      turn_acceleration: null
+      speed_turn_limit: null
+      lag_by_speed: null
     substeps: 8
 evaluation:
   episodes: 1000
@@ -175,6 +179,10 @@ monitor:
     - actuation_delay
     - lateral_slip
     - sensor_bias
+    - acceleration_limit
+    - turn_acceleration
+    - speed_turn_limit
+    - lag_by_speed
     performance_window: 30
     performance_alpha: 0.01
 diagnosis:
@@ -186,6 +194,10 @@ diagnosis:
   - actuation_delay
   - lateral_slip
   - sensor_bias
+  - acceleration_limit
+  - turn_acceleration
+  - speed_turn_limit
+  - lag_by_speed
   episodes: 400
   random_strategies: 5
   min_closure: 0.2
@@ -232,7 +244,7 @@ anytime:
   adopt_episodes: 100
   initial_strategy: pursue
   seeds: 5
-  record: true
+  record: false
   record_every: 1
   conditions:
   - anytime
