@@ -1,23 +1,20 @@
 """Beyond the catalogue: what the remaining one-step residual still says about the world.
 
-Per variable, a sparse linear model of what the model misses (the negated residual) over a small
-library of state features (heading, speed, the commanded speed and turn, the commands of the step
-before, and products), selected by BIC with least-angle regression (scikit-learn's
-``LassoLarsIC``), refitted by least squares on the chosen terms and scored on held-out episodes.
-A current the catalogue was not allowed to name comes back as constant position corrections
-``tracker.dx``, ``tracker.dy``; a sensor bias as a constant on the range reading; drag as a speed
-correction proportional to speed. The same held-out scoring is the test of the remaining gap: a
-residual that no term predicts on held-out episodes is noise (the model's floor).
+Per variable, a formula of at most three terms for what the model misses (the negated residual), from a
+small library in the frame where each effect lives (``LIBRARY``), chosen by forward selection with BIC
+over episodes, refitted by least squares and scored on held-out episodes. A current the catalogue was
+not allowed to name comes back as constant world-frame position corrections ``tracker.dx``,
+``tracker.dy``; drag as a loss in proportion to the velocity; slip as sideways velocity kept; a delay
+as the command of the step before; a sensor bias as a constant on the range reading. The same held-out
+scoring is the test of the remaining gap: a residual that no term predicts on held-out episodes is noise
+(the model's floor).
 """
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.linear_model import LassoLarsIC
 
 from ..world.effects import delay_steps
 from ..world.model import ModelParams
@@ -25,29 +22,43 @@ from ..world.task import wrap_angle
 from .gap import OBS, episode_gaps, gap, paired_p
 from .replay import AGENTS, EpisodeLog, applied_commands, one_step, residuals
 
-BASE = ("cos_h", "sin_h", "v", "v_cmd", "turn", "v_cmd_prev", "turn_prev")
-PRODUCTS = (
-    ("v", "turn"), ("v_cmd", "turn"), ("v", "v_cmd"), ("v", "v"), ("v_cmd", "v_cmd"), ("turn", "turn"),
-    ("cos_h", "v"), ("sin_h", "v"), ("cos_h", "v_cmd"), ("sin_h", "v_cmd"), ("cos_h", "turn"), ("sin_h", "turn"),
-    ("v", "turn_prev"), ("v_cmd_prev", "turn_prev"),
-)  # fmt: skip
-TERMS = ("1", *BASE, *(f"{a}*{b}" if a != b else f"{a}^2" for a, b in PRODUCTS))
+TRACE = 0.005  # a formula that closes less of the whole held-out gap than this is not reported
+MAX_TERMS = 3  # per variable: a formula a person can read and check against a mechanism
+# Each variable's library, in the frame where the effects it would show live. Position misses are in the world
+# frame (a current is a constant there); "vel" is the axis's ground velocity (drag: a loss in proportion, and
+# "vel|v|" for a drag that grows with speed), "lat" the sideways velocity's share of the axis (slip: sideways
+# velocity kept), "cmd" and "cmd_prev" the commanded velocity on the axis now and a step before (a delay).
+# Heading misses are in distance units (heading x speed): the commanded turn now and a step before, at speed.
+# Speed misses: speed, its square, the commanded speed now and a step before.
+LIBRARY = {
+    "dx": ("1", "vel", "vel|v|", "lat", "cmd", "cmd_prev"),
+    "dy": ("1", "vel", "vel|v|", "lat", "cmd", "cmd_prev"),
+    "heading": ("1", "v", "v·turn", "v·turn_prev", "v·turn|turn|"),
+    "speed": ("1", "v", "v|v|", "v_cmd", "v_cmd_prev"),
+    "range_reading": ("1",),
+}
 TARGETS = tuple(f"{a}.{v}" for a in AGENTS for v in ("dx", "dy", "heading", "speed")) + ("tracker.range_reading",)
+TERMS = tuple(dict.fromkeys(t for terms in LIBRARY.values() for t in terms))
 
 
 @dataclass(frozen=True)
 class Residuals:
-    """What the model misses on one set of episodes, per target (T, N), and the library (T, 2, N, terms)."""
+    """What the model misses on one set of episodes, per target (T, N), and the library of each kind of target."""
 
     miss: dict[str, np.ndarray]
-    library: np.ndarray
+    library: dict[str, np.ndarray]
     res: np.ndarray  # the (variables, T, N) residuals, for the gap
 
 
-def library(log: EpisodeLog, model: ModelParams) -> np.ndarray:
+def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
+    """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms)."""
     h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions))
     h = log.heading[:-1]
-    v = np.hypot(log.vel[:-1, ..., 0], log.vel[:-1, ..., 1])
+    vx, vy = log.vel[:-1, ..., 0], log.vel[:-1, ..., 1]
+    v = np.hypot(vx, vy)
+    c, s = np.cos(h), np.sin(h)
+    lat = -vx * s + vy * c
+    turn = wrap_angle(h_cmd - h)
     # the command of the step before, as the policy gave it (the tracker's) or the task did (the target's)
     asked_turn = wrap_angle(log.cmd_heading - h)
     asked_turn[:, 0] = log.act_turn
@@ -55,12 +66,16 @@ def library(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     asked_speed[:, 0] = log.act_speed
     turn_prev, v_cmd_prev = np.zeros_like(h), v.copy()
     turn_prev[1:], v_cmd_prev[1:] = asked_turn[:-1], asked_speed[:-1]
-    base = {
-        "cos_h": np.cos(h), "sin_h": np.sin(h), "v": v, "v_cmd": s_cmd, "turn": wrap_angle(h_cmd - h),
-        "v_cmd_prev": v_cmd_prev, "turn_prev": turn_prev,
-    }  # fmt: skip
-    cols = [np.ones_like(h)] + [base[b] for b in BASE] + [base[a] * base[b] for a, b in PRODUCTS]
-    return np.stack(cols, axis=-1)
+    h_prev = h + turn_prev
+    one = np.ones_like(h)
+    axis = lambda vel, lat_share, cmd, cmd_prev: np.stack([one, vel, vel * v, lat * lat_share, cmd, cmd_prev], axis=-1)
+    return {
+        "dx": axis(vx, -s, s_cmd * np.cos(h_cmd), v_cmd_prev * np.cos(h_prev)),
+        "dy": axis(vy, c, s_cmd * np.sin(h_cmd), v_cmd_prev * np.sin(h_prev)),
+        "heading": np.stack([one, v, v * turn, v * turn_prev, v * turn * np.abs(turn)], axis=-1),
+        "speed": np.stack([one, v, v * v, s_cmd, v_cmd_prev], axis=-1),
+        "range_reading": one[..., None],
+    }
 
 
 def misses(log: EpisodeLog, model: ModelParams) -> Residuals:
@@ -93,13 +108,17 @@ def _corrected(r: Residuals, log: EpisodeLog, pred: dict[str, np.ndarray]) -> np
     return res
 
 
-def _support(delta_bic: float) -> str:
-    """Kass and Raftery's bands for a difference in BIC."""
-    return "strong" if delta_bic > 10 else "weak" if delta_bic > 2 else "none"
+def _support(delta_bic: float, closure: float, own: float, material: float) -> str:
+    """Kass and Raftery's bands for a difference in BIC; "strong" also needs a material held-out closure: of the
+    variable's own miss (``material``, the diagnosis's min_closure) and of the whole gap (a quarter of that). A
+    formula that BIC likes on many steps of a variable the gap hardly has is no finding."""
+    if delta_bic > 10 and own >= material and closure >= material / 4:
+        return "strong"
+    return "weak" if delta_bic > 2 else "none"
 
 
 def _term_name(t: str) -> str:
-    return {"1": ""}.get(t, t.replace("*", "·"))
+    return {"1": ""}.get(t, t)
 
 
 def formula(target: str, coef: dict[str, float]) -> str:
@@ -121,13 +140,13 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
     gap0 = gap(ho_r.res)
     entries, preds = [], {}
     for target in TARGETS:
+        kind = target.split(".")[1]
         yf, yh = fit_r.miss[target], ho_r.miss[target]
-        xf, xh = fit_r.library[:, agent_of[target]], ho_r.library[:, agent_of[target]]
+        xf, xh = fit_r.library[kind][:, agent_of[target]], ho_r.library[kind][:, agent_of[target]]
         okf, okh = np.isfinite(yf), np.isfinite(yh)
-        if okf.sum() < 2 * len(TERMS) or okh.sum() < 2:
+        if okf.sum() < 2 * xf.shape[-1] or okh.sum() < 2:
             continue
-        cols = [0] if target.endswith("range_reading") else list(range(len(TERMS)))  # a reading: a constant only
-        chosen = _select(xf[okf][:, cols], yf[okf], cols)
+        chosen = _select(xf[okf], yf[okf], yf.shape[1])
         if not chosen:
             continue
         beta, *_ = np.linalg.lstsq(xf[okf][:, chosen], yf[okf], rcond=None)
@@ -137,11 +156,13 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
         n = yh.shape[1]  # BIC counts episodes: the steps of one episode are not independent
         delta_bic = n * np.log(max(sse0, 1e-300) / max(sse1, 1e-300)) - len(chosen) * np.log(n)
         closure = 1.0 - gap(_corrected(ho_r, log_ho, {target: pred})) / gap0 if gap0 > 0 else 0.0
-        coef = {TERMS[c]: float(b) for c, b in zip(chosen, beta, strict=True)}
-        if delta_bic > 2 and closure > 0:
+        own = 1.0 - sse1 / sse0 if sse0 > 0 else 0.0  # of this variable's own held-out miss
+        coef = {LIBRARY[kind][c]: float(b) for c, b in zip(chosen, beta, strict=True)}
+        if delta_bic > 2 and closure >= TRACE:
             preds[target] = pred
             entries.append({"variable": target, "formula": formula(target, coef), "coefficients": coef,
-                            "heldout_closure": float(closure), "support": _support(delta_bic),
+                            "heldout_closure": float(closure), "variable_closure": float(own),
+                            "support": _support(delta_bic, closure, own, min_closure),
                             "delta_bic": float(delta_bic)})  # fmt: skip
     entries.sort(key=lambda e: -e["heldout_closure"])
     after = _corrected(ho_r, log_ho, preds)
@@ -170,23 +191,25 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
     }
 
 
-def _ols_noise_variance(x: np.ndarray, y: np.ndarray) -> float:
-    """The residual variance of the full least-squares fit, as LassoLarsIC estimates it, from the normal
-    equations: the columns are few and the rows many, where its own SVD-based solver is ten times slower."""
-    beta, *_ = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)
-    r = y - x @ beta
-    return float(r @ r) / (x.shape[0] - x.shape[1])
-
-
-def _select(x: np.ndarray, y: np.ndarray, cols: list[int]) -> list[int]:
-    """The library columns that BIC keeps (least-angle regression on unit-norm columns)."""
-    if len(cols) == 1:
-        return cols if abs(y.mean()) > 0 else []
-    norm = np.linalg.norm(x, axis=0)
-    keep = norm > 0
-    xs = x[:, keep] / norm[keep]
-    with warnings.catch_warnings():  # LARS stops early on exactly collinear terms (turn^2 of a still agent): harmless
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        m = LassoLarsIC(criterion="bic", fit_intercept=False, noise_variance=_ols_noise_variance(xs, y)).fit(xs, y)
-    idx = np.nonzero(keep)[0][np.nonzero(m.coef_)[0]]
-    return [cols[i] for i in idx]
+def _select(x: np.ndarray, y: np.ndarray, episodes: int) -> list[int]:
+    """Forward selection of at most ``MAX_TERMS`` columns: each round adds the column that lowers the squared
+    error most, while that buys positive evidence in BIC counted over episodes (the steps of one episode are not
+    independent)."""
+    chosen: list[int] = []
+    sse = float(y @ y)
+    penalty = np.log(max(episodes, 2))
+    while len(chosen) < min(MAX_TERMS, x.shape[1]) and sse > 0:
+        best, best_sse = -1, sse
+        for j in range(x.shape[1]):
+            if j in chosen or not np.any(x[:, j]):
+                continue
+            cols = [*chosen, j]
+            beta, *_ = np.linalg.lstsq(x[:, cols], y, rcond=None)
+            r = y - x[:, cols] @ beta
+            if (e := float(r @ r)) < best_sse:
+                best, best_sse = j, e
+        if best < 0 or episodes * np.log(sse / max(best_sse, 1e-300)) - penalty <= 2.0:
+            break
+        chosen.append(best)
+        sse = best_sse
+    return chosen
