@@ -19,6 +19,8 @@ data cannot tell apart are reported as inseparable, with the situation that woul
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from math import comb
 
@@ -54,6 +56,8 @@ from .gap import (
     where,
 )  # fmt: skip
 from .replay import EpisodeLog, k_step, residuals, situations
+
+FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by side (the results do not depend on it)
 
 
 @dataclass(frozen=True)
@@ -105,19 +109,22 @@ class _Candidate:
 
 def _round(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, current: dict, chosen: list[str],
            refit_base: list[str], remaining: list[str], cur_gap: float, cur_eps: np.ndarray) -> list[_Candidate]:  # fmt: skip
-    n_ho = None
-    out = []
-    for cand in remaining:
+    """Every remaining candidate fitted (with the chosen effects refitted) and tested against the current model.
+    The fits are independent, so they run on threads: the model's compiled step releases the GIL."""
+
+    def one(cand: str) -> _Candidate:
         refit = [c for c in (*chosen, *refit_base) if c not in ("actuation_delay", cand)]
         f = fit(log_fit, base, {k: v for k, v in current.items() if k != cand}, [cand, *refit])
         res = residuals(log_ho, with_effects(base, f.values))
-        n_ho = n_ho or transitions(res)
-        c = _Candidate(cand, f, res, gap(res), episode_gaps(res))
-        lr = n_ho * np.log(max(cur_gap, 1e-12) / max(c.gap, 1e-12))
-        c.p_lr = lr_p_value(lr, len(SPACE[cand]), bounded_nulls(cand))
+        return _Candidate(cand, f, res, gap(res), episode_gaps(res))
+
+    with ThreadPoolExecutor(max(1, min(FIT_THREADS, len(remaining)))) as pool:
+        out = list(pool.map(one, remaining))  # in the candidates' order, whatever finished first
+    for c in out:
+        lr = transitions(c.res) * np.log(max(cur_gap, 1e-12) / max(c.gap, 1e-12))
+        c.p_lr = lr_p_value(lr, len(SPACE[c.name]), bounded_nulls(c.name))
         c.p_paired = paired_p(cur_eps, c.episodes)
         c.p = max(c.p_lr, c.p_paired)
-        out.append(c)
     for c, q in zip(out, holm([c.p for c in out]), strict=True):
         c.p_holm = q
     return sorted(out, key=lambda c: c.gap)
