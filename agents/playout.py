@@ -22,7 +22,8 @@ import numpy as np
 
 from ..world import task as T
 from ..world.effects import delay_steps, range_bias
-from ..world.model import KinematicModel, move_one
+from ..world.model import KinematicModel, step_one
+from ..world.residual import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from ..world.rollout import rollout as generic_rollout
 from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act, time_value
@@ -60,10 +61,11 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     detected_at = np.full(n, -1, dtype=np.int64)
     c, model = T.constants(task), mover.table
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
-    state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, cmd_h, cmd_s)
+    state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, mover.prev, cmd_h, cmd_s)
     one = (T.TARGET, first)  # each episode's target, where its first run starts
     paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
-                          mover.turn_rate[one], mover._vrel[one], cmd_h[one], cmd_s[one], model[T.TARGET])  # fmt: skip
+                          mover.turn_rate[one], mover._vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
+                          model[T.TARGET])  # fmt: skip
     args = (
         paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
         range_bias(mover.effects), model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
@@ -81,26 +83,29 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 
 
 @T.jit
-def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, cmd_h, cmd_s, m):
+def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, prev, cmd_h, cmd_s, m):
     """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; the target's
-    own row of the model's table): its state after every step, (steps, episodes, 9): x, y, heading, turn rate,
-    vx, vy, speed, and the commanded heading and speed it walks on."""
-    out = np.empty((steps, rows.shape[0], 9))
+    own row of the model's table): its state after every step, (steps, episodes, 11): x, y, heading, turn rate,
+    vx, vy, speed, the commanded heading and speed it walks on, and the (turn, speed) it asked."""
+    out = np.empty((steps, rows.shape[0], 11))
+    f = np.empty(4 * WIDTH)
     for j in range(rows.shape[0]):
         r = rows[j]
         px, py, hd, tr = pos[j, 0], pos[j, 1], heading[j], turn_rate[j]
         vx, vy, ch, cs = vrel[j, 0], vrel[j, 1], cmd_h[j], cmd_s[j]
+        pt, ps = prev[j, 0], prev[j, 1]
         for t in range(steps):
             ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
                                      z[t, T._SPEED, r])  # fmt: skip
-            px, py, hd, tr, vx, vy, v = move_one(px, py, hd, tr, vx, vy, ch, cs, m)
+            px, py, hd, tr, vx, vy, v, pt, ps = step_one(px, py, hd, tr, vx, vy, pt, ps, ch, cs, m, f)
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
+            o[9], o[10] = pt, ps
     return out
 
 
 @T.jit
-def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, bias,
+def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, bias,
            m, masks, valid, default, turn_tab, speed_tab,
            order, strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed,
            tracked, detected, detected_at):  # fmt: skip
@@ -110,11 +115,14 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
     e = slice(lo, hi)
     draws = u.shape[1] > 0  # a finite bid bias: one draw per episode and step
 
+    f = np.empty(4 * WIDTH)
+
     def move(a, i):  # a closure: compiled inline, without passing the arrays
-        x, y, h, w, vx, vy, v = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
-                                         vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], m[a])  # fmt: skip
+        x, y, h, w, vx, vy, v, pt, ps = step_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
+                                                 vrel[a, i, 1], prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i],
+                                                 m[a], f)  # fmt: skip
         pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
-        speed[a, i] = v
+        speed[a, i], prev[a, i, 0], prev[a, i, 1] = v, pt, ps
 
     for t in range(steps):
         T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
@@ -135,6 +143,7 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
                 o = paths[t, slot[i]]
                 pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
                 vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
+                prev[it, i, 0], prev[it, i, 1] = o[9], o[10]
             move(me, i)
         T.detect_and_track(c, z, rows[e], t, pos[:, e], speed[me, e], detected[e], detected_at[e], tracked[e])
 

@@ -19,6 +19,7 @@ data cannot tell apart are reported as inseparable, with the situation that woul
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ from scipy import stats
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
 from ..world.model import ModelParams
+from ..world.residual import from_coefficients
 from ..world.task import TargetSpeed, TaskParams
 from .discovery import discover
 from .fitting import (
@@ -40,6 +42,7 @@ from .fitting import (
     effect_params,
     effect_summary,
     fit,
+    fit_residual,
     model_with,
     with_effects,
     without,
@@ -255,6 +258,12 @@ def diagnose(
     disc = discover(log_fit, log_ho, final, floor, config.min_closure, config.alpha)
     remaining = disc["remaining_gap"]
     discovered = disc["discovered"] if remaining["significant"] else []  # beyond the catalogue only when it is needed
+    found = {d["variable"]: d["coefficients"] for d in discovered if not d["variable"].endswith("range_reading")}
+    found = fit_residual(log_fit, final, found)
+    with_residual = dataclasses.replace(final, residual=from_coefficients(found))
+    gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]
+    floor_gap = gap(floor)
+    tg2 = task_gap(log_ho, strategies, task, target, with_residual, decision, rng) if found else None
     kb, ka = k_step(log_ho, base, config.k), k_step(log_ho, final, config.k)
     tg0 = task_gap(log_ho, strategies, task, target, base, decision, rng)
     tg1 = task_gap(log_ho, strategies, task, target, final, decision, rng)
@@ -290,6 +299,11 @@ def diagnose(
             "task_gap_after": tg1["gap"],
             "rank_correlation_before": tg0["rank_correlation"],
             "rank_correlation_after": tg1["rank_correlation"],
+            "residual": found,  # the discovered terms as the model's residual extension (world.residual)
+            "one_step_rms_residual": float(np.sqrt(gap_r / max(n_ho, 1))),
+            # of what the catalogue's model leaves above its floor, the share the residual closes on held-out episodes
+            "residual_closure": (sel["gap"] - gap_r) / (sel["gap"] - floor_gap) if found and sel["gap"] > floor_gap else 0.0,
+            "task_gap_residual": tg1["gap"] if tg2 is None else tg2["gap"],
         },
         "task": {"before": tg0, "after": tg1},
         "model": {"base": effect_summary(base), "final": effect_summary(final)},

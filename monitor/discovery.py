@@ -18,25 +18,15 @@ import numpy as np
 
 from ..world.effects import delay_steps
 from ..world.model import ModelParams
-from ..world.task import wrap_angle
+from ..world.residual import LIBRARY as RESIDUAL_LIBRARY
+from ..world.residual import MAX_TERMS, VARIABLES, WIDTH, features_into
 from .gap import OBS, episode_gaps, gap, paired_p
-from .replay import AGENTS, EpisodeLog, applied_commands, one_step, residuals
+from .replay import AGENTS, EpisodeLog, applied_commands, one_step, previous_commands, residuals
 
 TRACE = 0.005  # a formula that closes less of the whole held-out gap than this is not reported
-MAX_TERMS = 3  # per variable: a formula a person can read and check against a mechanism
-# Each variable's library, in the frame where the effects it would show live. Position misses are in the world
-# frame (a current is a constant there); "vel" is the axis's ground velocity (drag: a loss in proportion, and
-# "vel|v|" for a drag that grows with speed), "lat" the sideways velocity's share of the axis (slip: sideways
-# velocity kept), "cmd" and "cmd_prev" the commanded velocity on the axis now and a step before (a delay).
-# Heading misses are in distance units (heading x speed): the commanded turn now and a step before, at speed.
-# Speed misses: speed, its square, the commanded speed now and a step before.
-LIBRARY = {
-    "dx": ("1", "vel", "vel|v|", "lat", "cmd", "cmd_prev"),
-    "dy": ("1", "vel", "vel|v|", "lat", "cmd", "cmd_prev"),
-    "heading": ("1", "v", "v·turn", "v·turn_prev", "v·turn|turn|"),
-    "speed": ("1", "v", "v|v|", "v_cmd", "v_cmd_prev"),
-    "range_reading": ("1",),
-}
+# Each variable's library is the residual extension's (``world.residual``), in the frame where the effects it
+# would show live; a range reading gets a constant only (a bias), which is a sensor's, not the model's.
+LIBRARY = {**RESIDUAL_LIBRARY, "range_reading": ("const",)}
 TARGETS = tuple(f"{a}.{v}" for a in AGENTS for v in ("dx", "dy", "heading", "speed")) + ("tracker.range_reading",)
 TERMS = tuple(dict.fromkeys(t for terms in LIBRARY.values() for t in terms))
 
@@ -51,31 +41,19 @@ class Residuals:
 
 
 def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
-    """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms)."""
+    """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms), computed by the very
+    function the model's residual step uses (``world.residual.features_one``)."""
     h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions))
-    h = log.heading[:-1]
-    vx, vy = log.vel[:-1, ..., 0], log.vel[:-1, ..., 1]
-    v = np.hypot(vx, vy)
-    c, s = np.cos(h), np.sin(h)
-    lat = -vx * s + vy * c
-    turn = wrap_angle(h_cmd - h)
-    # the command of the step before, as the policy gave it (the tracker's) or the task did (the target's)
-    asked_turn = wrap_angle(log.cmd_heading - h)
-    asked_turn[:, 0] = log.act_turn
-    asked_speed = log.cmd_speed.copy()
-    asked_speed[:, 0] = log.act_speed
-    turn_prev, v_cmd_prev = np.zeros_like(h), v.copy()
-    turn_prev[1:], v_cmd_prev[1:] = asked_turn[:-1], asked_speed[:-1]
-    h_prev = h + turn_prev
-    one = np.ones_like(h)
-    axis = lambda vel, lat_share, cmd, cmd_prev: np.stack([one, vel, vel * v, lat * lat_share, cmd, cmd_prev], axis=-1)
-    return {
-        "dx": axis(vx, -s, s_cmd * np.cos(h_cmd), v_cmd_prev * np.cos(h_prev)),
-        "dy": axis(vy, c, s_cmd * np.sin(h_cmd), v_cmd_prev * np.sin(h_prev)),
-        "heading": np.stack([one, v, v * turn, v * turn_prev, v * turn * np.abs(turn)], axis=-1),
-        "speed": np.stack([one, v, v * v, s_cmd, v_cmd_prev], axis=-1),
-        "range_reading": one[..., None],
-    }
+    prev = previous_commands(log, h_cmd, s_cmd)
+    shape = h_cmd.shape
+    flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)
+    f = np.empty((int(np.prod(shape)), 4 * WIDTH))
+    features_into(flat(log.vel[:-1, ..., 0]), flat(log.vel[:-1, ..., 1]), flat(log.heading[:-1]), flat(h_cmd), flat(s_cmd),
+                  flat(prev[..., 0]), flat(prev[..., 1]), f)  # fmt: skip
+    f = f.reshape(*shape, 4 * WIDTH)
+    out = {kind: f[..., k * WIDTH : k * WIDTH + len(LIBRARY[kind])] for k, kind in enumerate(VARIABLES)}
+    out["range_reading"] = np.ones((*shape, 1))
+    return out
 
 
 def misses(log: EpisodeLog, model: ModelParams) -> Residuals:
@@ -118,11 +96,11 @@ def _support(delta_bic: float, closure: float, own: float, material: float) -> s
 
 
 def _term_name(t: str) -> str:
-    return {"1": ""}.get(t, t)
+    return {"const": ""}.get(t, t)
 
 
 def formula(target: str, coef: dict[str, float]) -> str:
-    parts = [f"{c:+.4g}" + (f"·{_term_name(t)}" if t != "1" else "") for t, c in coef.items()]
+    parts = [f"{c:+.4g}" + (f"·{_term_name(t)}" if t != "const" else "") for t, c in coef.items()]
     return f"missing {target} = " + (" ".join(parts).lstrip("+") if parts else "0")
 
 

@@ -16,6 +16,7 @@ from scipy import optimize
 
 from ..world import effects as E
 from ..world.model import ModelParams
+from ..world.residual import TERM_CLASSES, from_coefficients
 from .gap import gap, transitions
 from .replay import VARIABLES, EpisodeLog, residuals
 
@@ -233,3 +234,30 @@ def _unidentifiable(ci: dict[str, np.ndarray]) -> list[str]:
             if not np.isfinite(hi - lo) or hi - lo > p.hi - p.lo:
                 out.append(f"{nm}.{p.name}")
     return out
+
+
+def fit_residual(log: EpisodeLog, model: ModelParams, found: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
+    """The coefficients of discovered terms refitted through the model's own step (``world.residual``), from the
+    discovery's as a start. The discovery regresses what the model misses on its terms; put into the model, a
+    constant world-frame term is a drift of the body (as a current is) and every correction carries into the
+    next step's state, so the coefficients that close the one-step gap in the model are not quite the
+    regression's."""
+    keys = [(v, t) for v, coef in found.items() for t in coef]
+    if not keys:
+        return {}
+    meta = {(v, t): next(f.metadata for f in dataclasses.fields(TERM_CLASSES[v.split(".")[1]]) if f.name == t) for v, t in keys}
+    lo = np.array([meta[k]["min"] for k in keys])
+    hi = np.array([meta[k]["max"] for k in keys])
+
+    def unpack(x: np.ndarray) -> dict[str, dict[str, float]]:
+        out: dict[str, dict[str, float]] = {}
+        for (v, t), c in zip(keys, x, strict=True):
+            out.setdefault(v, {})[t] = float(c)
+        return out
+
+    def run(x: np.ndarray) -> np.ndarray:
+        return _vector(residuals(log, dataclasses.replace(model, residual=from_coefficients(unpack(x)))))
+
+    x0 = np.clip(np.array([found[v][t] for v, t in keys], float), lo, hi)
+    r = optimize.least_squares(run, x0, bounds=(lo, hi), diff_step=1e-3, x_scale="jac", max_nfev=40 + 10 * len(x0))
+    return unpack(r.x)

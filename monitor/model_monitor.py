@@ -24,6 +24,7 @@ from scipy import stats
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
 from ..world.model import ModelParams
+from ..world.residual import Residual, from_coefficients
 from ..world.task import TargetSpeed, TaskParams
 from .config import ModelMonitorConfig
 from .diagnosis import DiagnosisConfig, check, diagnose
@@ -49,6 +50,18 @@ def change_point(excess: np.ndarray, min_side: int = 2) -> int:
         if stat > best:
             best, where = stat, k
     return where
+
+
+def _residual_moved(old: Residual, new: Residual, rel: float = 0.1) -> bool:
+    """Other terms, or a coefficient more than ``rel`` of its size away.
+
+    >>> _residual_moved(Residual(), Residual())
+    False
+    """
+    a, b = old.weights(), new.weights()
+    if not np.array_equal(a != 0, b != 0):
+        return True
+    return bool(np.any(np.abs(a - b) > rel * np.maximum(np.abs(a), np.abs(b))))
 
 
 class ModelMonitor:
@@ -152,9 +165,12 @@ class ModelMonitor:
         v = r["verdict"]
         new = model_with(self._model, {k: np.array(x) for k, x in v["model_params"].items()})
         explained = not v["remaining_gap"]["significant"]
-        moved = self._moved(v)
+        found = {} if explained else v["residual"]  # no catalogue model agrees: what was discovered, as a residual
+        new = dataclasses.replace(new, residual=from_coefficients(found))
+        moved = self._moved(v) or _residual_moved(self._model.residual, new.residual)
         record = {"episode": episode, "reason": reason, "episodes_used": [entries[0][0], entries[-1][0]],
                   "effects": sorted(v["model_params"]), "params": v["model_params"], "intervals": v["model_intervals"],
+                  "kind": "catalogue and residual" if found else "catalogue", "residual": found,
                   "explained": explained, "one_step_rms": v["remaining_gap"]["one_step_rms"],
                   "floor": v["remaining_gap"]["floor"], "restart": False}  # fmt: skip
         if explained:

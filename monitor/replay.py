@@ -93,6 +93,17 @@ def applied_commands(log: EpisodeLog, delay: int) -> tuple[np.ndarray, np.ndarra
     return h, s
 
 
+def previous_commands(log: EpisodeLog, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(T, 2, N, 2): the (turn, speed) each agent was commanded the step before, from the applied commands
+    ``h``, ``s`` (:func:`applied_commands`); none and the speed it has at the first step, as the model starts."""
+    out = np.empty((*h.shape, 2))
+    out[0, ..., 0] = 0.0
+    out[0, ..., 1] = np.hypot(log.vel[0, ..., 0], log.vel[0, ..., 1])
+    out[1:, ..., 0] = wrap_angle(h[:-1] - log.heading[:-2])
+    out[1:, ..., 1] = s[:-1]
+    return out
+
+
 def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     """Every logged transition pushed through the model from the true state with the true action.
 
@@ -103,7 +114,8 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     # (T, 2, N, ...) -> (2, T*N, ...)
     state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])
     h, s = applied_commands(log, delay_steps(model.extensions))
-    world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]), state(log.turn_rate[:-1]))
+    prev = state(previous_commands(log, h, s)) if model.residual.any else None
+    world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]), state(log.turn_rate[:-1]), prev)
     world.move(state(h), state(s))
     back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)
     v = world.vel
@@ -146,7 +158,8 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
     world = KinematicModel(model)
     m = len(starts) * n
     st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])
-    world.set_state(st(log.pos), st(log.heading), st(log.vel), st(log.turn_rate))
+    prev = st(previous_commands(log, h_all, s_all)) if model.residual.any else None
+    world.set_state(st(log.pos), st(log.heading), st(log.vel), st(log.turn_rate), prev)
     out = [world.pos.copy()]
     for j in range(k):
         idx = starts + j

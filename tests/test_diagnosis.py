@@ -75,11 +75,17 @@ def test_a_current_left_out_comes_back_as_a_constant_world_frame_drift() -> None
     assert not v["explained"] and v["remaining_gap"]["significant"]
     terms = {d["variable"]: d for d in v["discovered"]}
     for who in ("tracker", "target"):  # the constant term of the missing world-frame motion points the current's way
-        cx = terms[f"{who}.dx"]["coefficients"].get("1", 0.0)
-        cy = terms[f"{who}.dy"]["coefficients"].get("1", 0.0)
+        cx = terms[f"{who}.dx"]["coefficients"].get("const", 0.0)
+        cy = terms[f"{who}.dy"]["coefficients"].get("const", 0.0)
         assert cx > 10 and cy < -5 and abs(np.arctan2(cy, cx) - np.arctan2(-25.0, 40.0)) < 0.3, (who, cx, cy)
     assert sum(d["heldout_closure"] for d in v["discovered"]) >= 0.5
     assert all(d["support"] in ("strong", "weak") for d in v["discovered"])
+    assert all(len(d["coefficients"]) <= 3 for d in v["discovered"])
+    # put into the model as its residual (coefficients refitted through its step), the drift is the current itself
+    for who in ("tracker", "target"):
+        got = [v["residual"][f"{who}.{ax}"]["const"] for ax in ("dx", "dy")]
+        np.testing.assert_allclose(got, [40.0, -25.0], rtol=0.03)
+    assert v["residual_closure"] >= 0.8 and v["task_gap_residual"] <= v["task_gap_after"] + 0.005
 
 
 def test_a_sensor_bias_left_out_is_a_constant_on_the_reading() -> None:
@@ -88,7 +94,7 @@ def test_a_sensor_bias_left_out_is_a_constant_on_the_reading() -> None:
     assert not v["explained"]
     top = v["discovered"][0]
     assert top["variable"] == "tracker.range_reading" and top["heldout_closure"] >= 0.5 and top["support"] == "strong"
-    assert top["coefficients"]["1"] == pytest.approx(-210.0, rel=0.05)  # the model misses minus the bias
+    assert top["coefficients"]["const"] == pytest.approx(-210.0, rel=0.05)  # the model misses minus the bias
 
 
 def test_likelihood_ratio_of_a_parameter_on_its_bound_is_a_chi_square_mixture() -> None:

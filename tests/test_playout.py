@@ -7,17 +7,22 @@ from anytime_learning.agents import playout
 from anytime_learning.agents.decision import DecisionMaker, DecisionSettings
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.world.effects import (
+    AccelerationLimit,
     ActuationDelay,
     Current,
     Drag,
     Extensions,
+    LagBySpeed,
     LateralSlip,
     SensorBias,
     SpeedLag,
+    SpeedTurnLimit,
+    TurnAcceleration,
     TurnRateLimit,
 )
 from anytime_learning.world.model import KinematicModel, ModelParams
 from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
+from anytime_learning.world.residual import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
 
@@ -34,6 +39,27 @@ MODELS = {
         sensor_bias=SensorBias(-120.0),
     ),  # fmt: skip
     "current only": Extensions(current=Current((60.0, 10.0))),
+    "actuators": Extensions(
+        speed_lag=SpeedLag(0.6, 0.3),
+        lateral_slip=LateralSlip(0.1),
+        current=Current((15.0, 5.0)),
+        acceleration_limit=AccelerationLimit(300.0, 9e4, 250.0, 900.0, 4e5, 150.0),
+        turn_acceleration=TurnAcceleration(200.0, 400.0),
+        speed_turn_limit=SpeedTurnLimit(20.0, 15.0),
+        lag_by_speed=LagBySpeed(0.5, -0.2),
+    ),  # fmt: skip
+    "residual": ModelParams(
+        extensions=CALIBRATED,
+        residual=Residual(
+            AgentResidual(
+                dx=PositionTerms(const=-12.0, lat=0.3),
+                dy=PositionTerms(const=7.0),
+                heading=HeadingTerms(v_turn_prev=0.1),
+                speed=SpeedTerms(v=-0.05, v_cmd_prev=0.02),
+            ),
+            AgentResidual(speed=SpeedTerms(v_v=1e-5)),
+        ),
+    ),  # fmt: skip
 }
 
 
@@ -51,7 +77,7 @@ def both(ext: Extensions, bid_bias: float, noise, task: TaskParams, speed: Targe
     group = np.repeat(np.arange(len(pop)), noise.n // len(pop))
     out = []
     for run in (rollout, playout.rollout):
-        model = KinematicModel(ModelParams(extensions=ext))
+        model = KinematicModel(ext if isinstance(ext, ModelParams) else ModelParams(extensions=ext))
         rng = np.random.default_rng(5) if np.isfinite(bid_bias) else None
         policy = dm.policy(group, task.steps, rng, record=True)
         out.append((run(model, policy, task, speed, noise), policy, model))

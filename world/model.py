@@ -13,17 +13,21 @@ import numpy as np
 
 from . import task as T
 from .effects import ACTUATOR, Extensions, bound, current_velocity, drag_keep, slip_keep
+from .residual import WIDTH, Residual, correct_one, features_one
 
 
 @dataclass(frozen=True)
 class ModelParams:
     extensions: Extensions = Extensions()
     substeps: int = field(default=8, metadata={"min": 1, "max": 50, "doc": "used only with extensions"})
+    residual: Residual = Residual()
 
 
 # Columns of the per-agent parameter row that :func:`move_one` reads (one row per agent, :meth:`KinematicModel.table`).
 (M_PLAIN, M_K, M_LAG_KEEP, M_MAX_TURN, M_TURN_C, M_TURN_S, M_DRAG, M_SLIP, M_CX, M_CY, M_ACTUATED, M_TAU, M_TAU_SLOPE,
- M_ACCEL, M_POWER, M_BRAKE, M_TURN_ACC, M_TURN_PER_SPEED) = range(18)  # fmt: skip
+ M_ACCEL, M_POWER, M_BRAKE, M_TURN_ACC, M_TURN_PER_SPEED, M_RESIDUAL) = range(19)  # fmt: skip
+M_WEIGHTS = 19  # then the residual's 4 x WIDTH weights (world.residual)
+COLUMNS = M_WEIGHTS + 4 * WIDTH
 CONTINUOUS = ("speed_lag", "turn_rate_limit", "drag", "lateral_slip", *ACTUATOR)
 
 
@@ -36,7 +40,11 @@ class KinematicModel:
         self.params = params
         ext = params.extensions
         self.effects = ext
+        # the water's velocity, plus each agent's constant world-frame residual (a drift of its own: a current the
+        # catalogue did not name moves the body, not its velocity through the water)
         self._current = current_velocity(ext)
+        if params.residual.any:
+            self._current = self._current + params.residual.drift()[:, None, :]
         self._table = table(params)
         self._plain = bool(self._table[0, M_PLAIN])
 
@@ -47,19 +55,24 @@ class KinematicModel:
         self.turn_rate = np.zeros_like(self.heading)
         d = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=-1)
         self._vrel = d * self.speed[..., None]
+        self.prev = np.stack([np.zeros_like(self.speed), self.speed], axis=-1)  # the last (turn, speed) asked
 
     @property
     def vel(self) -> np.ndarray:
         """Ground velocity (water-relative velocity plus the current)."""
         return self._vrel + self._current
 
-    def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray, turn_rate: np.ndarray | None = None) -> None:
-        """Put the model in a given (e.g. observed) state: for replaying logged transitions."""
+    def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray, turn_rate: np.ndarray | None = None,
+                  prev: np.ndarray | None = None) -> None:  # fmt: skip
+        """Put the model in a given (e.g. observed) state: for replaying logged transitions. ``prev`` (..., 2) is
+        the (turn, speed) asked the step before (the residual's terms read it; default none and the speed)."""
         self.pos = np.array(pos, dtype=float)
         self.heading = np.array(heading, dtype=float)
         self.turn_rate = np.zeros_like(self.heading) if turn_rate is None else np.array(turn_rate, dtype=float)
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
+        ground = np.hypot(np.asarray(vel)[..., 0], np.asarray(vel)[..., 1])
+        self.prev = np.stack([np.zeros_like(ground), ground], axis=-1) if prev is None else np.array(prev, dtype=float)
 
     def occluded(self) -> None:
         """The model has no obstacles: nothing ever blocks the line of sight."""
@@ -67,11 +80,12 @@ class KinematicModel:
 
     @property
     def table(self) -> np.ndarray:
-        """(2, 18) per-agent parameters in the ``M_*`` columns: what :func:`move_one` takes after the command."""
+        """(2, COLUMNS) per-agent parameters in the ``M_*`` columns: what :func:`move_one` takes after the command."""
         return self._table
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
-        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, cmd_heading, cmd_speed, self._table)
+        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, self.prev, cmd_heading, cmd_speed,
+              self._table)  # fmt: skip
 
 
 def table(params: ModelParams) -> np.ndarray:
@@ -88,7 +102,8 @@ def table(params: ModelParams) -> np.ndarray:
     max_turn = rates * h
     cx, cy = current_velocity(ext)
     acc, ta, st, lb = ext.acceleration_limit, ext.turn_acceleration, ext.speed_turn_limit, ext.lag_by_speed
-    out = np.empty((2, 18))
+    out = np.empty((2, COLUMNS))
+    weights = params.residual.weights()
     for a in range(2):
         r = out[a]
         r[M_PLAIN], r[M_K] = float(not continuous), float(k)
@@ -105,18 +120,40 @@ def table(params: ModelParams) -> np.ndarray:
                                     (M_TURN_ACC, ta, "_deg", np.pi / 180.0),
                                     (M_TURN_PER_SPEED, st, "_deg", np.pi / 180.0 / 100.0)):  # fmt: skip
             r[col] = np.inf if e is None else bound(getattr(e, who + name), type(e), who + name) * scale
+        r[M_RESIDUAL] = float(weights[a].any())
+        r[M_WEIGHTS:] = weights[a]
     return out
 
 
 @T.jit
-def _move(pos, heading, turn_rate, speed, vrel, cmd_h, cmd_s, m):
-    """One decision step of every agent of every episode, in place (see :func:`move_one`)."""
+def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, m):
+    """One decision step of every agent of every episode, in place (see :func:`step_one`)."""
+    f = np.empty(4 * WIDTH)
     for a in range(2):
         for i in range(pos.shape[1]):
-            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = move_one(
-                pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], cmd_h[a, i],
-                cmd_s[a, i], m[a],
-            )  # fmt: skip
+            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i], \
+                prev[a, i, 0], prev[a, i, 1] = step_one(
+                    pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
+                    prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i], m[a], f,
+                )  # fmt: skip
+
+
+@T.jit
+def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, turn_prev: float,
+             v_cmd_prev: float, cmd_h: float, cmd_s: float, m: np.ndarray,
+             f: np.ndarray) -> tuple[float, float, float, float, float, float, float, float, float]:  # fmt: skip
+    """:func:`move_one`, then the residual's corrections (``world.residual``) from the terms at the step's start
+    (``f`` is scratch space for them). Returns :func:`move_one`'s state and the (turn, speed) just asked, which the
+    next step's terms read as the previous command."""
+    asked = T.wrap(cmd_h - hd)
+    if m[M_RESIDUAL] == 0.0:
+        px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
+        return px, py, hd, tr, vx, vy, v, asked, cmd_s
+    w = m[M_WEIGHTS:]
+    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, f)
+    px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
+    px, py, hd, vx, vy = correct_one(w, f, px, py, hd, vx, vy)
+    return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy), asked, cmd_s
 
 
 @T.jit

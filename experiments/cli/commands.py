@@ -229,7 +229,10 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
         top = result["where"][0]
         print(f"gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS {v['one_step_rms_before']:.1f} -> "
               f"{v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}; "
-              f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%}); {result['wall_s']:.1f} s")  # fmt: skip
+              f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%})"
+              + (f"; with the discovered residual, RMS {v['one_step_rms_residual']:.1f} ({v['residual_closure']:.0%} of "
+                 f"what lay above the floor), task gap {v['task_gap_residual']:.3f}" if v.get("residual") else "")
+              + f"; {result['wall_s']:.1f} s")  # fmt: skip
     return 0
 
 

@@ -22,6 +22,7 @@ from ...monitor.gap import OBS
 from ...monitor.replay import EpisodeLog, open_loop, residuals
 from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
+from ...world.residual import from_coefficients
 from ...world.rollout import rollout
 from ...world.task import draw_noise
 from ..config.scenario import Scenario
@@ -144,6 +145,11 @@ def report(r: dict) -> str:
             lines.append(f"| {d['variable']} | `{d['formula']}` | {d['heldout_closure']:.1%} | {d['support']} "
                          f"({d['delta_bic']:.0f}) |")  # fmt: skip
         lines.append("")
+    if v.get("residual"):
+        lines += [f"**As the model's residual** (`residual:` in `model.yaml`, its coefficients refitted through the model's "
+                  f"step): one-step RMS {v['one_step_rms_after']:.2f} -> {v['one_step_rms_residual']:.2f}, closing "
+                  f"{v['residual_closure']:.0%} of what lay above the floor; task gap {v['task_gap_after']:.3f} -> "
+                  f"{v['task_gap_residual']:.3f}.", ""]  # fmt: skip
     for d in r["inseparable"]:
         sep = d["separated_by"]
         lines += [f"**Inseparable:** {d['pair'][0]} and {d['pair'][1]} close the gap equally well on these episodes "
@@ -214,8 +220,10 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
 
 
 def final_model(r: dict, model: ModelParams) -> ModelParams:
-    """The diagnosed model: ``model``'s settings with the verdict's extensions."""
-    return model_with(model, {nm: np.array(v, float) for nm, v in r["verdict"]["model_params"].items()})
+    """The diagnosed model: ``model``'s settings with the verdict's extensions and, where the catalogue leaves a gap
+    the discovery predicts, its terms as the residual extension."""
+    m = model_with(model, {nm: np.array(v, float) for nm, v in r["verdict"]["model_params"].items()})
+    return dataclasses.replace(m, residual=from_coefficients(r["verdict"].get("residual", {})))
 
 
 def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
@@ -278,6 +286,14 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
         f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
         *(f"{k}: {val}" for k, val in v["params"].items()),
         *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
+        *(
+            [
+                f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
+                f"lay above the floor"
+            ]
+            if v.get("residual")
+            else []
+        ),
     ):
         rec.rec.log("verdict", rr.TextLog(line))
     rec.close()
