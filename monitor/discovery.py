@@ -92,7 +92,7 @@ def _support(delta_bic: float, closure: float, own: float, material: float) -> s
     formula that BIC likes on many steps of a variable the gap hardly has is no finding."""
     if delta_bic > 10 and own >= material and closure >= material / 4:
         return "strong"
-    return "weak" if delta_bic > 2 else "none"
+    return "weak" if delta_bic > 2 or (delta_bic > 0 and own >= material) else "none"
 
 
 def _term_name(t: str) -> str:
@@ -136,7 +136,9 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
         closure = 1.0 - gap(_corrected(ho_r, log_ho, {target: pred})) / gap0 if gap0 > 0 else 0.0
         own = 1.0 - sse1 / sse0 if sse0 > 0 else 0.0  # of this variable's own held-out miss
         coef = {LIBRARY[kind][c]: float(b) for c, b in zip(chosen, beta, strict=True)}
-        if delta_bic > 2 and closure >= TRACE:
+        # positive evidence, or (on few episodes, where BIC's per-term price in episodes is high) any evidence for a
+        # formula that closes a material share of its variable's own held-out miss
+        if (delta_bic > 2 or (delta_bic > 0 and own >= min_closure)) and closure >= TRACE:
             preds[target] = pred
             entries.append({"variable": target, "formula": formula(target, coef), "coefficients": coef,
                             "heldout_closure": float(closure), "variable_closure": float(own),

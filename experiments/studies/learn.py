@@ -45,8 +45,8 @@ def with_model(scenario: Scenario, spec: str, episodes: int = CALIBRATION_EPISOD
         return scenario, {"model": "plain"}
     if spec == "calibrate":
         model, verdict = calibrated(scenario, episodes, seed)
-        info = {"model": "calibrate", "effects": verdict["model_params"], "explained": verdict["explained"],
-                "calibration_episodes": episodes}  # fmt: skip
+        info = {"model": "calibrate", "effects": verdict["model_params"], "residual": verdict.get("residual", {}),
+                "explained": verdict["explained"], "calibration_episodes": episodes}  # fmt: skip
     else:
         model, info = load_model(spec), {"model": spec}
     return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info
