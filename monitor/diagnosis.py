@@ -258,7 +258,10 @@ def diagnose(
     disc = discover(log_fit, log_ho, final, floor, config.min_closure, config.alpha)
     remaining = disc["remaining_gap"]
     discovered = disc["discovered"] if remaining["significant"] else []  # beyond the catalogue only when it is needed
-    found = {d["variable"]: d["coefficients"] for d in discovered if not d["variable"].endswith("range_reading")}
+    # what the model misses, added back: to its motion as found; to its range reading, the reading's residual is
+    # reading minus the model's, so the model's reading gains minus what it misses
+    found = {d["variable"]: ({t: -c for t, c in d["coefficients"].items()} if d["variable"].endswith("range_reading")
+                             else d["coefficients"]) for d in discovered}  # fmt: skip
     found = fit_residual(log_fit, final, found)
     with_residual = dataclasses.replace(final, residual=from_coefficients(found))
     gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]

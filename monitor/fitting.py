@@ -245,7 +245,10 @@ def fit_residual(log: EpisodeLog, model: ModelParams, found: dict[str, dict[str,
     keys = [(v, t) for v, coef in found.items() for t in coef]
     if not keys:
         return {}
-    meta = {(v, t): next(f.metadata for f in dataclasses.fields(TERM_CLASSES[v.split(".")[1]]) if f.name == t) for v, t in keys}
+    reading = {"min": -1500.0, "max": 1500.0}  # Residual.range_reading's range
+    meta = {(v, t): reading if v.endswith("range_reading")
+            else next(f.metadata for f in dataclasses.fields(TERM_CLASSES[v.split(".")[1]]) if f.name == t)
+            for v, t in keys}  # fmt: skip
     lo = np.array([meta[k]["min"] for k in keys])
     hi = np.array([meta[k]["max"] for k in keys])
 

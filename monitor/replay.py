@@ -141,7 +141,8 @@ def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     spd = p["speed"] - v1
     d = log.pos[:-1, TARGET] - log.pos[:-1, TRACKER]
     dist = np.hypot(d[..., 0], d[..., 1])
-    reading = np.maximum(dist + range_bias(model.extensions), 0.0)  # the sensor reads no less than 0
+    bias = range_bias(model.extensions) + model.residual.range_reading
+    reading = np.maximum(dist + bias, 0.0)  # the sensor reads no less than 0
     rr = np.where(np.isfinite(log.read_range), log.read_range - reading, np.nan)
     rows = [x[:, a] for a in range(2) for x in (along, cross, head, spd)]
     return np.stack([*rows, rr])

@@ -95,6 +95,8 @@ def test_a_sensor_bias_left_out_is_a_constant_on_the_reading() -> None:
     top = v["discovered"][0]
     assert top["variable"] == "tracker.range_reading" and top["heldout_closure"] >= 0.5 and top["support"] == "strong"
     assert top["coefficients"]["const"] == pytest.approx(-210.0, rel=0.05)  # the model misses minus the bias
+    assert v["residual"]["tracker.range_reading"]["const"] == pytest.approx(210.0, rel=0.05)  # and adds the bias back
+    assert v["residual_closure"] >= 0.8
 
 
 def test_likelihood_ratio_of_a_parameter_on_its_bound_is_a_chi_square_mixture() -> None:

@@ -6,13 +6,14 @@ Plain, it turns and changes speed instantly to the command. Each extension of th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import task as T
-from .effects import ACTUATOR, Extensions, bound, current_velocity, drag_keep, slip_keep
+from .effects import ACTUATOR, Extensions, SensorBias, bound, current_velocity, drag_keep, range_bias, slip_keep
 from .residual import WIDTH, Residual, correct_one, features_one
 
 
@@ -39,7 +40,9 @@ class KinematicModel:
     def __init__(self, params: ModelParams = ModelParams()) -> None:
         self.params = params
         ext = params.extensions
-        self.effects = ext
+        # the residual's constant on the range reading reads as a sensor bias (the sensing is the task's)
+        r = params.residual.range_reading
+        self.effects = ext if r == 0.0 else dataclasses.replace(ext, sensor_bias=SensorBias(range_bias(ext) + r))
         # the water's velocity, plus each agent's constant world-frame residual (a drift of its own: a current the
         # catalogue did not name moves the body, not its velocity through the water)
         self._current = current_velocity(ext)

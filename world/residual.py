@@ -87,6 +87,7 @@ class Residual:
 
     tracker: AgentResidual = AgentResidual()
     target: AgentResidual = AgentResidual()
+    range_reading: float = field(default=0.0, metadata={"min": -1500.0, "max": 1500.0, "doc": "on the tracker's reading"})
 
     @property
     def any(self) -> bool:
@@ -117,7 +118,8 @@ def from_coefficients(found: dict[str, dict[str, float]]) -> Residual:
         agent, kind = variable.split(".")
         if kind in TERM_CLASSES and agent in agents:
             agents[agent][kind] = TERM_CLASSES[kind](**coef)
-    return Residual(AgentResidual(**agents["tracker"]), AgentResidual(**agents["target"]))
+    reading = found.get("tracker.range_reading", {}).get("const", 0.0)
+    return Residual(AgentResidual(**agents["tracker"]), AgentResidual(**agents["target"]), float(reading))
 
 
 @jit

@@ -68,7 +68,8 @@ def one(job: tuple[dict, int, bool]) -> dict:
     return {"spec": {k: list(x) if isinstance(x, tuple) else x for k, x in spec.items()}, "seed": seed, "withheld": withhold,
             "named": sorted(set(v["effects"]) - BUILT_IN), "explained": v["explained"], "closure": v["closure"],
             "params": v["params"], "intervals": v["intervals"], "discovered": v["discovered"],
-            "remaining_gap": v["remaining_gap"], "wall_s": r["wall_s"]}  # fmt: skip
+            "remaining_gap": v["remaining_gap"], "residual": v["residual"], "residual_closure": v["residual_closure"],
+            "task_gap": [v["task_gap_before"], v["task_gap_after"], v["task_gap_residual"]], "wall_s": r["wall_s"]}  # fmt: skip
 
 
 def run(kind: str, workers: int = 2) -> list[dict]:
