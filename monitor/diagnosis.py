@@ -31,7 +31,7 @@ from scipy import stats
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
 from ..world.model import ModelParams
-from ..world.residual import from_coefficients
+from ..world.residual import Residual, from_coefficients
 from ..world.task import TargetSpeed, TaskParams
 from .discovery import discover
 from .fitting import (
@@ -245,7 +245,9 @@ def diagnose(
     rng: np.random.Generator,
     decision: DecisionSettings | None = None,
 ) -> dict:
-    """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``)."""
+    """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``). A residual ``base`` carries is set aside:
+    the catalogue is refitted, and the residual discovered again, from the logged episodes."""
+    base = dataclasses.replace(base, residual=Residual())
     res0 = residuals(log_ho, base)
     gap0 = gap(res0)
     n_ho, n_fit = transitions(res0), transitions(residuals(log_fit, base))

@@ -58,7 +58,8 @@ def _residual_moved(old: Residual, new: Residual, rel: float = 0.1) -> bool:
     >>> _residual_moved(Residual(), Residual())
     False
     """
-    a, b = old.weights(), new.weights()
+    a = np.append(old.weights(), old.range_reading)
+    b = np.append(new.weights(), new.range_reading)
     if not np.array_equal(a != 0, b != 0):
         return True
     return bool(np.any(np.abs(a - b) > rel * np.maximum(np.abs(a), np.abs(b))))
@@ -136,8 +137,8 @@ class ModelMonitor:
         both = EpisodeLog.concat(logs)
         idx = np.arange(both.n)
         fit, ho = both.subset(idx[idx % 2 == 0]), both.subset(idx[idx % 2 == 1])
-        if self._disagreeing and self._left is not None and not self._worse(both):
-            self._agrees = False  # the disagreement the last fit left, no larger: the world has not changed
+        if self._disagreeing and self._left is not None and not self._moved_gap(both):
+            self._agrees = False  # the disagreement the last fit left, no larger or smaller: the world has not changed
             return
         r = check(fit, ho, self._model, strategies, self.task, target, self._cfg, self.decision, self.rng)
         if not r["remaining_gap"]["significant"]:
@@ -195,14 +196,16 @@ class ModelMonitor:
         self._left = None if explained else episode_gaps(residuals(both, self._model))
         self._fits.append(record)
 
-    def _worse(self, log: EpisodeLog) -> bool:
-        """Is the model's gap on ``log`` materially and significantly above what it left at its last fit? With no
-        model of the catalogue in agreement, that, not the floor, tells a changed world from the same one."""
+    def _moved_gap(self, log: EpisodeLog) -> bool:
+        """Has the model's gap on ``log`` moved materially and significantly from what it left at its last fit, up
+        (the world changed again) or down (the world came back to the model)? With no model of the catalogue in
+        agreement, that, not the floor, tells a changed world from the same one."""
         now = episode_gaps(residuals(log, self._model))
         left = self._left
-        if now.mean() <= left.mean() * (1.0 + self._cfg.min_closure):
+        ratio = now.mean() / max(left.mean(), 1e-300)
+        if 1.0 - self._cfg.min_closure <= ratio <= 1.0 + self._cfg.min_closure:
             return False
-        return bool(stats.ttest_ind(now, left, equal_var=False, alternative="greater").pvalue < self._cfg.alpha)
+        return bool(stats.ttest_ind(now, left, equal_var=False).pvalue < self._cfg.alpha)
 
     def _moved(self, v: dict) -> bool:
         """Did the refit change the model: other effects, or a parameter outside its new interval?"""

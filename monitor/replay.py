@@ -94,12 +94,12 @@ def applied_commands(log: EpisodeLog, delay: int) -> tuple[np.ndarray, np.ndarra
 
 
 def previous_commands(log: EpisodeLog, h: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(T, 2, N, 2): the (turn, speed) each agent was commanded the step before, from the applied commands
-    ``h``, ``s`` (:func:`applied_commands`); none and the speed it has at the first step, as the model starts."""
+    """(T, 2, N, 2): the (heading, speed) each agent was commanded the step before, from the applied commands
+    ``h``, ``s`` (:func:`applied_commands`); at the first step its own heading and speed, as the model starts."""
     out = np.empty((*h.shape, 2))
-    out[0, ..., 0] = 0.0
+    out[0, ..., 0] = log.heading[0]
     out[0, ..., 1] = np.hypot(log.vel[0, ..., 0], log.vel[0, ..., 1])
-    out[1:, ..., 0] = wrap_angle(h[:-1] - log.heading[:-2])
+    out[1:, ..., 0] = h[:-1]
     out[1:, ..., 1] = s[:-1]
     return out
 

@@ -58,7 +58,8 @@ class KinematicModel:
         self.turn_rate = np.zeros_like(self.heading)
         d = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=-1)
         self._vrel = d * self.speed[..., None]
-        self.prev = np.stack([np.zeros_like(self.speed), self.speed], axis=-1)  # the last (turn, speed) asked
+        ground = np.hypot(self.vel[..., 0], self.vel[..., 1])
+        self.prev = np.stack([self.heading, ground], axis=-1)  # the last (heading, speed) commanded: none yet
 
     @property
     def vel(self) -> np.ndarray:
@@ -68,14 +69,14 @@ class KinematicModel:
     def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray, turn_rate: np.ndarray | None = None,
                   prev: np.ndarray | None = None) -> None:  # fmt: skip
         """Put the model in a given (e.g. observed) state: for replaying logged transitions. ``prev`` (..., 2) is
-        the (turn, speed) asked the step before (the residual's terms read it; default none and the speed)."""
+        the (heading, speed) commanded the step before (the residual's terms read it; default: as it is)."""
         self.pos = np.array(pos, dtype=float)
         self.heading = np.array(heading, dtype=float)
         self.turn_rate = np.zeros_like(self.heading) if turn_rate is None else np.array(turn_rate, dtype=float)
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
         ground = np.hypot(np.asarray(vel)[..., 0], np.asarray(vel)[..., 1])
-        self.prev = np.stack([np.zeros_like(ground), ground], axis=-1) if prev is None else np.array(prev, dtype=float)
+        self.prev = np.stack([self.heading, ground], axis=-1) if prev is None else np.array(prev, dtype=float)
 
     def occluded(self) -> None:
         """The model has no obstacles: nothing ever blocks the line of sight."""
@@ -142,21 +143,20 @@ def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, m):
 
 
 @T.jit
-def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, turn_prev: float,
+def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, h_prev: float,
              v_cmd_prev: float, cmd_h: float, cmd_s: float, m: np.ndarray,
              f: np.ndarray) -> tuple[float, float, float, float, float, float, float, float, float]:  # fmt: skip
     """:func:`move_one`, then the residual's corrections (``world.residual``) from the terms at the step's start
-    (``f`` is scratch space for them). Returns :func:`move_one`'s state and the (turn, speed) just asked, which the
-    next step's terms read as the previous command."""
-    asked = T.wrap(cmd_h - hd)
+    (``f`` is scratch space for them). Returns :func:`move_one`'s state and the (heading, speed) just commanded,
+    which the next step's terms read as the previous command."""
     if m[M_RESIDUAL] == 0.0:
         px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
-        return px, py, hd, tr, vx, vy, v, asked, cmd_s
+        return px, py, hd, tr, vx, vy, v, cmd_h, cmd_s
     w = m[M_WEIGHTS:]
-    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, f)
+    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, h_prev, v_cmd_prev, f)
     px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
     px, py, hd, vx, vy = correct_one(w, f, px, py, hd, vx, vy)
-    return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy), asked, cmd_s
+    return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy), cmd_h, cmd_s
 
 
 @T.jit
