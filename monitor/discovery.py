@@ -28,7 +28,6 @@ TRACE = 0.005  # a formula that closes less of the whole held-out gap than this 
 # would show live; a range reading gets a constant only (a bias), which is a sensor's, not the model's.
 LIBRARY = {**RESIDUAL_LIBRARY, "range_reading": ("const",)}
 TARGETS = tuple(f"{a}.{v}" for a in AGENTS for v in ("dx", "dy", "heading", "speed")) + ("tracker.range_reading",)
-TERMS = tuple(dict.fromkeys(t for terms in LIBRARY.values() for t in terms))
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,6 @@ class KinematicModel:
         if params.residual.any:
             self._current = self._current + params.residual.drift()[:, None, :]
         self._table = table(params)
-        self._plain = bool(self._table[0, M_PLAIN])
 
     def reset(self, placement: T.Placement) -> None:
         self.pos = placement.pos.copy()
