@@ -22,6 +22,7 @@ from ..agents.rules import MAX_RULES, SIZES, Strategy, is_finite_number
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.errors import InputError
 from ..world.model import ModelParams
+from ..world.reading import read_capped
 from ..world.task import TargetSpeed, TaskParams
 from .config import LearnerConfig
 from .samuel import Case, Hypothesis, Learner
@@ -133,10 +134,18 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     def fail(key: str, msg: str) -> StateError:
         return StateError(f"{path}: {key}: {msg}")
 
+    cap = _cap(config)
     try:
-        with np.load(path, allow_pickle=False) as f:
+        data = read_capped(path, cap, "learner state")
+    except InputError as e:
+        raise StateError(str(e)) from None
+    try:
+        _check_members(data, cap, fail)
+        with np.load(io.BytesIO(data), allow_pickle=False) as f:
             z = {k: f[k] for k in f.files}
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as e:
+        if isinstance(e, StateError):
+            raise
         raise StateError(f"{path}: not a learner state ({type(e).__name__}); remove it or start a new --out") from None
     try:
         meta = json.loads(str(z["meta"]))
@@ -202,6 +211,45 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         baseline=base,
         best=Hypothesis(best[0], float(b_meta["score"]), int(b_meta["generation"])) if best else None,
     )
+
+
+MEMBERS = frozenset(
+    [f"{p}{f}" for p in ("pop_", "case_", "hyp_", "best_") for f in (*_FIELDS, "counts", "names")]
+    + ["case_keys", "case_scores", "fitness", "meta"]
+)
+
+
+def _cap(config: LearnerConfig) -> int:
+    """The most bytes a state of this configuration can hold: its population and as many cases
+    again three times over, each of the most rules, plus 64 MiB of history."""
+    per_rule = 2 * N_SENSORS * 8 + len(_FIELDS) * 8
+    return (64 << 20) + 4 * (config.population + 2) * MAX_RULES * per_rule
+
+
+def _check_members(data: bytes, cap: int, fail: Any) -> None:
+    """Refuse a member this format does not write, or arrays whose declared sizes pass ``cap``,
+    before numpy allocates them (a header can claim any shape)."""
+    total = 0
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        for info in zf.infolist():
+            name = info.filename.removesuffix(".npy")
+            if name not in MEMBERS:
+                raise fail(short_name(info.filename), "not a member of a learner state")
+            with zf.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version not in ((1, 0), (2, 0)):
+                    raise fail(name, f"npy format {version}; a learner state is written in 1.0")
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, _order, dtype = read(f)
+            n = int(np.prod(shape, dtype=object)) * dtype.itemsize
+            total += max(n, info.file_size)
+            if dtype.hasobject or total > cap:
+                raise fail(name, f"declares {total / 2**20:.0f} MiB of arrays; a state of this population holds at most "
+                                 f"{cap / 2**20:.0f} MiB")  # fmt: skip
+
+
+def short_name(name: str) -> str:
+    return name if len(name) <= 40 else name[:37] + "..."
 
 
 def _scored(meta: Any) -> bool:

@@ -60,7 +60,8 @@ def test_compare_command_refuses_studies_of_different_schedules(tmp_path, capsys
     a, b = summary([[0.5] * 8] * 2, [[0.5] * 8] * 2), summary([[0.6] * 8] * 2, [[0.5] * 8] * 2)
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "results.json").write_text(json.dumps(a))
-    (tmp_path / "b.json").write_text(json.dumps({**b, "schedule": SCHEDULE[:1]}))
+    other = [{**SCHEDULE[0], "last": 30}, {**SCHEDULE[1], "first": 31}]
+    (tmp_path / "b.json").write_text(json.dumps({**b, "schedule": other}))
     assert main(["compare", str(tmp_path / "a"), str(tmp_path / "b.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "b.json: schedule: differs" in err
@@ -70,7 +71,7 @@ def test_compare_command_refuses_studies_of_different_schedules(tmp_path, capsys
     assert json.loads((tmp_path / "c" / "compare.json").read_text())["labels"] == ["x", "y"]
     (tmp_path / "bad.json").write_text("[1, 2]")
     assert main(["compare", str(tmp_path / "a"), str(tmp_path / "bad.json")]) == 2
-    assert "bad.json: schedule: missing" in capsys.readouterr().err
+    assert "bad.json: <top>: not a study's results" in capsys.readouterr().err
 
 
 def test_a_segment_with_its_own_turn_range_is_what_the_target_plays_and_the_turn_monitor_sees() -> None:

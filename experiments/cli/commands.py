@@ -369,9 +369,10 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("b", help="another study's, with the same schedule and blocks")
     c.add_argument("--condition", choices=CONDITIONS, default="anytime")
     c.add_argument("--labels", default="a,b", help="two names for the studies, comma-separated")
-    c.add_argument("--tolerance", type=float, default=0.05, help="recovered: within this of the level before a change")
+    c.add_argument("--tolerance", type=_tolerance, default=0.05, help="recovered: within this of the level before a change")
     c.add_argument("--out", default=None, help="write the table (compare.md) and compare.json into this folder")
     c.add_argument("--json", action="store_true")
+    c.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     c.set_defaults(fn=cmd_compare)
     w = sub.add_parser("screenshot", help="a PNG of a recording in the Rerun web viewer (headless Chromium)")
     w.add_argument("recording", help="FILE.rrd")
@@ -441,26 +442,16 @@ def _pair(text: str, flag: str) -> tuple[float, float]:
 
 
 def _study(path: str, condition: str) -> dict:
-    import json
+    from ..config.schema import read_json
+    from ..studies.segments import checked_study
 
     f = Path(path)
     f = f / "results.json" if f.is_dir() else f
-    try:
-        r = json.loads(f.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise ConfigError(f"{f}: not a study's results.json ({str(e)[:120]})") from None
-    for key in ("schedule", "block", "blocks", "conditions"):
-        if not isinstance(r, dict) or key not in r:
-            raise ConfigError(f"{f}: {key}: missing; run the study again with this version of anytime run")
-    if condition not in r["conditions"]:
-        raise ConfigError(f"{f}: conditions: {condition} is not among them; allowed: {', '.join(r['conditions'])}")
-    return r
+    return checked_study(read_json(f), str(f), condition)
 
 
 def cmd_compare(a: argparse.Namespace) -> int:
-    import json
-
-    from ..runtime.files import write_json_atomic, write_text_atomic
+    from ..runtime.files import claim, dumps, write_json_atomic, write_text_atomic
     from ..studies.segments import compare, table
 
     labels = tuple(x.strip() for x in a.labels.split(","))
@@ -474,12 +465,11 @@ def cmd_compare(a: argparse.Namespace) -> int:
     rows = compare(ra, rb, a.condition, labels, a.tolerance)
     text = table(rows, labels)
     if a.out:
-        out = Path(a.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(out / "compare.md", f"{a.condition}: {labels[0]} = {a.a}, {labels[1]} = {a.b}\n\n{text}")
-        write_json_atomic(out / "compare.json", {"condition": a.condition, "labels": list(labels), "a": a.a, "b": a.b,
-                                                 "tolerance": a.tolerance, "segments": rows})  # fmt: skip
-    print(json.dumps(rows) if a.json else text, end="" if not a.json else "\n")
+        with claim(Path(a.out), a.force) as out:
+            write_text_atomic(out / "compare.md", f"{a.condition}: {labels[0]} = {a.a}, {labels[1]} = {a.b}\n\n{text}")
+            write_json_atomic(out / "compare.json", {"condition": a.condition, "labels": list(labels), "a": a.a,
+                                                     "b": a.b, "tolerance": a.tolerance, "segments": rows})  # fmt: skip
+    print(dumps(rows) if a.json else text, end="" if not a.json else "\n")
     return 0
 
 
@@ -498,6 +488,16 @@ def _whole(s: str, lo: int, hi: int) -> int:
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a whole number") from None
     if not lo <= v <= hi:
         raise argparse.ArgumentTypeError(f"{v} is out of range; allowed: {lo} to {hi:,}")
+    return v
+
+
+def _tolerance(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a number") from None
+    if not 0 <= v <= 1:  # NaN fails this too
+        raise argparse.ArgumentTypeError(f"{s[:20]!r} is out of range; allowed: 0 to 1 (a block score)")
     return v
 
 

@@ -11,6 +11,7 @@ excerpt of the offending value.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import types
 import typing
@@ -20,6 +21,7 @@ from typing import Any
 import yaml
 
 from ...world.errors import InputError
+from ...world.reading import read_capped
 
 
 class ConfigError(InputError):
@@ -27,6 +29,7 @@ class ConfigError(InputError):
 
 
 MAX_BYTES = 1 << 20  # a scenario, strategy or model file of more than 1 MiB is not one of ours
+MAX_RESULT_BYTES = 256 << 20  # nor a results.json of more than 256 MiB (Table 1's is 0.3 MiB)
 MAX_DEPTH = 32
 
 
@@ -198,17 +201,34 @@ def parse_yaml(text: str, source: str = "<yaml>") -> Any:
         raise ConfigError(f"{source}: <top>: nested too deeply") from None
 
 
+def read_json(path: Path, cap: int = MAX_RESULT_BYTES) -> Any:
+    """A results file of this project: a regular file of at most ``cap`` bytes, strict JSON (no NaN)."""
+    path = Path(path)
+    try:
+        data = read_capped(path, cap, "results file")
+    except InputError as e:
+        raise ConfigError(str(e)) from None
+    try:
+        return json.loads(data.decode("utf-8"), parse_constant=_no_constant)
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: byte {e.start}: not UTF-8 text") from None
+    except ValueError as e:
+        raise ConfigError(f"{path}: not JSON ({str(e)[:100]})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: <top>: nested too deeply") from None
+
+
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def read_yaml(path: Path) -> Any:
     """A user's YAML file: at most 1 MiB, UTF-8, no aliases, no duplicate keys."""
     path = Path(path)
     try:
-        if path.is_dir():
-            raise ConfigError(f"{path}: cannot read: is a folder")
-        if path.stat().st_size > MAX_BYTES:
-            raise ConfigError(f"{path}: <top>: larger than {MAX_BYTES >> 20} MiB")
-        data = path.read_bytes()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+        data = read_capped(path, MAX_BYTES, "YAML file")
+    except InputError as e:
+        raise ConfigError(str(e)) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:

@@ -11,7 +11,6 @@ import csv
 import dataclasses
 import io
 import itertools
-import json
 import math
 import multiprocessing
 import os
@@ -25,8 +24,10 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from ...world.errors import InputError
 from ...world.physics import physics_path
 from ..config.scenario import Scenario, config_hash, dump
+from ..config.schema import read_json
 from ..loop.anytime import run
 from ..runtime.files import note, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
@@ -172,8 +173,8 @@ def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: i
 def cached_run(f: Path, h: str, condition: str, seed: int, n_blocks: int) -> tuple[dict | None, str]:
     """A finished run's result if it is whole and made under this configuration, else (None, why)."""
     try:
-        r = json.loads(f.read_text())
-    except (OSError, ValueError):
+        r = read_json(f)
+    except InputError:
         return None, "not readable JSON"
     if not isinstance(r, dict):
         return None, "not a run result"
@@ -187,11 +188,19 @@ def cached_run(f: Path, h: str, condition: str, seed: int, n_blocks: int) -> tup
     if r.get("condition") != condition or r.get("seed") != seed:
         return None, "made for another condition or seed"
     for k in ("restarts", "adoptions", "model_fits", "disagreements", "performance_checks"):
-        if not isinstance(r.get(k, []), list):
-            return None, f"{k} is not a list"
+        if not (isinstance(r.get(k, []), list) and all(isinstance(e, dict) for e in r.get(k, []))):
+            return None, f"{k} is not a list of records"
+    if not all(_whole(e.get("episode")) and e["episode"] >= 1 for e in r.get("restarts", [])):
+        return None, "a restart has no episode number"
+    r.setdefault("restarts", [])
+    r.setdefault("adoptions", [])
     if not isinstance(r.get("wall_s"), (int, float)) or not math.isfinite(r["wall_s"]):
         return None, "wall_s is not a number"
     return r, ""
+
+
+def _whole(x: object) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _close(pool: Executor, handle: Any) -> None:

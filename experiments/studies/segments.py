@@ -11,10 +11,76 @@ back to within ``tolerance`` of its level before the change.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import stats
 
+from ..config.schema import ConfigError
+
 ALPHA = 0.05
+MAX_BLOCKS = 100_000
+
+
+def checked_study(r: object, source: str, condition: str) -> dict:
+    """``r`` (a study's ``results.json``) if :func:`compare` can read ``condition`` from it; else
+    a one-line error naming the file and key. Every score must be finite and in [0, 1]."""
+
+    def bad(key: str, msg: str) -> ConfigError:
+        return ConfigError(f"{source}: {key}: {msg}")
+
+    if not isinstance(r, dict):
+        raise bad("<top>", "not a study's results (expected a mapping)")
+    for key in ("schedule", "block", "blocks", "conditions"):
+        if key not in r:
+            raise bad(key, "missing; run the study again with this version of anytime run")
+    conds = r["conditions"]
+    if not (isinstance(conds, list) and conds and all(isinstance(c, str) for c in conds)):
+        raise bad("conditions", "expected a list of condition names")
+    if condition not in conds:
+        raise bad("conditions", f"{condition} is not among them; allowed: {', '.join(c[:30] for c in conds[:10])}")
+    block = r["block"]
+    if not (_whole(block) and 1 <= block <= 10_000_000):
+        raise bad("block", "expected a whole number of episodes >= 1")
+    blocks = r["blocks"]
+    if not (isinstance(blocks, list) and 1 <= len(blocks) <= MAX_BLOCKS):
+        raise bad("blocks", f"expected a list of 1 to {MAX_BLOCKS:,} blocks")
+    n_runs = None
+    for i, b in enumerate(blocks):
+        c = b.get(condition) if isinstance(b, dict) else None
+        runs = c.get("runs") if isinstance(c, dict) else None
+        if not (isinstance(runs, list) and runs and all(_score(x) for x in runs)):
+            raise bad(f"blocks[{i}].{condition}.runs", "expected a list of scores, each finite and in [0, 1]")
+        if n_runs is not None and len(runs) != n_runs:
+            raise bad(f"blocks[{i}].{condition}.runs", f"{len(runs)} runs; block 0 has {n_runs}")
+        n_runs = len(runs)
+    schedule = r["schedule"]
+    if not (isinstance(schedule, list) and schedule):
+        raise bad("schedule", "expected a list of segments")
+    last = 0
+    for i, seg in enumerate(schedule):
+        first_last = (seg.get("first"), seg.get("last")) if isinstance(seg, dict) else (None, None)
+        if not all(_whole(x) for x in first_last) or first_last[0] != last + 1 or first_last[1] < first_last[0]:
+            raise bad(f"schedule[{i}]", f"expected first = {last + 1} and last >= first (whole episodes)")
+        for k in ("mean", "sd", "max_turn_deg"):
+            if seg.get(k) is not None and not _finite(seg[k]):
+                raise bad(f"schedule[{i}].{k}", "expected a finite number or null")
+        last = first_last[1]
+    if -(-last // block) != len(blocks):
+        raise bad("blocks", f"{len(blocks)} blocks; the schedule's {last} episodes in blocks of {block} make {-(-last // block)}")
+    return r
+
+
+def _whole(x: object) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _finite(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _score(x: object) -> bool:
+    return _finite(x) and 0.0 <= x <= 1.0
 
 
 def _env(seg: dict) -> dict:

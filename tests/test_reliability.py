@@ -1,0 +1,207 @@
+"""Regression tests of the reliability issue: each failure class a hostile user found, as a case
+that failed before its fix (compare's tampered inputs, special files, bombs in a state file,
+settings that crashed, verdicts from too little data)."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anytime_learning.experiments.cli import main
+from tests.test_segments import summary
+
+SRC = Path(__file__).resolve().parents[1]
+
+
+def one_line_error(capsys, *words: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("anytime: error: ") and err.count("\n") == 0, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, err
+    return err
+
+
+# ---------------------------------------------------------------- compare
+
+
+def _study() -> dict:
+    return json.loads(json.dumps(summary([[0.5] * 8] * 2, [[0.6] * 8] * 2)))  # a copy: SCHEDULE is shared
+
+
+def _tampered(kind: str) -> object:
+    r = _study()
+    if kind == "empty blocks":
+        r["blocks"] = []
+    elif kind in ("block 0", "block 1.5", "block inf"):
+        r["block"] = {"block 0": 0, "block 1.5": 1.5, "block inf": math.inf}[kind]
+    elif kind == "missing condition":
+        del r["blocks"][3]["anytime"]
+    elif kind == "ragged runs":
+        r["blocks"][5]["anytime"]["runs"] = [0.5]
+    elif kind == "null schedule":
+        r["schedule"] = None
+    elif kind == "string schedule":
+        r["schedule"] = "1-80"
+    elif kind == "null conditions":
+        r["conditions"] = None
+    elif kind == "env a word":
+        r["schedule"][1]["mean"] = "fast"
+    elif kind == "nan score":
+        r["blocks"][2]["anytime"]["runs"] = [math.nan, 0.5]
+    elif kind == "inf score":
+        r["blocks"][2]["anytime"]["runs"] = [math.inf, 0.5]
+    elif kind == "score above 1":
+        r["blocks"][2]["anytime"]["runs"] = [7.0, 0.5]
+    elif kind == "segment gap":
+        r["schedule"][1]["first"] = 50
+    elif kind == "runs a dict":
+        r["blocks"][0]["anytime"]["runs"] = {"a": 1}
+    elif kind == "deep":
+        return "[" * 100_000 + "]" * 100_000
+    return r
+
+
+TAMPERED = ["empty blocks", "block 0", "block 1.5", "block inf", "missing condition", "ragged runs", "null schedule",
+            "string schedule", "null conditions", "env a word", "nan score", "inf score", "score above 1",
+            "segment gap", "runs a dict", "deep"]  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", TAMPERED)
+def test_a_tampered_results_json_is_one_line_in_compare(tmp_path, capsys, kind) -> None:
+    (tmp_path / "a.json").write_text(json.dumps(_study()))
+    r = _tampered(kind)
+    text = r if isinstance(r, str) else json.dumps(r)  # json.dumps writes NaN and Infinity, as a tamperer would
+    (tmp_path / "b.json").write_text(text)
+    assert main(["compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--json"]) == 2
+    one_line_error(capsys, "b.json")
+
+
+@pytest.mark.parametrize("tol", ["nan", "-5", "inf", "2"])
+def test_compare_refuses_a_tolerance_that_is_not_a_block_score(tmp_path, capsys, tol) -> None:
+    (tmp_path / "a.json").write_text(json.dumps(_study()))
+    with pytest.raises(SystemExit) as e:
+        main(["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json"), "--tolerance", tol])
+    assert e.value.code == 2
+    assert "--tolerance" in capsys.readouterr().err
+
+
+def test_compare_json_is_strict_json(tmp_path, capsys) -> None:
+    one = summary([[0.5] * 8] * 2, [[0.6] * 8] * 2)  # identical runs: Welch's p is undefined
+    (tmp_path / "a.json").write_text(json.dumps(one))
+    assert main(["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json"), "--json"]) == 0
+    out = capsys.readouterr().out
+    json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in --json output"))
+
+
+def test_compare_out_follows_the_folder_rules(tmp_path, capsys) -> None:
+    (tmp_path / "a.json").write_text(json.dumps(_study()))
+    args = ["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json")]
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "compare.md").write_text("my notes")
+    assert main([*args, "--out", str(mine)]) == 2
+    one_line_error(capsys, "did not write")
+    assert (mine / "compare.md").read_text() == "my notes"  # a user's file is never overwritten
+    ours = tmp_path / "ours"
+    assert main([*args, "--out", str(ours)]) == 0
+    manifest = json.loads((ours / ".anytime-manifest.json").read_text())
+    assert {"compare.md", "compare.json"} <= set(manifest)
+    assert main([*args, "--out", str(ours)]) == 0  # its own files again: allowed
+
+
+# ---------------------------------------------------------------- special files
+
+
+def _cli(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "anytime_learning.experiments.cli", *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=SRC.parent)  # fmt: skip
+
+
+@pytest.fixture()
+def fifo(tmp_path) -> Path:
+    f = tmp_path / "pipe.yaml"
+    os.mkfifo(f)
+    return f
+
+
+@pytest.mark.parametrize("role", ["scenario", "strategy", "model", "results", "state"])
+def test_a_fifo_is_refused_at_once_not_waited_on(tmp_path, fifo, role) -> None:
+    if role == "state":
+        out = tmp_path / "learn"
+        out.mkdir()
+        os.mkfifo(out / "state.npz")
+        args = ["learn", "--generations", "1", "--model", "plain", "--out", str(out), "--resume", "--force"]
+    else:
+        args = {"scenario": ["evaluate", "--scenario", str(fifo)], "strategy": ["evaluate", "--strategy", str(fifo)],
+                "model": ["diagnose", "normal", "--model", str(fifo)],
+                "results": ["compare", str(fifo), str(fifo)]}[role]  # fmt: skip
+    p = _cli(*args)  # a hang is a TimeoutExpired: the test fails
+    assert p.returncode == 2, p.stderr
+    assert "not a regular file" in p.stderr and "Traceback" not in p.stderr
+    if role == "state":  # the lock was let go: the folder is usable again
+        os.unlink(out / "state.npz")
+        assert _cli(*args).returncode == 0
+
+
+@pytest.mark.parametrize("dev", ["/dev/urandom", "/dev/zero"])
+def test_devices_are_refused(capsys, dev) -> None:
+    assert main(["evaluate", "--strategy", dev]) == 2
+    one_line_error(capsys, "not a regular file")
+    assert main(["evaluate", "--scenario", dev]) == 2
+    one_line_error(capsys, "not a regular file")
+
+
+def test_a_sparse_giant_results_json_is_refused_without_reading_it(tmp_path, capsys) -> None:
+    f = tmp_path / "results.json"
+    with open(f, "wb") as h:
+        h.truncate(2 << 30)  # 2 GiB that take no disk
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    assert main(["compare", str(f), str(f)]) == 2
+    one_line_error(capsys, "larger than")
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 400_000  # KiB: it read at most the cap
+
+
+def _state_with(tmp_path, name: str, member: bytes) -> Path:
+    """A real state file (one generation of the plain model) with ``name`` replaced or added."""
+    out = tmp_path / "learn"
+    assert main(["learn", "--generations", "1", "--model", "plain", "--out", str(out)]) == 0
+    f = out / "state.npz"
+    with zipfile.ZipFile(f) as z:
+        members = {i.filename: z.read(i) for i in z.infolist()}
+    members[name] = member
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for k, v in members.items():
+            z.writestr(k, v)
+    f.write_bytes(buf.getvalue())
+    return out
+
+
+def test_a_state_member_that_claims_93_gib_is_refused_before_allocation(tmp_path, capsys) -> None:
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False, "shape": (12_500_000_000,)})
+    out = _state_with(tmp_path, "fitness.npy", buf.getvalue())  # the header alone: it claims 93 GiB
+    capsys.readouterr()
+    assert main(["learn", "--generations", "2", "--model", "plain", "--out", str(out), "--resume"]) == 2
+    one_line_error(capsys, "fitness", "MiB")
+
+
+def test_a_state_with_a_foreign_member_is_refused(tmp_path, capsys) -> None:
+    a = io.BytesIO()
+    np.save(a, np.zeros(1000))
+    out = _state_with(tmp_path, "extra.npy", a.getvalue())
+    capsys.readouterr()
+    assert main(["learn", "--generations", "2", "--model", "plain", "--out", str(out), "--resume"]) == 2
+    one_line_error(capsys, "extra.npy", "not a member")
