@@ -70,7 +70,7 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
 
     from anytime_learning.experiments.cli.commands import main
 
-    argv = ["peer", "--budget-s", "2", "--eval-every-s", "1", "--recover-s", "1", "--envs", "8", "--out", str(tmp_path)]
+    argv = ["peer", "--budget-s", "7", "--eval-every-s", "1", "--recover-s", "1", "--envs", "8", "--out", str(tmp_path)]
     assert main([*argv, "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     peer = json.loads((tmp_path / "peer.json").read_text())
@@ -78,7 +78,11 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
         assert res[who]["final"] == peer[who]["curve"][-1] and 0 <= res[who]["final"]["physics"] <= 1
         assert set(res[who]["time_to"]) == {"0.75", "0.85", "0.9", "0.95"}
         assert res["recovery"][who]["final"] == peer["recovery"][who]["curve"][-1]
-    assert peer["ppo"]["final"]["train_s"] >= 2 and peer["samuel"]["final"]["train_s"] >= 2 + peer["samuel"]["calibration_s"]
+    calib = peer["calibration_s"]
+    assert 0 < calib < 7 and peer["model"] == "calibrate"
+    for who in ("ppo", "samuel"):  # one budget each, the calibration inside it
+        assert peer[who]["curve"][0]["train_s"] == pytest.approx(calib, abs=0.2)
+        assert 7 <= peer[who]["final"]["train_s"] <= 7.8
     rows = (tmp_path / "curve.csv").read_text().splitlines()
     assert len(rows) == 1 + sum(len(peer[w]["curve"]) + len(peer["recovery"][w]["curve"]) for w in ("ppo", "samuel"))
     assert (tmp_path / "peer.png").read_bytes()[:4] == b"\x89PNG"

@@ -359,6 +359,8 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--recover-s", type=float, default=60.0, help="seconds of each learner's recovery after the move (0: none)")
     q.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
     q.add_argument("--threads", type=_threads, default=1, help="threads for each learner: PPO's torch, SAMUEL's playout")
+    q.add_argument("--model", default="calibrate", help="the model both learn on: calibrate (its seconds count in "
+                                                        "each budget), plain or MODEL.yaml (as for learn)")  # fmt: skip
     q.add_argument("--seed", type=_nonneg, default=0)
     q.add_argument("--out", default="out/peer")
     q.add_argument("--json", action="store_true")
@@ -412,7 +414,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
                         eval_every_s=a.eval_every_s, torch_threads=a.threads)  # fmt: skip
     say = None if a.json else (lambda line: print(f"peer: {line}", flush=True))
     with claim(out, a.force):
-        result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say)
+        result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say, a.model)
         write(out, result, scenario, config)
     brief = {k: {"final": result[k]["final"], "time_to": result[k]["time_to"]} for k in ("ppo", "samuel")}
     if "recovery" in result:

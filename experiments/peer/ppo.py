@@ -132,8 +132,11 @@ def _venv(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
 
 
 def phase(model: Any, scenario: Scenario, config: PeerConfig, budget_s: float, seed: int,
-          report: Callable[[dict], None] | None = None) -> list[dict]:  # fmt: skip
-    """PPO for ``budget_s`` seconds of training; the curve of both worlds' scores against training time."""
+          report: Callable[[dict], None] | None = None, start_s: float = 0.0) -> list[dict]:  # fmt: skip
+    """PPO until ``budget_s`` seconds of training; the curve of both worlds' scores against training time.
+
+    ``start_s`` (seconds already spent, e.g. on calibrating the model it trains on) counts towards the
+    budget, as it does for SAMUEL."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     worlds = {"model": make_world(scenario, "model"), "physics": make_world(scenario, "physics")}
@@ -144,7 +147,7 @@ def phase(model: Any, scenario: Scenario, config: PeerConfig, budget_s: float, s
         """Stops at the budget and scores at fixed steps of training time (scoring not counted)."""
 
         def _on_training_start(self) -> None:
-            self.trained, self.t0, self.next_eval = 0.0, time.perf_counter(), 0.0
+            self.trained, self.t0, self.next_eval = start_s, time.perf_counter(), start_s
 
         def _on_step(self) -> bool:
             now = time.perf_counter()

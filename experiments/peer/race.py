@@ -1,12 +1,14 @@
 """SAMUEL and PPO on the same wall-time budget, scored the same way, then the same change of target.
 
 Each learner runs alone, one after the other, on one core by default (PPO with one torch thread, SAMUEL in
-one thread); ``--threads N`` gives both N (torch's threads; SAMUEL's playout of model episodes). At fixed
-steps of its own learning time each one's current answer is scored on ``anytime evaluate``'s episodes in
-both worlds; scoring is not counted as learning time. SAMUEL's time includes
-the calibration of its model (30 logged physics episodes fitted by the gap diagnosis), which PPO,
-learning on the plain model, does not pay. After the budget the target moves (to (450, 10) by default):
-PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each for ``recover_s`` seconds.
+one thread); ``--threads N`` gives both N (torch's threads; SAMUEL's playout of model episodes). Both learn on
+the same model (``--model``: ``calibrate``, the default, fits the scenario's model to 30 logged physics
+episodes with the gap diagnosis; ``plain``; or a MODEL.yaml). The calibration is done once and its seconds
+count against each learner's budget: the race is over one wall-time budget per learner, calibration
+included. At fixed steps of its own learning time each one's current answer is scored on ``anytime
+evaluate``'s episodes in both worlds; scoring is not counted as learning time. After the budget the target
+moves (to (450, 10) by default): PPO fine-tunes its policy, SAMUEL restarts as the anytime loop does, each
+for ``recover_s`` seconds.
 """
 
 from __future__ import annotations
@@ -39,14 +41,14 @@ def answer(learner: Learner) -> Any:
 
 def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int,
                  start_s: float = 0.0, report: Callable[[dict], None] | None = None) -> list[dict]:  # fmt: skip
-    """Generations for ``budget_s`` seconds of learning; the curve of both worlds' scores against learning time.
+    """Generations until ``budget_s`` seconds of learning; the curve of both worlds' scores against learning time.
 
-    ``start_s`` (seconds already spent, e.g. on calibration) is where the time axis starts."""
+    ``start_s`` (seconds already spent, e.g. on calibration) counts towards the budget."""
     steps, played = scenario.world.task.steps, learner.episodes_played
     curve: list[dict] = []
     trained, next_eval = start_s, start_s
     while True:
-        if trained >= next_eval or trained >= start_s + budget_s:
+        if trained >= next_eval or trained >= budget_s:
             s = score_strategy(answer(learner), scenario, episodes, seed)
             played_steps = (learner.episodes_played - played) * steps
             row = {"train_s": trained, "timesteps": played_steps, "generation": learner.generation, **s}
@@ -54,23 +56,21 @@ def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s:
             if report:
                 report(row)
             next_eval += every_s
-        if trained >= start_s + budget_s:
+        if trained >= budget_s:
             return curve
         t0 = time.perf_counter()
         advance(learner)
         trained += time.perf_counter() - t0
 
 
-def samuel(scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int, model: str = "calibrate",
-           report: Callable[[dict], None] | None = None, threads: int = 1) -> tuple[Learner, Scenario, dict]:  # fmt: skip
-    """SAMUEL with the defaults of ``anytime learn`` (calibrated model) for ``budget_s`` seconds."""
-    t0 = time.perf_counter()
-    learned_on, info = with_model(scenario, model, seed=seed)
-    calib_s = time.perf_counter() - t0
+def samuel(learned_on: Scenario, budget_s: float, every_s: float, episodes: int, seed: int, calib_s: float = 0.0,
+           report: Callable[[dict], None] | None = None, threads: int = 1) -> tuple[Learner, dict]:  # fmt: skip
+    """SAMUEL with the defaults of ``anytime learn`` on ``learned_on``'s model, until ``budget_s`` seconds
+    (the ``calib_s`` spent making that model included)."""
     learner = new_learner(learned_on, seed)
     learner.threads = threads
     curve = samuel_phase(learner, learned_on, budget_s, every_s, episodes, seed, calib_s, report)
-    return learner, learned_on, {"curve": curve, "calibration_s": calib_s, "learned_on": info, **summary(curve)}
+    return learner, {"curve": curve, **summary(curve)}
 
 
 def samuel_recovery(learner: Learner, scenario: Scenario, target: TargetSpeed, budget_s: float, every_s: float,
@@ -101,8 +101,9 @@ def recovered(curve: list[dict]) -> dict:
 
 
 def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: TargetSpeed,
-         progress: Callable[[str], None] | None = None) -> dict:  # fmt: skip
-    """PPO, then SAMUEL, each for ``config.budget_s`` seconds; then each recovers from ``move_to``."""
+         progress: Callable[[str], None] | None = None, model: str = "calibrate") -> dict:  # fmt: skip
+    """The model both learn on (timed), then PPO and SAMUEL, each until ``config.budget_s`` seconds
+    with that time included; then each recovers from ``move_to``."""
     from . import ppo
 
     t0 = time.perf_counter()
@@ -112,16 +113,20 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
         return lambda r: say(f"{who:>16}: {r['train_s']:6.1f} s {r['timesteps']:>11,} steps  model {r['model']:.3f}  "
                              f"physics {r['physics']:.3f}")  # fmt: skip
 
-    out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS)}
-    model = ppo.make(scenario, config, seed)
-    curve = ppo.phase(model, scenario, config, config.budget_s, seed, reporter("PPO"))
+    learned_on, info = with_model(scenario, model, seed=seed)
+    calib_s = time.perf_counter() - t0
+    say(f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")
+    out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS), "model": model,
+                 "calibration_s": calib_s, "learned_on": info}  # fmt: skip
+    net = ppo.make(learned_on, config, seed)
+    curve = ppo.phase(net, learned_on, config, config.budget_s, seed, reporter("PPO"), start_s=calib_s)
     out["ppo"] = {"curve": curve, **summary(curve)}
-    learner, learned_on, out["samuel"] = samuel(scenario, config.budget_s, config.eval_every_s, config.eval_episodes,
-                                                seed, report=reporter("SAMUEL"), threads=config.torch_threads)  # fmt: skip
+    learner, out["samuel"] = samuel(learned_on, config.budget_s, config.eval_every_s, config.eval_episodes, seed,
+                                    calib_s, reporter("SAMUEL"), config.torch_threads)  # fmt: skip
     if recover_s > 0:
-        after = at(scenario, move_to.mean, move_to.sd)
-        ppo.retarget(model, after, config, seed)
-        curve = ppo.phase(model, after, config, recover_s, seed, reporter("PPO fine-tune"))
+        after = at(learned_on, move_to.mean, move_to.sd)
+        ppo.retarget(net, after, config, seed)
+        curve = ppo.phase(net, after, config, recover_s, seed, reporter("PPO fine-tune"))
         rec = {"ppo": {"curve": curve, **summary(curve), **recovered(curve)}}
         rec["samuel"] = samuel_recovery(learner, learned_on, move_to, recover_s, config.eval_every_s,
                                         config.eval_episodes, seed, reporter("SAMUEL restart"))  # fmt: skip

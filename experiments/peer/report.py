@@ -50,7 +50,7 @@ def figure(result: dict, path: Path) -> None:
         ax.set_ylabel("physics payoff (1000 episodes)")
         if ax.get_legend_handles_labels()[0]:  # the recovery panel is empty with --recover-s 0
             ax.legend(loc="lower right", fontsize=8)
-    axes[0].set_xlabel("learning seconds (SAMUEL's include calibrating its model)")
+    axes[0].set_xlabel(f"learning seconds (both include making the {result.get('model', 'calibrate')} model)")
     axes[1].set_xlabel("model env-steps played (log)")
     axes[1].set_xscale("log")
     rec = result.get("recovery")
