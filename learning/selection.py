@@ -11,6 +11,8 @@ def sus(rng: np.random.Generator, weights: np.ndarray, n: int) -> np.ndarray:
     >>> sus(np.random.default_rng(0), np.array([1.0, 0.0, 3.0]), 4).tolist()
     [0, 2, 2, 2]
     """
+    if n <= 0:  # every place taken by the elite: nothing to draw
+        return np.zeros(0, np.int64)
     w = np.maximum(np.asarray(weights, float), 0.0)
     total = w.sum()
     if total <= 0:

@@ -224,6 +224,21 @@ def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: D
             "unidentifiable": unident}  # fmt: skip
 
 
+def decidability(heldout: int, candidates: int, alpha: float) -> dict:
+    """Can the tests decide at all? A paired signed-rank test over ``heldout`` episodes gives no p-value
+    below 2^-heldout (every episode improving), and Holm's correction over a round's ``candidates``
+    asks for less than alpha / candidates: with fewer held-out episodes than that needs, "no
+    significant gap" would be a statement about the sample size, not the model.
+
+    >>> decidability(4, 11, 0.05)["decidable"], decidability(4, 11, 0.05)["episodes_needed"]
+    (False, 16)
+    """
+    need = int(np.ceil(np.log2(max(candidates, 1) / alpha) + 1e-12))
+    need += 0.5**need * max(candidates, 1) >= alpha  # at exactly alpha / candidates the test still fails
+    return {"decidable": bool(heldout >= need), "heldout_episodes": int(heldout), "heldout_needed": need,
+            "episodes_needed": 2 * need, "smallest_p": 0.5**heldout, "candidates": int(candidates), "alpha": alpha}  # fmt: skip
+
+
 def check(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, strategies: list[Strategy], task: TaskParams,
           target: TargetSpeed, config: DiagnosisConfig, decision: DecisionSettings | None = None,
           rng: np.random.Generator | None = None) -> dict:  # fmt: skip
@@ -274,6 +289,9 @@ def diagnose(
     tg1 = task_gap(log_ho, strategies, task, target, final, decision, rng)
     rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
     pairs = [d["pair"] for d in sel["inseparable"]]
+    power = decidability(log_ho.n, len(config.candidates), config.alpha)
+    closure = 1.0 - sel["gap"] / gap0 if gap0 > 0 else 0.0
+    worse = sel["gap"] > gap0 * (1 + 1e-9)  # a model worse than the one given explains nothing
     return {
         "where": where(res0, sit, rng, config.bootstrap),
         "where_by_variable": by_variable(res0),
@@ -289,12 +307,14 @@ def diagnose(
             "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in sel["values"]},
             "unidentifiable": sel["unidentifiable"],
             "dropped": sel["dropped"],
-            "explained": bool(chosen or sel["dropped"]) and not remaining["significant"],
+            "decidable": power["decidable"],
+            "power": power,
+            "explained": bool(chosen or sel["dropped"]) and not remaining["significant"] and not worse and power["decidable"],
             "significant_gap": bool(chosen or sel["dropped"]) or remaining["significant"],
             "remaining_gap": remaining,
             "inseparable": pairs,
             "discovered": discovered,
-            "closure": 1.0 - sel["gap"] / gap0 if gap0 > 0 else 0.0,
+            "closure": closure,
             "one_step_rms_before": rms0,
             "one_step_rms_after": float(np.sqrt(sel["gap"] / max(n_ho, 1))),
             "kstep_before": float(np.mean(kb)),

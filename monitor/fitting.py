@@ -111,7 +111,7 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     if "actuation_delay" in names:
         names.remove("actuation_delay")
         if "actuation_delay" not in fixed:  # screen the grid at the starting values, then fit the two best
-            grid = range(int(SPACE["actuation_delay"][0].hi) + 1)
+            grid = range(min(int(SPACE["actuation_delay"][0].hi), log.steps - 1) + 1)  # a delay >= steps is unseen
             start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
             cost = [gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid]
             delays = [int(d) for d in np.argsort(cost)[:2]]

@@ -83,9 +83,10 @@ def applied_commands(log: EpisodeLog, delay: int) -> tuple[np.ndarray, np.ndarra
     """Commanded (heading, speed) of both agents per step (T, 2, N), as a model with ``delay`` applies them."""
     turn, spd = log.act_turn, log.act_speed
     speed_now = np.hypot(log.vel[:-1, TRACKER, :, 0], log.vel[:-1, TRACKER, :, 1])
-    if delay:
-        turn = np.concatenate([np.zeros((delay, log.n)), turn[:-delay]])
-        spd = np.concatenate([speed_now[:delay], spd[:-delay]])
+    d = min(delay, log.steps)  # a delay of a whole episode or more: no command takes effect in it
+    if d:
+        turn = np.concatenate([np.zeros((d, log.n)), turn[: log.steps - d]])
+        spd = np.concatenate([speed_now[:d], spd[: log.steps - d]])
     h = log.cmd_heading.copy()
     s = log.cmd_speed.copy()
     h[:, TRACKER] = wrap_angle(log.heading[:-1, TRACKER] + turn)

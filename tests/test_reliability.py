@@ -205,3 +205,125 @@ def test_a_state_with_a_foreign_member_is_refused(tmp_path, capsys) -> None:
     capsys.readouterr()
     assert main(["learn", "--generations", "2", "--model", "plain", "--out", str(out), "--resume"]) == 2
     one_line_error(capsys, "extra.npy", "not a member")
+
+
+# ---------------------------------------------------------------- allowed settings that crashed
+
+
+def _scenario(tmp_path: Path, name: str, text: str) -> Path:
+    f = tmp_path / f"{name}.yaml"
+    f.write_text(text)
+    return f
+
+
+@pytest.mark.parametrize("steps", [1, 3, 7])
+def test_short_episodes_diagnose_and_learn(tmp_path, capsys, steps) -> None:
+    f = _scenario(tmp_path, "short", f"extends: normal\nname: short\nworld:\n  task:\n    steps: {steps}\n")
+    assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "d")]) == 0
+    v = json.loads((tmp_path / "d" / "diagnosis.json").read_text())["verdict"]
+    assert math.isfinite(v["one_step_rms_before"])
+    assert main(["learn", "--scenario", str(f), "--generations", "1", "--out", str(tmp_path / "l")]) == 0
+    capsys.readouterr()
+
+
+def test_a_model_delay_longer_than_the_episode_runs(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "d", "extends: normal\nname: d\nworld:\n  task:\n    steps: 8\n  model:\n"
+                                 "    extensions:\n      actuation_delay: {steps: 10}\n")  # fmt: skip
+    assert main(["evaluate", "--scenario", str(f), "--world", "model", "--episodes", "20", "--json"]) == 0
+    assert 0 <= json.loads(capsys.readouterr().out)["mean_payoff"] <= 1
+    assert main(["diagnose", str(f), "--episodes", "24"]) == 0
+    assert main(["learn", "--scenario", str(f), "--generations", "1", "--model", "plain"]) == 0
+
+
+def test_the_model_monitor_runs_on_short_episodes(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "t5", "extends: table1\nname: t5\nworld:\n  task:\n    steps: 5\n")
+    args = ["run", str(f), "--quick", "--no-record", "--seeds", "1", "--conditions", "anytime_model"]
+    assert main([*args, "--out", str(tmp_path / "o")]) == 0
+    r = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert all(0 <= b["anytime_model"]["mean"] <= 1 for b in r["blocks"])
+
+
+def test_elitism_that_fills_the_population_is_refused_at_load(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "e", "extends: normal\nname: e\nlearning:\n  population: 5\n  elitism: 5\n")
+    assert main(["learn", "--scenario", str(f), "--generations", "1"]) == 2
+    one_line_error(capsys, "learning.elitism", "learning.population")
+    from anytime_learning.learning.selection import sus
+
+    assert sus(np.random.default_rng(0), np.zeros(4), 0).tolist() == []  # nothing to draw, nothing divided by
+
+
+def test_quick_on_a_schedule_too_short_for_it_is_refused(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "s", "extends: table1\nname: s\nanytime:\n  episodes: 14\n  schedule:\n"
+                                 "    - {first: 1, last: 10, mean: 250.0, sd: 33.3}\n"
+                                 "    - {first: 11, last: 14, mean: 400.0, sd: 10.0}\n")  # fmt: skip
+    out = tmp_path / "o"
+    assert main(["run", str(f), "--quick", "--out", str(out)]) == 2
+    one_line_error(capsys, "--quick", "schedule[1]")
+    assert not (out / "results.json").exists() and not (out / "config.yaml").exists()
+
+
+def test_a_learner_that_cannot_fit_in_memory_is_refused_before_it_allocates(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "b", "extends: table1\nname: b\nlearning:\n  population: 10000\n  episodes: 100000\n")
+    assert main(["learn", "--scenario", str(f), "--generations", "1", "--model", "plain"]) == 2
+    one_line_error(capsys, "learning.population x learning.episodes", "GiB")
+    assert main(["run", str(f), "--quick", "--out", str(tmp_path / "o")]) == 2
+    one_line_error(capsys, "learning.population x learning.episodes")
+
+
+# ---------------------------------------------------------------- verdicts from too little data
+
+
+def test_a_diagnosis_from_too_few_episodes_says_so(tmp_path, capsys) -> None:
+    for n in (8, 10, 12):
+        assert main(["diagnose", "normal", "--episodes", str(n), "--out", str(tmp_path / str(n))]) == 0
+        line = capsys.readouterr().out
+        assert "too few episodes to decide" in line and "no significant gap" not in line
+        v = json.loads((tmp_path / str(n) / "diagnosis.json").read_text())["verdict"]
+        assert v["decidable"] is False and v["explained"] is False
+    assert main(["diagnose", "normal", "--episodes", "40"]) == 0
+    assert "too few episodes" not in capsys.readouterr().out
+
+
+def test_decidability_follows_the_signed_rank_tests_resolution() -> None:
+    from anytime_learning.monitor.diagnosis import decidability
+    from anytime_learning.monitor.gap import paired_p
+
+    for cands, alpha in ((1, 0.05), (11, 0.01), (15, 0.05)):
+        need = decidability(100, cands, alpha)["heldout_needed"]
+        best = [paired_p(np.arange(1.0, n + 1), np.zeros(n)) * cands for n in (need - 1, need)]  # all improve
+        assert best[1] < alpha <= best[0]
+
+
+# ---------------------------------------------------------------- processes and folders
+
+
+def test_a_cached_run_with_malformed_restarts_is_recomputed() -> None:
+    from anytime_learning.experiments.studies.lesion import cached_run
+
+    good = {"config_hash": "h", "blocks": [0.5, 0.6], "condition": "anytime", "seed": 0, "wall_s": 1.0,
+            "restarts": [{"episode": 3}], "adoptions": []}  # fmt: skip
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "r.json"
+        for restarts in ([{"episode": 3}], [{"episode": "x"}], [3], [{"mean": 1}], [{"episode": True}]):
+            f.write_text(json.dumps({**good, "restarts": restarts}))
+            r, why = cached_run(f, "h", "anytime", 0, 2)
+            assert (r is not None) == (restarts == [{"episode": 3}]), (restarts, why)
+
+
+def test_a_scheduler_that_is_not_an_address_is_one_line(tmp_path, capsys) -> None:
+    pytest.importorskip("distributed")
+    argv = ["run", "--quick", "--executor", "dask", "--scheduler", "notaurl", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    one_line_error(capsys, "--scheduler", "tcp://")
+
+
+def test_a_finished_dask_study_runs_again_in_its_folder(tmp_path, capsys) -> None:
+    pytest.importorskip("distributed")
+    argv = ["run", "--quick", "--seeds", "1", "--no-record", "--executor", "dask", "--out", str(tmp_path / "o")]
+    assert main(argv) == 0
+    assert not list((tmp_path / "o").rglob("dask-scratch-space"))  # Dask's scratch lives outside --out
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "2 done before, 0 to run" in capsys.readouterr().err

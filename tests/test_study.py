@@ -105,7 +105,44 @@ def test_killed_study_with_the_model_monitor_resumes_to_identical_results(tmp_pa
     _kill_and_resume(tmp_path / "killed", want, args, keys=(*KEYS, "model_fits", "disagreements"))
 
 
-def _kill_and_resume(out: Path, want: dict, args: list[str], keys: tuple = KEYS) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killing_only_the_main_process_leaves_no_worker_and_resumes(uninterrupted, tmp_path, sig) -> None:
+    _, want = uninterrupted
+    _kill_and_resume(tmp_path / "killed", want, [], main_only=sig)
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid``, from /proc."""
+    parent: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2 :].split()
+            if fields[0] != "Z":
+                parent[int(d.name)] = int(fields[1])
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {c for c, pp in parent.items() if pp in frontier} - out
+        out |= frontier
+    return out
+
+
+def _alive(pids: set[int]) -> set[int]:
+    alive = set()
+    for q in pids:
+        try:
+            state = Path(f"/proc/{q}/stat").read_text()
+        except OSError:
+            continue
+        if state[state.rindex(")") + 2] != "Z":
+            alive.add(q)
+    return alive
+
+
+def _kill_and_resume(out: Path, want: dict, args: list[str], keys: tuple = KEYS, main_only: int = 0) -> None:
     p = anytime("run", "--quick", "--out", str(out), *args)
     deadline = time.time() + 300
     while time.time() < deadline and p.poll() is None:
@@ -113,8 +150,18 @@ def _kill_and_resume(out: Path, want: dict, args: list[str], keys: tuple = KEYS)
             break
         time.sleep(0.05)
     assert p.poll() is None, "the study finished before it could be killed"
-    os.killpg(p.pid, signal.SIGKILL)
-    p.wait()
+    if main_only:
+        workers = _descendants(p.pid)
+        assert workers, "the study has no worker processes"
+        os.kill(p.pid, main_only)
+        p.wait()
+        deadline = time.time() + 10
+        while _alive(workers) and time.time() < deadline:
+            time.sleep(0.05)
+        assert not _alive(workers), "workers outlived the study's main process"
+    else:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
     done = len(list((out / "runs").glob("*.json")))
     assert 1 <= done < 4 and not (out / "results.json").exists()
     q = anytime("run", "--quick", "--out", str(out), *args)

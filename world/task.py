@@ -122,6 +122,11 @@ def noise_width(steps: int) -> int:
     return _PLACE + steps * _PER_STEP
 
 
+def noise_bytes(episodes: int, steps: int) -> float:
+    """Memory for the draws of ``episodes`` episodes (the uniforms and their step-major copy)."""
+    return float(episodes) * noise_width(steps) * 8 * 2
+
+
 def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
     """Draw ``n`` episodes' worth of randomness; row ``i`` does not depend on ``n``."""
     u = rng.random((n, noise_width(steps)))

@@ -186,6 +186,8 @@ def cmd_run(a: argparse.Namespace) -> int:
             raise ConfigError(f"--conditions: {bad[0] if bad else ''!r} is not allowed; allowed: each of "
                               f"{', '.join(CONDITIONS)} at most once, comma-separated")  # fmt: skip
         scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(ac, conditions=conds))
+    if a.scheduler is not None:
+        _check_scheduler(a.scheduler, a.executor)
     if a.quick:
         scenario = quick(scenario)
     if a.no_record:
@@ -429,6 +431,16 @@ def cmd_peer(a: argparse.Namespace) -> int:
             print(f"{name}: physics {f['physics']:.3f}, model {f['model']:.3f} after {f['train_s']:.0f} s; physics {reach}")
         print(f"results in {out} (peer.json, curve.csv, peer.png)")
     return 0
+
+
+def _check_scheduler(address: str, executor: str) -> None:
+    """A Dask scheduler's address, checked before the study starts (its reachability is checked on connecting)."""
+    import re
+
+    if executor != "dask":
+        raise ConfigError(f"--scheduler: needs --executor dask (it is {executor})")
+    if not re.fullmatch(r"(tcp|tls|inproc|ws|wss)://[^\s/:]+(:\d{1,5})?/?|[^\s/:]+:\d{1,5}", address):
+        raise ConfigError(f"--scheduler {short(address, 60)}: not a scheduler address; allowed: tcp://HOST:PORT")
 
 
 def _pair(text: str, flag: str) -> tuple[float, float]:

@@ -118,6 +118,10 @@ def load(path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: world.physics.obstacles: {why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")
+    lc = scenario.learning
+    if lc.elitism >= lc.population:
+        raise ConfigError(f"{path}: learning.elitism: {lc.elitism} must be less than learning.population "
+                          f"({lc.population}); with no place left for offspring nothing is learned")  # fmt: skip
     return scenario
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from ...agents.playout import rollout
 from ...agents.rules import Strategy
 from ...world.rollout import Mover
-from ...world.task import EpisodeNoise, draw_noise
+from ...world.task import EpisodeNoise, draw_noise, noise_bytes
 from ..config.scenario import Scenario
 from .build import decision_maker, make_world
 from .files import require_memory
@@ -35,11 +35,6 @@ class Evaluation:
         n = self.payoffs.shape[1]
         se = self.payoffs.std(axis=1, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(len(self.payoffs))
         return [(float(m), float(s)) for m, s in zip(self.payoffs.mean(axis=1), se, strict=True)]
-
-
-def noise_bytes(episodes: int, steps: int) -> float:
-    """Memory for the draws of ``episodes`` episodes (the uniforms and their step-major copy)."""
-    return float(episodes) * (5 + 10 * steps) * 8 * 2
 
 
 def episode_noise(scenario: Scenario, episodes: int, seed: int) -> EpisodeNoise:

@@ -83,6 +83,16 @@ def finish(tmp: Path, dest: Path) -> None:
 # ---------------------------------------------------------------- output folders
 
 _claimed: dict[Path, set[str]] = {}  # folder -> names in its manifest (this process holds the lock)
+_locks: dict[Path, int] = {}  # folder -> the descriptor holding its lock
+
+
+def release_inherited() -> None:
+    """In a forked worker: close the copies of the parent's lock descriptors. A lock is held while any
+    copy is open, so a worker that outlived its parent would otherwise keep the folder locked."""
+    for fd in _locks.values():
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _locks.clear()
 
 
 def note(path: Path) -> None:
@@ -135,7 +145,9 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
     except BlockingIOError:
         holder = os.read(fd, 64).decode(errors="replace").strip() or "unknown"
         os.close(fd)
-        raise ConfigError(f"--out: {out} is in use by another anytime process (pid {holder}); wait for it or choose "
+        alive = not holder.isdigit() or _alive(int(holder))
+        why = f"pid {holder}" if alive else f"workers left behind by pid {holder}, which has died; stop them"
+        raise ConfigError(f"--out: {out} is in use by another anytime process ({why}); wait for it or choose "
                           f"another folder") from None  # fmt: skip
     try:
         os.ftruncate(fd, 0)
@@ -148,10 +160,35 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
             raise ConfigError(f"--out: {out} holds files this project did not write ({', '.join(foreign[:3])}"
                               f"{', ...' if len(foreign) > 3 else ''}); choose an empty folder or pass --force")  # fmt: skip
         _claimed[root] = names | set(foreign)  # with --force the user has handed them over
+        _locks[root] = fd
         yield out
     finally:
         _claimed.pop(root, None)
+        _locks.pop(root, None)
         os.close(fd)  # releases the lock
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def tie_to_parent(parent: int) -> None:
+    """A worker process's initializer: die when ``parent`` does (Linux's parent-death signal), and let go
+    of the parent's folder locks. A worker whose parent is already gone exits at once."""
+    import ctypes
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
+    release_inherited()
 
 
 def _manifest(root: Path) -> set[str]:

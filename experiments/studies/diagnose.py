@@ -109,6 +109,12 @@ def verdict_line(v: dict) -> str:
     rg = v["remaining_gap"]
     rest = (f"what remains (one-step RMS {rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}) "
             + ("is not noise" if rg["significant"] else "is noise"))  # fmt: skip
+    pw = v.get("power", {})
+    if not v.get("decidable", True):
+        return (f"too few episodes to decide: {pw['heldout_episodes']} held-out episodes give no p-value below "
+                f"{pw['smallest_p']:.3g}; testing {pw['candidates']} candidates at alpha {pw['alpha']:g} needs "
+                f"{pw['heldout_needed']} (--episodes {pw['episodes_needed']} or more); one-step RMS "
+                f"{rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}")  # fmt: skip
     if v["explained"]:
         return f"explained by {', '.join(v['effects']) or 'dropping ' + ', '.join(v['dropped'])}; {rest}"
     if v["effects"]:

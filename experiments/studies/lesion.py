@@ -12,10 +12,11 @@ import dataclasses
 import io
 import itertools
 import math
-import multiprocessing
 import os
 import queue
+import shutil
 import sys
+import tempfile
 import time
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -27,9 +28,10 @@ from scipy import stats
 from ...world.errors import InputError
 from ...world.physics import physics_path
 from ..config.scenario import Scenario, config_hash, dump
-from ..config.schema import read_json
+from ..config.schema import ConfigError, read_json
 from ..loop.anytime import run
-from ..runtime.files import note, write_json_atomic, write_text_atomic
+from ..runtime.build import check_learner_memory
+from ..runtime.files import note, tie_to_parent, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from .figure import figure4
 from .segments import segments
@@ -44,8 +46,11 @@ def quick(scenario: Scenario) -> Scenario:
     per executed episode, 50 samples would take the whole of a shortened segment to refit after a restart.
     """
     sched = []
-    for s in scenario.anytime.schedule:
+    for k, s in enumerate(scenario.anytime.schedule):
         first = (s.first - 1) // 5 + 1
+        if s.last // 5 < first:
+            raise ConfigError(f"--quick: anytime.schedule[{k}] (episodes {s.first}-{s.last}) has no episode left at a "
+                              "fifth of its length; run the scenario without --quick")  # fmt: skip
         sched.append(dataclasses.replace(s, first=first, last=s.last // 5))
     ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
                              block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
@@ -66,20 +71,33 @@ def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = N
     return run(scenario, condition, seed, record=record, progress=tick if ticks is not None else None)
 
 
-def _executor(kind: str, workers: int, scheduler: str | None, tmp: Path) -> tuple[Executor, Any]:
+def _executor(kind: str, workers: int, scheduler: str | None) -> tuple[Executor, Any]:
+    """The pool and what to close after it. Local workers die with this process (see ``tie_to_parent``);
+    Dask's scratch space is a temporary folder outside ``--out``, removed when the study ends."""
     if kind == "local":
-        return ProcessPoolExecutor(workers), None
+        return ProcessPoolExecutor(workers, initializer=tie_to_parent, initargs=(os.getpid(),)), None
     import dask  # imported here: dask is an optional extra ([dask])
     from distributed import Client, LocalCluster
 
-    dask.config.set({"temporary-directory": str(tmp)})
-    if scheduler:
-        client = Client(scheduler)
-        return client.get_executor(), client
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           host="127.0.0.1")  # fmt: skip
-    client = Client(cluster)
-    return client.get_executor(), (client, cluster)
+    scratch = tempfile.mkdtemp(prefix="anytime-dask-")
+    dask.config.set({"temporary-directory": scratch})
+    try:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=10)
+            except (ValueError, TypeError) as e:
+                raise ConfigError(f"--scheduler {scheduler[:60]!r}: not a scheduler address ({str(e)[:80]}); "
+                                  "allowed: tcp://HOST:PORT") from None  # fmt: skip
+            except (OSError, TimeoutError) as e:
+                raise ConfigError(f"--scheduler {scheduler[:60]!r}: unreachable ({str(e)[:80]})") from None
+            return client.get_executor(), (client, None, scratch)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               host="127.0.0.1")  # fmt: skip
+        client = Client(cluster)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    return client.get_executor(), (client, cluster, scratch)
 
 
 def run_study(
@@ -91,6 +109,7 @@ def run_study(
     scheduler: str | None = None,
     progress: bool = True,
 ) -> dict:
+    check_learner_memory(scenario)  # before any worker starts
     t0 = time.perf_counter()
     seeds = seeds or scenario.anytime.seeds
     out.mkdir(parents=True, exist_ok=True)
@@ -134,8 +153,8 @@ def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: i
               scheduler: str | None, progress: bool) -> None:  # fmt: skip
     """Run the missing runs; write each one's result as soon as it is finished."""
     workers = max(1, min(workers, len(todo), os.cpu_count() or 1))  # never more processes than jobs or cores
-    pool, handle = _executor(executor, workers, scheduler, out / "runs")
-    manager = multiprocessing.Manager() if executor == "local" and progress else None
+    pool, handle = _executor(executor, workers, scheduler)
+    manager = _manager() if executor == "local" and progress else None
     ticks = manager.Queue() if manager is not None else None
     display = bar(len(todo) * scenario.anytime.episodes, "study", "episode", progress)
     try:
@@ -208,10 +227,22 @@ def _close(pool: Executor, handle: Any) -> None:
     if handle is None:
         pool.shutdown(wait=True)
         return
-    client, cluster = handle if isinstance(handle, tuple) else (handle, None)
-    client.close()
-    if cluster is not None:
-        cluster.close()
+    client, cluster, scratch = handle
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _manager() -> Any:
+    """The progress queue's server process, tied to this process as the workers are."""
+    from multiprocessing.managers import SyncManager
+
+    m = SyncManager()
+    m.start(tie_to_parent, (os.getpid(),))
+    return m
 
 
 SCORED_ONCE = (
