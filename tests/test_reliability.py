@@ -327,3 +327,38 @@ def test_a_finished_dask_study_runs_again_in_its_folder(tmp_path, capsys) -> Non
     capsys.readouterr()
     assert main(argv) == 0
     assert "2 done before, 0 to run" in capsys.readouterr().err
+
+
+def _full_disk(limit: int):
+    """A child's view of a disk with ``limit`` bytes left for any one file (writes past it fail with EFBIG)."""
+    import resource
+    import signal
+
+    def pre() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return pre
+
+
+@pytest.mark.parametrize("what", ["evaluate", "learn", "run"])
+def test_a_full_disk_is_one_line_and_leaves_no_temporary(tmp_path, what) -> None:
+    out = tmp_path / "o"
+    args = {"evaluate": ["evaluate", "--record", str(tmp_path / "e.rrd"), "--episodes", "100"],
+            "learn": ["learn", "--generations", "2", "--model", "plain", "--out", str(out)],
+            "run": ["run", "--quick", "--seeds", "1", "--out", str(out)]}[what]  # fmt: skip
+    p = subprocess.run([sys.executable, "-m", "anytime_learning.experiments.cli", *args], capture_output=True,
+                       text=True, timeout=300, preexec_fn=_full_disk(20_000 if what == "learn" else 100_000))  # fmt: skip
+    assert p.returncode == 2, p.stderr
+    err = p.stderr.strip().splitlines()[-1]
+    assert err.startswith("anytime: error: ") and "Traceback" not in p.stderr and "ERROR" not in p.stderr, p.stderr
+    assert "nothing was left behind" in err
+    assert not [f for f in tmp_path.rglob("*") if f.name.endswith(".tmp")]
+    assert not (out / "results.json").exists()
+
+
+def test_record_onto_a_folder_is_refused_before_anything_is_written(tmp_path, capsys) -> None:
+    (tmp_path / "rec").mkdir()
+    assert main(["evaluate", "--record", str(tmp_path / "rec"), "--episodes", "5"]) == 2
+    one_line_error(capsys, "is a folder")
+    assert [f.name for f in tmp_path.iterdir()] == ["rec"] and not list((tmp_path / "rec").iterdir())

@@ -528,6 +528,9 @@ def _threads(s: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # Rerun's writer logs its own failures to stderr in several lines; ours say it in one (RUST_LOG set by the
+    # user wins)
+    os.environ.setdefault("RUST_LOG", "off")
     a = parser().parse_args(argv)
     try:
         return a.fn(a)

@@ -71,84 +71,83 @@ def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, histor
     """One recording per run of the anytime study; every series goes in as columns."""
     effects = sorted({k for d in log.model_effects + log.physics_effects for k in d})
     statistic = bool(np.isfinite(log.statistic).any()) if log.statistic else False
-    r = Recording(path, "anytime-run", run_blueprint(effects, statistic))
-    rec = r.rec
-    task = scenario.world.task
-    if log.traces:
-        ks = np.array([k for k, _ in log.traces])
-        pos = np.stack([p for _, p in log.traces])  # (E, T+1, agent, xy)
-        starts = (ks - 1) * pos.shape[1]
-        log_world(rec, pos, ks, starts, "executed_episode", task.detection_radius, task.tracking_distance)
-        log_obstacles(rec, scenario.world.physics.obstacles)
-    n = len(log.payoff)
-    episodes = np.arange(1, n + 1)
+    with Recording(path, "anytime-run", run_blueprint(effects, statistic)) as r:
+        rec = r.rec
+        task = scenario.world.task
+        if log.traces:
+            ks = np.array([k for k, _ in log.traces])
+            pos = np.stack([p for _, p in log.traces])  # (E, T+1, agent, xy)
+            starts = (ks - 1) * pos.shape[1]
+            log_world(rec, pos, ks, starts, "executed_episode", task.detection_radius, task.tracking_distance)
+            log_obstacles(rec, scenario.world.physics.obstacles)
+        n = len(log.payoff)
+        episodes = np.arange(1, n + 1)
 
-    def style(entity: str, name: str, color: tuple, points: bool = False) -> None:
-        kind = rr.SeriesPoints(names=name, colors=[color], markers="circle", marker_sizes=3.0) if points else \
-            rr.SeriesLines(names=name, colors=[color], widths=1.5)  # fmt: skip
-        rec.log(entity, kind, static=True)
+        def style(entity: str, name: str, color: tuple, points: bool = False) -> None:
+            kind = rr.SeriesPoints(names=name, colors=[color], markers="circle", marker_sizes=3.0) if points else \
+                rr.SeriesLines(names=name, colors=[color], widths=1.5)  # fmt: skip
+            rec.log(entity, kind, static=True)
 
-    def series(entity: str, values, at=episodes) -> None:
-        if len(at):
-            rec.send_columns(entity, indexes=[rr.TimeColumn("executed_episode", sequence=np.asarray(at))],
-                             columns=rr.Scalars.columns(scalars=np.asarray(values, float)))  # fmt: skip
+        def series(entity: str, values, at=episodes) -> None:
+            if len(at):
+                rec.send_columns(entity, indexes=[rr.TimeColumn("executed_episode", sequence=np.asarray(at))],
+                                 columns=rr.Scalars.columns(scalars=np.asarray(values, float)))  # fmt: skip
 
-    payoff = np.asarray(log.payoff)
-    style("execution/payoff/payoff", "payoff", BLUE)
-    series("execution/payoff/payoff", payoff)
-    style("execution/payoff/adoption", "adoption", GREEN, points=True)
-    adopted = [a["episode"] for a in log.adoptions]
-    series("execution/payoff/adoption", np.full(len(adopted), 1.02), adopted)
-    style("execution/strategy/id", "strategy id", GREY)
-    series("execution/strategy/id", log.strategy_id)
-    env, model = np.asarray(log.env), np.asarray(log.model)
-    counts = [len(s) for s in log.samples]
-    style("monitor/speed/samples", "speed samples", GREY, points=True)
-    flat = np.concatenate(log.samples) if sum(counts) else np.zeros(0)
-    series("monitor/speed/samples", flat, np.repeat(episodes, counts))
-    for key, data, col, color in (("model", model, 0, BLUE), ("world", env, 0, RED)):
-        style(f"monitor/speed/{key}_mean", f"{key} mean", color)
-        series(f"monitor/speed/{key}_mean", data[:, col])
-        style(f"monitor/spread/{key}_sd", f"{key} sd", color)
-        series(f"monitor/spread/{key}_sd", data[:, 1])
-    restarts = [e["episode"] for e in log.restarts]
-    if statistic:
-        style("monitor/glr/statistic", "log-likelihood ratio", PURPLE)
-        series("monitor/glr/statistic", np.minimum(np.asarray(log.statistic), 10 * scenario.monitor.glr_threshold))
-        style("monitor/glr/threshold", "threshold", ORANGE)
-        series("monitor/glr/threshold", np.full(n, scenario.monitor.glr_threshold))
-        style("monitor/glr/restart", "restart", RED, points=True)
-        series("monitor/glr/restart", np.full(len(restarts), scenario.monitor.glr_threshold), restarts)
-    else:
-        style("monitor/p/p_mean", "p (mean, t-test)", BLUE)
-        series("monitor/p/p_mean", log.p_mean)
-        style("monitor/p/p_var", "p (variance, F-test)", PURPLE)
-        series("monitor/p/p_var", log.p_var)
-        style("monitor/p/alpha", "alpha", ORANGE)
-        series("monitor/p/alpha", np.full(n, scenario.monitor.alpha))
-        style("monitor/p/restart", "restart", RED, points=True)
-        series("monitor/p/restart", np.full(len(restarts), scenario.monitor.alpha), restarts)
-    _effect_series(rec, log, effects, style, series)
-    _events(rec, log)
-    gen_at = np.asarray(log.generation)
-    log_curves(rec, history, "learning")  # on the generation timeline, and:
-    if history and len(gen_at):
-        g = np.array([h["generation"] for h in history])
-        at = np.searchsorted(gen_at, g + 1) + 1  # the executed episode in which generation g ran
-        keep = at <= n
-        for k, name, color in (("best", "best (model)", GREEN), ("mean", "mean (model)", GREY)):
-            style(f"learning/score/{k}", name, color)
-            series(f"learning/score/{k}", np.array([h[k] for h in history])[keep], at[keep])
-        style("learning/score/hypothesis", "hypothesis (model)", BLUE)
-        series("learning/score/hypothesis", np.array([np.nan if h["hypothesis"] is None else h["hypothesis"]
-                                                      for h in history])[keep], at[keep])  # fmt: skip
-    blk = scenario.anytime.block
-    style("blocks/score", "block score", BLUE)
-    nb = len(result["blocks"])
-    idx = [rr.TimeColumn("executed_episode", sequence=[(b + 1) * blk for b in range(nb)]),
-           rr.TimeColumn("block", sequence=np.arange(nb))]  # fmt: skip
-    rec.send_columns("blocks/score", indexes=idx, columns=rr.Scalars.columns(scalars=result["blocks"]))
-    r.close()
+        payoff = np.asarray(log.payoff)
+        style("execution/payoff/payoff", "payoff", BLUE)
+        series("execution/payoff/payoff", payoff)
+        style("execution/payoff/adoption", "adoption", GREEN, points=True)
+        adopted = [a["episode"] for a in log.adoptions]
+        series("execution/payoff/adoption", np.full(len(adopted), 1.02), adopted)
+        style("execution/strategy/id", "strategy id", GREY)
+        series("execution/strategy/id", log.strategy_id)
+        env, model = np.asarray(log.env), np.asarray(log.model)
+        counts = [len(s) for s in log.samples]
+        style("monitor/speed/samples", "speed samples", GREY, points=True)
+        flat = np.concatenate(log.samples) if sum(counts) else np.zeros(0)
+        series("monitor/speed/samples", flat, np.repeat(episodes, counts))
+        for key, data, col, color in (("model", model, 0, BLUE), ("world", env, 0, RED)):
+            style(f"monitor/speed/{key}_mean", f"{key} mean", color)
+            series(f"monitor/speed/{key}_mean", data[:, col])
+            style(f"monitor/spread/{key}_sd", f"{key} sd", color)
+            series(f"monitor/spread/{key}_sd", data[:, 1])
+        restarts = [e["episode"] for e in log.restarts]
+        if statistic:
+            style("monitor/glr/statistic", "log-likelihood ratio", PURPLE)
+            series("monitor/glr/statistic", np.minimum(np.asarray(log.statistic), 10 * scenario.monitor.glr_threshold))
+            style("monitor/glr/threshold", "threshold", ORANGE)
+            series("monitor/glr/threshold", np.full(n, scenario.monitor.glr_threshold))
+            style("monitor/glr/restart", "restart", RED, points=True)
+            series("monitor/glr/restart", np.full(len(restarts), scenario.monitor.glr_threshold), restarts)
+        else:
+            style("monitor/p/p_mean", "p (mean, t-test)", BLUE)
+            series("monitor/p/p_mean", log.p_mean)
+            style("monitor/p/p_var", "p (variance, F-test)", PURPLE)
+            series("monitor/p/p_var", log.p_var)
+            style("monitor/p/alpha", "alpha", ORANGE)
+            series("monitor/p/alpha", np.full(n, scenario.monitor.alpha))
+            style("monitor/p/restart", "restart", RED, points=True)
+            series("monitor/p/restart", np.full(len(restarts), scenario.monitor.alpha), restarts)
+        _effect_series(rec, log, effects, style, series)
+        _events(rec, log)
+        gen_at = np.asarray(log.generation)
+        log_curves(rec, history, "learning")  # on the generation timeline, and:
+        if history and len(gen_at):
+            g = np.array([h["generation"] for h in history])
+            at = np.searchsorted(gen_at, g + 1) + 1  # the executed episode in which generation g ran
+            keep = at <= n
+            for k, name, color in (("best", "best (model)", GREEN), ("mean", "mean (model)", GREY)):
+                style(f"learning/score/{k}", name, color)
+                series(f"learning/score/{k}", np.array([h[k] for h in history])[keep], at[keep])
+            style("learning/score/hypothesis", "hypothesis (model)", BLUE)
+            series("learning/score/hypothesis", np.array([np.nan if h["hypothesis"] is None else h["hypothesis"]
+                                                          for h in history])[keep], at[keep])  # fmt: skip
+        blk = scenario.anytime.block
+        style("blocks/score", "block score", BLUE)
+        nb = len(result["blocks"])
+        idx = [rr.TimeColumn("executed_episode", sequence=[(b + 1) * blk for b in range(nb)]),
+               rr.TimeColumn("block", sequence=np.arange(nb))]  # fmt: skip
+        rec.send_columns("blocks/score", indexes=idx, columns=rr.Scalars.columns(scalars=result["blocks"]))
 
 
 def _effect_series(rec: rr.RecordingStream, log: RunLog, names: list[str], style, series) -> None:

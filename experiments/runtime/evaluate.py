@@ -101,11 +101,10 @@ def record(
     dm = decision_maker(scenario, strategies)
     policy = dm.policy(group, scenario.world.task.steps, generator(seed, "policy") if dm.needs_rng else None, record=True)
     out = rollout(make_world(scenario, world), policy, scenario.world.task, scenario.world.target, noise, trace=True)
-    rec = Recording(path, "anytime-evaluate", episode_blueprint())
     task = scenario.world.task
-    log_episodes(
-        rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(len(group)),
-        task.detection_radius, task.tracking_distance,
-        obstacles=scenario.world.physics.obstacles if world == "physics" else None,
-    )  # fmt: skip
-    rec.close()
+    with Recording(path, "anytime-evaluate", episode_blueprint()) as rec:
+        log_episodes(
+            rec.rec, out.trace, policy.fired, policy.sensed, strategies, group, np.arange(len(group)),
+            task.detection_radius, task.tracking_distance,
+            obstacles=scenario.world.physics.obstacles if world == "physics" else None,
+        )  # fmt: skip

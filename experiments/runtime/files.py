@@ -37,6 +37,9 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         os.chmod(tmp, 0o644)  # mkstemp makes files private; results are for everyone
         _note(path)  # before the file appears: a kill in between leaves no file the manifest does not know
         os.replace(tmp, path)
+    except OSError as e:  # a full disk, say: name the file it was writing
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

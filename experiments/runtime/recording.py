@@ -6,6 +6,7 @@ Everything is sent in columns (``send_columns``), one call per entity per episod
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import rerun.blueprint as rrb
 
 from ...agents.rules import Strategy, to_dict
 from ...agents.sensors import SENSORS
+from ...world.errors import InputError
 from ...world.obstacles import Obstacles
 from ...world.rollout import Trace
 from .files import finish, temp_path
@@ -24,19 +26,43 @@ TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
 
 class Recording:
     """A stream that writes to a temporary file and moves it into place on :meth:`close`,
-    so a crashed run leaves no complete-looking ``.rrd``."""
+    so a crashed run leaves no complete-looking ``.rrd``. Used as a context manager, a failure
+    while logging removes the temporary file; a failure to write it (a full disk) is one line."""
 
     def __init__(self, path: Path, app: str, blueprint: rrb.Blueprint | None = None) -> None:
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"{self.path}: is a folder; a recording is written to a FILE.rrd")
         self._tmp = temp_path(self.path)  # unguessable, created afresh: never a planted link
         self.rec = rr.RecordingStream(app, recording_id=self.path.stem)
         self.rec.set_log_time_enabled(False)
         self.rec.save(str(self._tmp), default_blueprint=blueprint)
 
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, kind: type | None, *_: object) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.discard()
+
+    def discard(self) -> None:
+        """Stop writing and remove the temporary file."""
+        with contextlib.suppress(Exception):
+            self.rec.disconnect()
+        self._tmp.unlink(missing_ok=True)
+
     def close(self) -> None:
-        self.rec.flush()
-        self.rec.disconnect()
-        finish(self._tmp, self.path)
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+            finish(self._tmp, self.path)
+        except (RuntimeError, OSError) as e:
+            self._tmp.unlink(missing_ok=True)
+            why = getattr(e, "strerror", None) or str(e).splitlines()[0][:80]
+            raise InputError(f"{self.path}: cannot write the recording ({why}; is the disk full?); nothing was left "
+                             "behind") from None  # fmt: skip
 
 
 def episode_blueprint() -> rrb.Blueprint:
@@ -180,12 +206,11 @@ def record_curves(path: Path, history: list[dict], prefix: str = "learning") -> 
         ),
         collapse_panels=True,
     )
-    rec = Recording(path, "anytime-learn", bp)
     styles = {"best": (40, 160, 80), "mean": (130, 130, 130), "hypothesis": (40, 100, 220)}
-    for k, color in styles.items():
-        rec.rec.log(f"{prefix}/score/{k}", rr.SeriesLines(names=k, colors=[color], widths=1.5), static=True)
-    log_curves(rec.rec, history, prefix)
-    rec.close()
+    with Recording(path, "anytime-learn", bp) as rec:
+        for k, color in styles.items():
+            rec.rec.log(f"{prefix}/score/{k}", rr.SeriesLines(names=k, colors=[color], widths=1.5), static=True)
+        log_curves(rec.rec, history, prefix)
 
 
 def log_curves(rec, history: list[dict], prefix: str = "learning") -> None:

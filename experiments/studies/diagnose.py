@@ -253,53 +253,52 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
         ),
         collapse_panels=True,
     )
-    rec = Recording(path, "anytime-diagnose", bp)
-    final = final_model(r, model)
-    paths = {"physics": log.pos, "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
-    colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
-    t1 = log.steps + 1
-    n = min(episodes, log.n)
-    for e in range(n):
-        idx = [
-            rr.TimeColumn("step", sequence=e * t1 + np.arange(t1)),
-            rr.TimeColumn("episode", sequence=np.full(t1, e)),
-        ]
-        for name, p in paths.items():
-            for agent, who in ((0, "tracker"), (1, "target")):
-                q = p[:, agent, e]
-                rec.rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
-                    strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
-    steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
-    for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
-        res = residuals(log, m)[:, :, :n]  # (variables, T, n)
-        motion = np.sqrt(np.nanmean(res[:OBS] ** 2, axis=0)).T.ravel()
-        reading = np.abs(res[OBS]).T.ravel()
-        for kind, values in (("motion", motion), ("range", reading)):
-            ok = np.isfinite(values)
-            entity = f"error/{kind}/{label}"
-            rec.rec.log(entity, rr.SeriesLines(names=f"{label} ({'plain' if label == 'before' else 'diagnosed'} model)",
-                                               colors=[color]), static=True)  # fmt: skip
-            if ok.any():
-                rec.rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps[ok])],
-                                     columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
-    v = r["verdict"]
-    rec.rec.set_time("step", sequence=0)
-    rg = v.get("remaining_gap") or {}
-    for line in (
-        f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
-        f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
-        f"(floor {rg.get('floor', float('nan')):.2f}); "
-        f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
-        *(f"{k}: {val}" for k, val in v["params"].items()),
-        *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
-        *(
-            [
-                f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
-                f"lay above the floor"
+    with Recording(path, "anytime-diagnose", bp) as rec:
+        final = final_model(r, model)
+        paths = {"physics": log.pos, "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
+        colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
+        t1 = log.steps + 1
+        n = min(episodes, log.n)
+        for e in range(n):
+            idx = [
+                rr.TimeColumn("step", sequence=e * t1 + np.arange(t1)),
+                rr.TimeColumn("episode", sequence=np.full(t1, e)),
             ]
-            if v.get("residual")
-            else []
-        ),
-    ):
-        rec.rec.log("verdict", rr.TextLog(line))
-    rec.close()
+            for name, p in paths.items():
+                for agent, who in ((0, "tracker"), (1, "target")):
+                    q = p[:, agent, e]
+                    rec.rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
+                        strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
+        steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
+        for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
+            res = residuals(log, m)[:, :, :n]  # (variables, T, n)
+            motion = np.sqrt(np.nanmean(res[:OBS] ** 2, axis=0)).T.ravel()
+            reading = np.abs(res[OBS]).T.ravel()
+            for kind, values in (("motion", motion), ("range", reading)):
+                ok = np.isfinite(values)
+                entity = f"error/{kind}/{label}"
+                rec.rec.log(entity, rr.SeriesLines(names=f"{label} ({'plain' if label == 'before' else 'diagnosed'} model)",
+                                                   colors=[color]), static=True)  # fmt: skip
+                if ok.any():
+                    rec.rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps[ok])],
+                                         columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
+        v = r["verdict"]
+        rec.rec.set_time("step", sequence=0)
+        rg = v.get("remaining_gap") or {}
+        for line in (
+            f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
+            f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
+            f"(floor {rg.get('floor', float('nan')):.2f}); "
+            f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
+            *(f"{k}: {val}" for k, val in v["params"].items()),
+            *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
+            *(
+                [
+                    f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
+                    f"lay above the floor"
+                ]
+                if v.get("residual")
+                else []
+            ),
+        ):
+            rec.rec.log("verdict", rr.TextLog(line))
