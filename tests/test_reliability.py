@@ -362,3 +362,10 @@ def test_record_onto_a_folder_is_refused_before_anything_is_written(tmp_path, ca
     assert main(["evaluate", "--record", str(tmp_path / "rec"), "--episodes", "5"]) == 2
     one_line_error(capsys, "is a folder")
     assert [f.name for f in tmp_path.iterdir()] == ["rec"] and not list((tmp_path / "rec").iterdir())
+
+
+def test_a_model_monitor_too_small_for_its_tests_is_refused(tmp_path, capsys) -> None:
+    f = _scenario(tmp_path, "m", "extends: table1\nname: m\nmonitor:\n  model:\n    min_episodes: 10\n")
+    assert main(["run", str(f), "--conditions", "anytime_model", "--out", str(tmp_path / "o")]) == 2
+    one_line_error(capsys, "monitor.model.min_episodes", "22 or more")
+    assert main(["evaluate", "--scenario", str(f), "--episodes", "2"]) == 0  # no model monitor there: allowed

@@ -186,6 +186,7 @@ def cmd_run(a: argparse.Namespace) -> int:
             raise ConfigError(f"--conditions: {bad[0] if bad else ''!r} is not allowed; allowed: each of "
                               f"{', '.join(CONDITIONS)} at most once, comma-separated")  # fmt: skip
         scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(ac, conditions=conds))
+        sc.check_model_monitor(scenario, sc.resolve(a.scenario))
     if a.scheduler is not None:
         _check_scheduler(a.scheduler, a.executor)
     if a.quick:

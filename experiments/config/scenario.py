@@ -17,7 +17,7 @@ import yaml
 
 from ...learning.config import LearnerConfig
 from ...monitor.config import MonitorConfig
-from ...monitor.diagnosis import DiagnosisConfig
+from ...monitor.diagnosis import DiagnosisConfig, decidability
 from ...world.model import ModelParams
 from ...world.obstacles import room
 from ...world.physics import PhysicsParams
@@ -118,11 +118,26 @@ def load(path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: world.physics.obstacles: {why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")
+    check_model_monitor(scenario, path)
     lc = scenario.learning
     if lc.elitism >= lc.population:
         raise ConfigError(f"{path}: learning.elitism: {lc.elitism} must be less than learning.population "
                           f"({lc.population}); with no place left for offspring nothing is learned")  # fmt: skip
     return scenario
+
+
+def check_model_monitor(scenario: Scenario, path: str | Path) -> None:
+    """With the ``anytime_model`` condition, the model monitor's episode counts must let the diagnosis's
+    tests decide (see ``monitor.diagnosis.decidability``): it fits on half its episodes and judges on the other."""
+    mm, dc = scenario.monitor.model, scenario.diagnosis
+    if scenario.anytime is None or "anytime_model" not in scenario.anytime.conditions:
+        return
+    need = decidability(10**9, len(mm.candidates), dc.alpha)["episodes_needed"]
+    for key in ("min_episodes", "calibrate_after", "window"):
+        n = getattr(mm, key)
+        if (n or key != "calibrate_after") and n < need:
+            raise ConfigError(f"{path}: monitor.model.{key}: {n} episodes are too few for the diagnosis's tests "
+                              f"({len(mm.candidates)} candidates at alpha {dc.alpha:g} need {need} or more)")  # fmt: skip
 
 
 def require_anytime(scenario: Scenario, path: str | Path) -> AnytimeConfig:
