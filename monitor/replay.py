@@ -175,6 +175,7 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
 
 def k_step(log: EpisodeLog, model: ModelParams, k: int) -> np.ndarray:
     """(2, starts, N) position divergence after ``k`` open-loop steps from each true start state."""
+    k = min(k, log.steps)  # an episode shorter than k: its whole length
     starts = np.arange(0, log.steps - k + 1)
     end = open_loop(log, model, starts, k)[-1]
     true = np.swapaxes(log.pos[starts + k], 0, 1).reshape(2, len(starts) * log.n, 2)

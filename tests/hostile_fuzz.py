@@ -40,7 +40,7 @@ from anytime_learning.learning.state import StateError
 from anytime_learning.world.errors import InputError
 
 VALUES = st.one_of(
-    st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.sampled_from([0, -1, 1, 2**63, 10**9]),
+    st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.sampled_from([0, -1, 1, 2**63, 10**9, 10**400]),
     st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([math.inf, -math.inf, math.nan, 1e308, -1e308, 1e-300]),
     st.text(max_size=30), st.lists(st.integers(-5, 5), max_size=4), st.dictionaries(st.text(max_size=5), st.integers(), max_size=2),
 )  # fmt: skip

@@ -66,6 +66,10 @@ def _tampered(kind: str) -> object:
         r["schedule"][1]["first"] = 50
     elif kind == "runs a dict":
         r["blocks"][0]["anytime"]["runs"] = {"a": 1}
+    elif kind == "huge integer score":
+        r["blocks"][2]["anytime"]["runs"] = [10**400, 0.5]
+    elif kind == "huge integer mean":
+        r["schedule"][0]["mean"] = 10**400
     elif kind == "deep":
         return "[" * 100_000 + "]" * 100_000
     return r
@@ -73,7 +77,7 @@ def _tampered(kind: str) -> object:
 
 TAMPERED = ["empty blocks", "block 0", "block 1.5", "block inf", "missing condition", "ragged runs", "null schedule",
             "string schedule", "null conditions", "env a word", "nan score", "inf score", "score above 1",
-            "segment gap", "runs a dict", "deep"]  # fmt: skip
+            "segment gap", "runs a dict", "huge integer score", "huge integer mean", "deep"]  # fmt: skip
 
 
 @pytest.mark.parametrize("kind", TAMPERED)
@@ -82,7 +86,7 @@ def test_a_tampered_results_json_is_one_line_in_compare(tmp_path, capsys, kind) 
     r = _tampered(kind)
     text = r if isinstance(r, str) else json.dumps(r)  # json.dumps writes NaN and Infinity, as a tamperer would
     (tmp_path / "b.json").write_text(text)
-    assert main(["compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--json"]) == 2
+    assert main(["compare", str(tmp_path / "b.json"), str(tmp_path / "b.json"), "--json"]) == 2  # not caught by a mismatch
     one_line_error(capsys, "b.json")
 
 
@@ -95,12 +99,16 @@ def test_compare_refuses_a_tolerance_that_is_not_a_block_score(tmp_path, capsys,
     assert "--tolerance" in capsys.readouterr().err
 
 
-def test_compare_json_is_strict_json(tmp_path, capsys) -> None:
-    one = summary([[0.5] * 8] * 2, [[0.6] * 8] * 2)  # identical runs: Welch's p is undefined
+@pytest.mark.parametrize("score", [0.5, math.nan, math.inf])
+def test_compare_json_is_strict_json_or_a_refusal(tmp_path, capsys, score) -> None:
+    one = _study()
+    one["blocks"][4]["anytime"]["runs"] = [score, 0.5]  # NaN in, NaN out, before: --json printed NaN
     (tmp_path / "a.json").write_text(json.dumps(one))
-    assert main(["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json"), "--json"]) == 0
-    out = capsys.readouterr().out
-    json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in --json output"))
+    rc = main(["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json"), "--json"])
+    out = capsys.readouterr()
+    assert rc == (0 if score == 0.5 else 2), out.err
+    if rc == 0:
+        json.loads(out.out, parse_constant=lambda c: pytest.fail(f"{c} in --json output"))
 
 
 def test_compare_out_follows_the_folder_rules(tmp_path, capsys) -> None:
@@ -310,6 +318,8 @@ def test_a_cached_run_with_malformed_restarts_is_recomputed() -> None:
             f.write_text(json.dumps({**good, "restarts": restarts}))
             r, why = cached_run(f, "h", "anytime", 0, 2)
             assert (r is not None) == (restarts == [{"episode": 3}]), (restarts, why)
+        f.write_text(json.dumps({**good, "wall_s": 10**400}))
+        assert cached_run(f, "h", "anytime", 0, 2)[0] is None
 
 
 def test_a_scheduler_that_is_not_an_address_is_one_line(tmp_path, capsys) -> None:
@@ -357,11 +367,18 @@ def test_a_full_disk_is_one_line_and_leaves_no_temporary(tmp_path, what) -> None
     assert not (out / "results.json").exists()
 
 
-def test_record_onto_a_folder_is_refused_before_anything_is_written(tmp_path, capsys) -> None:
+def test_record_onto_a_folder_or_a_users_file_is_refused_before_anything_is_written(tmp_path, capsys) -> None:
     (tmp_path / "rec").mkdir()
-    assert main(["evaluate", "--record", str(tmp_path / "rec"), "--episodes", "5"]) == 2
-    one_line_error(capsys, "is a folder")
-    assert [f.name for f in tmp_path.iterdir()] == ["rec"] and not list((tmp_path / "rec").iterdir())
+    (tmp_path / "notes.txt").write_text("mine")
+    os.mkfifo(tmp_path / "pipe")
+    for name in ("rec", "notes.txt", "pipe"):
+        assert main(["evaluate", "--record", str(tmp_path / name), "--episodes", "5"]) == 2
+        one_line_error(capsys, name)
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["notes.txt", "pipe", "rec"]
+    assert (tmp_path / "notes.txt").read_text() == "mine" and not list((tmp_path / "rec").iterdir())
+    assert main(["evaluate", "--record", str(tmp_path / "r.rrd"), "--episodes", "2"]) == 0
+    assert main(["evaluate", "--record", str(tmp_path / "r.rrd"), "--episodes", "2"]) == 0  # a recording: replaced
+    capsys.readouterr()
 
 
 def test_a_model_monitor_too_small_for_its_tests_is_refused(tmp_path, capsys) -> None:

@@ -24,6 +24,9 @@ def read_capped(path: Path | str, cap: int, what: str = "file") -> bytes:
     """
     path = Path(path)
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # a device is never even opened (opening one can act)
+            kind = "is a folder" if path.is_dir() else "not a regular file (a device, FIFO or socket)"
+            raise InputError(f"{path}: cannot read: {kind}")
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as e:
         raise InputError(f"{path}: cannot read: {e.strerror}") from None
@@ -33,6 +36,8 @@ def read_capped(path: Path | str, cap: int, what: str = "file") -> bytes:
             raise InputError(f"{path}: cannot read: is a folder")
         if not stat.S_ISREG(st.st_mode):
             raise InputError(f"{path}: cannot read: not a regular file (a device, FIFO or socket)")
+        if st.st_size > cap:  # what it claims already says no; the read below is capped for a file that grows
+            raise InputError(f"{path}: <top>: larger than {_size(cap)}; this is not a {what} of this project")
         chunks, n = [], 0
         while n <= cap:
             b = os.read(fd, min(1 << 20, cap + 1 - n))

@@ -412,6 +412,10 @@ def cmd_peer(a: argparse.Namespace) -> int:
         raise ConfigError(f"--recover-s {a.recover_s}: out of range; allowed: 0 (no recovery) to 86,400 seconds")
     move = _pair(a.move_to, "--move-to")
     scenario = sc.load(a.scenario)
+    if a.model not in ("calibrate", "plain"):
+        from ..studies.diagnose import load_model
+
+        load_model(a.model)  # a bad model file is refused before --out is claimed
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
                         eval_every_s=a.eval_every_s, torch_threads=a.threads)  # fmt: skip
@@ -440,7 +444,8 @@ def _check_scheduler(address: str, executor: str) -> None:
 
     if executor != "dask":
         raise ConfigError(f"--scheduler: needs --executor dask (it is {executor})")
-    if not re.fullmatch(r"(tcp|tls|inproc|ws|wss)://[^\s/:]+(:\d{1,5})?/?|[^\s/:]+:\d{1,5}", address):
+    host = r"(\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+)"  # a name, an IPv4 address or a bracketed IPv6 one
+    if not re.fullmatch(rf"(tcp|tls|inproc|ws|wss)://{host}(:\d{{1,5}})?/?|{host}:\d{{1,5}}", address):
         raise ConfigError(f"--scheduler {short(address, 60)}: not a scheduler address; allowed: tcp://HOST:PORT")
 
 

@@ -123,9 +123,16 @@ def _note(path: Path) -> None:
 
 def _save_manifest(root: Path, names: set[str]) -> None:
     fd, tmp = tempfile.mkstemp(dir=root, prefix=f"{MANIFEST}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(sorted(names), f)
-    os.replace(tmp, root / MANIFEST)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(sorted(names), f)
+        os.replace(tmp, root / MANIFEST)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(root / MANIFEST)) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 @contextlib.contextmanager
@@ -153,8 +160,11 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
         raise ConfigError(f"--out: {out} is in use by another anytime process ({why}); wait for it or choose "
                           f"another folder") from None  # fmt: skip
     try:
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode())
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode())
+        except OSError as e:
+            raise ConfigError(f"--out: cannot write its lock {root / LOCK}: {e.strerror}") from None
         for stale in root.rglob(".*.tmp"):  # temporaries of a run that died; the lock says none is in use
             stale.unlink(missing_ok=True)
         names = _manifest(root)

@@ -24,6 +24,21 @@ _CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 49)), np.sin(np.linspace(0,
 TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
 
 
+FLUSH_S = 120.0
+RRD_MAGIC = b"RRF2"
+
+
+def refuse_destination(path: Path) -> None:
+    """A recording replaces only a recording: never a folder, a device, a FIFO or someone's file."""
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise InputError(f"{path}: is not a regular file; a recording is written to a FILE.rrd")
+    if path.exists():
+        with open(path, "rb") as f:
+            head = f.read(len(RRD_MAGIC))
+        if head != RRD_MAGIC:
+            raise InputError(f"{path}: exists and is not a Rerun recording; remove it or choose another FILE.rrd")
+
+
 class Recording:
     """A stream that writes to a temporary file and moves it into place on :meth:`close`,
     so a crashed run leaves no complete-looking ``.rrd``. Used as a context manager, a failure
@@ -31,8 +46,7 @@ class Recording:
 
     def __init__(self, path: Path, app: str, blueprint: rrb.Blueprint | None = None) -> None:
         self.path = Path(path)
-        if self.path.is_dir():
-            raise InputError(f"{self.path}: is a folder; a recording is written to a FILE.rrd")
+        refuse_destination(self.path)
         self._tmp = temp_path(self.path)  # unguessable, created afresh: never a planted link
         self.rec = rr.RecordingStream(app, recording_id=self.path.stem)
         self.rec.set_log_time_enabled(False)
@@ -55,7 +69,7 @@ class Recording:
 
     def close(self) -> None:
         try:
-            self.rec.flush()
+            self.rec.flush(timeout_sec=FLUSH_S)  # a writer stuck on a full disk raises instead of hanging
             self.rec.disconnect()
             finish(self._tmp, self.path)
         except (RuntimeError, OSError) as e:

@@ -111,14 +111,17 @@ def verdict_line(v: dict) -> str:
             + ("is not noise" if rg["significant"] else "is noise"))  # fmt: skip
     pw = v.get("power", {})
     if not v.get("decidable", True):
-        return (f"too few episodes to decide: {pw['heldout_episodes']} held-out episodes give no p-value below "
+        head = "a significant gap, but too few episodes to identify it" if rg["significant"] else "too few episodes to decide"
+        return (f"{head}: {pw['heldout_episodes']} held-out episodes give no p-value below "
                 f"{pw['smallest_p']:.3g}; testing {pw['candidates']} candidates at alpha {pw['alpha']:g} needs "
                 f"{pw['heldout_needed']} (--episodes {pw['episodes_needed']} or more); one-step RMS "
                 f"{rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}")  # fmt: skip
     if v["explained"]:
         return f"explained by {', '.join(v['effects']) or 'dropping ' + ', '.join(v['dropped'])}; {rest}"
-    if v["effects"]:
+    if v["effects"] and v["closure"] > 0:
         return f"{', '.join(v['effects'])} close part of the gap, but {rest}: unexplained"
+    if v["effects"]:
+        return f"unexplained: {', '.join(v['effects'])} close nothing on the held-out episodes; {rest}"
     return (
         f"unexplained: no candidate closes a material share; {rest}"
         if v["significant_gap"]

@@ -11,7 +11,6 @@ import csv
 import dataclasses
 import io
 import itertools
-import math
 import os
 import queue
 import shutil
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from ...agents.rules import is_finite_number
 from ...world.errors import InputError
 from ...world.physics import physics_path
 from ..config.scenario import Scenario, config_hash, dump
@@ -213,7 +213,7 @@ def cached_run(f: Path, h: str, condition: str, seed: int, n_blocks: int) -> tup
         return None, "a restart has no episode number"
     r.setdefault("restarts", [])
     r.setdefault("adoptions", [])
-    if not isinstance(r.get("wall_s"), (int, float)) or not math.isfinite(r["wall_s"]):
+    if not is_finite_number(r.get("wall_s")):
         return None, "wall_s is not a number"
     return r, ""
 

@@ -11,11 +11,10 @@ back to within ``tolerance`` of its level before the change.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy import stats
 
+from ...agents.rules import is_finite_number
 from ..config.schema import ConfigError
 
 ALPHA = 0.05
@@ -76,7 +75,7 @@ def _whole(x: object) -> bool:
 
 
 def _finite(x: object) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return is_finite_number(x) and abs(x) <= 1e300  # an integer of 400 digits is no score
 
 
 def _score(x: object) -> bool:
