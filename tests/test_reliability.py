@@ -125,6 +125,15 @@ def test_compare_out_follows_the_folder_rules(tmp_path, capsys) -> None:
     manifest = json.loads((ours / ".anytime-manifest.json").read_text())
     assert {"compare.md", "compare.json"} <= set(manifest)
     assert main([*args, "--out", str(ours)]) == 0  # its own files again: allowed
+    assert main(["compare", str(ours / "compare.json"), str(ours / "compare.json")]) == 2  # not a study's results
+    capsys.readouterr()
+    study = tmp_path / "both" / "a"  # a comparison beside the studies it compares: their folders are ours too
+    assert main(["run", "--quick", "--seeds", "1", "--no-record", "--out", str(study)]) == 0
+    assert main(["compare", str(study), str(study), "--out", str(tmp_path / "both")]) == 0
+    capsys.readouterr()
+    (study / "user.txt").write_text("mine")
+    assert main(["compare", str(study), str(study), "--out", str(tmp_path / "both")]) == 2
+    one_line_error(capsys, "user.txt")
 
 
 # ---------------------------------------------------------------- special files

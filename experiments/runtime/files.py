@@ -215,7 +215,12 @@ def _manifest(root: Path) -> set[str]:
 def _foreign(root: Path, names: set[str]) -> list[str]:
     """Files under ``root`` that are not in its manifest (our lock, manifest and temporaries aside)."""
     out = []
-    for dirpath, _dirs, filenames in os.walk(root):
+    for dirpath, dirs, filenames in os.walk(root):
+        nested = [d for d in dirs if (Path(dirpath) / d / MANIFEST).is_file()]
+        for d in nested:  # a folder another command claimed (a study beside its comparison): its own manifest says
+            sub = Path(dirpath) / d
+            out += [str((sub / f).relative_to(root)) for f in _foreign(sub, _manifest(sub))]
+        dirs[:] = [d for d in dirs if d not in nested]
         for f in filenames:
             rel = str((Path(dirpath) / f).relative_to(root))
             if rel in (LOCK, MANIFEST, MANIFEST_LOCK) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
