@@ -233,7 +233,7 @@ def _scenario(tmp_path: Path, name: str, text: str) -> Path:
     return f
 
 
-@pytest.mark.parametrize("steps", [1, 3, 7])
+@pytest.mark.parametrize("steps", [pytest.param(1, marks=pytest.mark.slow), 3, pytest.param(7, marks=pytest.mark.slow)])
 def test_short_episodes_diagnose_and_learn(tmp_path, capsys, steps) -> None:
     f = _scenario(tmp_path, "short", f"extends: normal\nname: short\nworld:\n  task:\n    steps: {steps}\n")
     assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "d")]) == 0
@@ -248,8 +248,10 @@ def test_a_model_delay_longer_than_the_episode_runs(tmp_path, capsys) -> None:
                                  "    extensions:\n      actuation_delay: {steps: 10}\n")  # fmt: skip
     assert main(["evaluate", "--scenario", str(f), "--world", "model", "--episodes", "20", "--json"]) == 0
     assert 0 <= json.loads(capsys.readouterr().out)["mean_payoff"] <= 1
-    assert main(["diagnose", str(f), "--episodes", "24"]) == 0
-    assert main(["learn", "--scenario", str(f), "--generations", "1", "--model", "plain"]) == 0
+    m = tmp_path / "m.yaml"
+    m.write_text("extensions:\n  actuation_delay: {steps: 10}\n")
+    assert main(["diagnose", str(f), "--episodes", "24", "--model", str(m)]) == 0
+    assert main(["learn", "--scenario", str(f), "--generations", "1"]) == 0  # calibrates the scenario's model
 
 
 def test_the_model_monitor_runs_on_short_episodes(tmp_path, capsys) -> None:

@@ -105,7 +105,7 @@ def test_killed_study_with_the_model_monitor_resumes_to_identical_results(tmp_pa
     _kill_and_resume(tmp_path / "killed", want, args, keys=(*KEYS, "model_fits", "disagreements"))
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_killing_only_the_main_process_leaves_no_worker_and_resumes(uninterrupted, tmp_path, sig) -> None:
     _, want = uninterrupted
     _kill_and_resume(tmp_path / "killed", want, [], main_only=sig)
