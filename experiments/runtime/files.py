@@ -39,6 +39,8 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         os.replace(tmp, path)
     except OSError as e:  # a full disk, say: name the file it was writing
         Path(tmp).unlink(missing_ok=True)
+        if e.filename is not None and Path(str(e.filename)).name == MANIFEST:
+            raise  # the manifest's own error names it
         raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

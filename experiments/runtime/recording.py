@@ -18,7 +18,7 @@ from ...agents.sensors import SENSORS
 from ...world.errors import InputError
 from ...world.obstacles import Obstacles
 from ...world.rollout import Trace
-from .files import finish, temp_path
+from .files import write_bytes_atomic
 
 _CIRCLE = np.stack([np.cos(np.linspace(0, 2 * np.pi, 49)), np.sin(np.linspace(0, 2 * np.pi, 49))], axis=1)
 TRACKER_COLOR, TARGET_COLOR = (40, 140, 255), (255, 90, 60)
@@ -40,17 +40,19 @@ def refuse_destination(path: Path) -> None:
 
 
 class Recording:
-    """A stream that writes to a temporary file and moves it into place on :meth:`close`,
-    so a crashed run leaves no complete-looking ``.rrd``. Used as a context manager, a failure
-    while logging removes the temporary file; a failure to write it (a full disk) is one line."""
+    """A stream held in memory and written on :meth:`close` as one atomic file (temporary, then
+    rename), so a crashed run leaves no complete-looking ``.rrd``. Rerun's own file sink is not used:
+    on a full disk it can hang, and its errors come from a writer thread. Used as a context manager,
+    a failure while logging writes nothing; a failure to write (a full disk) is one line."""
 
     def __init__(self, path: Path, app: str, blueprint: rrb.Blueprint | None = None) -> None:
         self.path = Path(path)
         refuse_destination(self.path)
-        self._tmp = temp_path(self.path)  # unguessable, created afresh: never a planted link
         self.rec = rr.RecordingStream(app, recording_id=self.path.stem)
         self.rec.set_log_time_enabled(False)
-        self.rec.save(str(self._tmp), default_blueprint=blueprint)
+        self._memory = self.rec.memory_recording()
+        if blueprint is not None:
+            self.rec.send_blueprint(blueprint, make_active=False, make_default=True)
 
     def __enter__(self) -> Recording:
         return self
@@ -62,21 +64,19 @@ class Recording:
             self.discard()
 
     def discard(self) -> None:
-        """Stop writing and remove the temporary file."""
+        """Stop recording; nothing is written."""
         with contextlib.suppress(Exception):
             self.rec.disconnect()
-        self._tmp.unlink(missing_ok=True)
 
     def close(self) -> None:
         try:
-            self.rec.flush(timeout_sec=FLUSH_S)  # a writer stuck on a full disk raises instead of hanging
-            self.rec.disconnect()
-            finish(self._tmp, self.path)
-        except (RuntimeError, OSError) as e:
-            self._tmp.unlink(missing_ok=True)
-            why = getattr(e, "strerror", None) or str(e).splitlines()[0][:80]
-            raise InputError(f"{self.path}: cannot write the recording ({why}; is the disk full?); nothing was left "
-                             "behind") from None  # fmt: skip
+            self.rec.flush(timeout_sec=FLUSH_S)
+            data = self._memory.drain_as_bytes()
+        except RuntimeError as e:
+            raise InputError(f"{self.path}: cannot encode the recording ({str(e).splitlines()[0][:80]})") from None
+        finally:
+            self.discard()
+        write_bytes_atomic(self.path, data)  # a full disk: one line naming the file, no temporary left
 
 
 def episode_blueprint() -> rrb.Blueprint:
