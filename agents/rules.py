@@ -248,6 +248,11 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
     return Strategy(lo, hi, turn, speed, mean, var, default, None, str(name))
 
 
+def is_whole_number(x: object) -> bool:
+    """An int, never a bool (a record's episode number, a block's size)."""
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
 def is_finite_number(x: object) -> bool:
     """A finite int or float; never a bool (YAML's false is not speed 0)."""
     if isinstance(x, bool) or not isinstance(x, (int, float)):

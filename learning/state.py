@@ -135,10 +135,7 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         return StateError(f"{path}: {key}: {msg}")
 
     cap = _cap(config)
-    try:
-        data = read_capped(path, cap, "learner state")
-    except InputError as e:
-        raise StateError(str(e)) from None
+    data = read_capped(path, cap, "learner state", StateError)
     try:
         _check_members(data, cap, fail)
         with np.load(io.BytesIO(data), allow_pickle=False) as f:

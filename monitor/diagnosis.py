@@ -224,6 +224,12 @@ def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: D
             "unidentifiable": unident}  # fmt: skip
 
 
+def heldout_needed(candidates: int, alpha: float) -> int:
+    """The fewest held-out episodes whose signed-rank p-value (2^-n at best) passes Holm's first step."""
+    need = int(np.ceil(np.log2(max(candidates, 1) / alpha) + 1e-12))
+    return need + (0.5**need * max(candidates, 1) >= alpha)  # at exactly alpha / candidates the test still fails
+
+
 def decidability(heldout: int, candidates: int, alpha: float) -> dict:
     """Can the tests decide at all? A paired signed-rank test over ``heldout`` episodes gives no p-value
     below 2^-heldout (every episode improving), and Holm's correction over a round's ``candidates``
@@ -233,8 +239,7 @@ def decidability(heldout: int, candidates: int, alpha: float) -> dict:
     >>> decidability(4, 11, 0.05)["decidable"], decidability(4, 11, 0.05)["episodes_needed"]
     (False, 16)
     """
-    need = int(np.ceil(np.log2(max(candidates, 1) / alpha) + 1e-12))
-    need += 0.5**need * max(candidates, 1) >= alpha  # at exactly alpha / candidates the test still fails
+    need = heldout_needed(candidates, alpha)
     return {"decidable": bool(heldout >= need), "heldout_episodes": int(heldout), "heldout_needed": need,
             "episodes_needed": 2 * need, "smallest_p": 0.5**heldout, "candidates": int(candidates), "alpha": alpha}  # fmt: skip
 

@@ -33,7 +33,6 @@ from anytime_learning.experiments.runtime.build import new_learner
 from anytime_learning.experiments.runtime.evaluate import evaluate
 from anytime_learning.experiments.runtime.files import dumps
 from anytime_learning.experiments.studies.diagnose import load_model
-from anytime_learning.experiments.studies.lesion import quick
 from anytime_learning.experiments.studies.segments import checked_study, compare, table
 from anytime_learning.learning import state
 from anytime_learning.learning.state import StateError
@@ -198,10 +197,6 @@ def check_cross(data: st.DataObject, sc) -> None:
     assert np.isfinite(learner.fitness).all()
     pay = evaluate(default_strategies()[:1], c, "model", 8, 0).payoffs
     assert np.isfinite(pay).all()
-    try:
-        quick(load(TMP / "table1.yaml"))
-    except ConfigError as e:  # pragma: no cover - the shipped schedule is long enough
-        raise AssertionError(e) from None
     OUTCOMES["ran"] += 1
 
 

@@ -17,7 +17,7 @@ import yaml
 
 from ...learning.config import LearnerConfig
 from ...monitor.config import MonitorConfig
-from ...monitor.diagnosis import DiagnosisConfig, decidability
+from ...monitor.diagnosis import DiagnosisConfig, heldout_needed
 from ...world.model import ModelParams
 from ...world.obstacles import room
 from ...world.physics import PhysicsParams
@@ -132,7 +132,7 @@ def check_model_monitor(scenario: Scenario, path: str | Path) -> None:
     mm, dc = scenario.monitor.model, scenario.diagnosis
     if scenario.anytime is None or "anytime_model" not in scenario.anytime.conditions:
         return
-    need = decidability(10**9, len(mm.candidates), dc.alpha)["episodes_needed"]
+    need = 2 * heldout_needed(len(mm.candidates), dc.alpha)
     for key in ("min_episodes", "calibrate_after", "window"):
         n = getattr(mm, key)
         if (n or key != "calibrate_after") and n < need:

@@ -203,19 +203,22 @@ def parse_yaml(text: str, source: str = "<yaml>") -> Any:
 
 def read_json(path: Path, cap: int = MAX_RESULT_BYTES) -> Any:
     """A results file of this project: a regular file of at most ``cap`` bytes, strict JSON (no NaN)."""
-    path = Path(path)
+    text = _text(Path(path), cap, "results file")
     try:
-        data = read_capped(path, cap, "results file")
-    except InputError as e:
-        raise ConfigError(str(e)) from None
-    try:
-        return json.loads(data.decode("utf-8"), parse_constant=_no_constant)
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{path}: byte {e.start}: not UTF-8 text") from None
+        return json.loads(text, parse_constant=_no_constant)
     except ValueError as e:
         raise ConfigError(f"{path}: not JSON ({str(e)[:100]})") from None
     except RecursionError:
         raise ConfigError(f"{path}: <top>: nested too deeply") from None
+
+
+def _text(path: Path, cap: int, what: str) -> str:
+    """A user's file as UTF-8 text, read through the one boundary."""
+    data = read_capped(path, cap, what, ConfigError)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: byte {e.start}: not UTF-8 text") from None
 
 
 def _no_constant(name: str) -> Any:
@@ -224,13 +227,4 @@ def _no_constant(name: str) -> Any:
 
 def read_yaml(path: Path) -> Any:
     """A user's YAML file: at most 1 MiB, UTF-8, no aliases, no duplicate keys."""
-    path = Path(path)
-    try:
-        data = read_capped(path, MAX_BYTES, "YAML file")
-    except InputError as e:
-        raise ConfigError(str(e)) from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ConfigError(f"{path}: byte {e.start}: not UTF-8 text") from None
-    return parse_yaml(text, str(path))
+    return parse_yaml(_text(Path(path), MAX_BYTES, "YAML file"), str(path))

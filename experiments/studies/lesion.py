@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ...agents.rules import is_finite_number
+from ...agents.rules import is_finite_number, is_whole_number
 from ...world.errors import InputError
 from ...world.physics import physics_path
 from ..config.scenario import Scenario, config_hash, dump
@@ -209,17 +209,13 @@ def cached_run(f: Path, h: str, condition: str, seed: int, n_blocks: int) -> tup
     for k in ("restarts", "adoptions", "model_fits", "disagreements", "performance_checks"):
         if not (isinstance(r.get(k, []), list) and all(isinstance(e, dict) for e in r.get(k, []))):
             return None, f"{k} is not a list of records"
-    if not all(_whole(e.get("episode")) and e["episode"] >= 1 for e in r.get("restarts", [])):
+    if not all(is_whole_number(e.get("episode")) and e["episode"] >= 1 for e in r.get("restarts", [])):
         return None, "a restart has no episode number"
     r.setdefault("restarts", [])
     r.setdefault("adoptions", [])
     if not is_finite_number(r.get("wall_s")):
         return None, "wall_s is not a number"
     return r, ""
-
-
-def _whole(x: object) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _close(pool: Executor, handle: Any) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from ...agents.rules import is_finite_number
+from ...agents.rules import is_finite_number, is_whole_number
 from ..config.schema import ConfigError
 
 ALPHA = 0.05
@@ -39,7 +39,7 @@ def checked_study(r: object, source: str, condition: str) -> dict:
     if condition not in conds:
         raise bad("conditions", f"{condition} is not among them; allowed: {', '.join(c[:30] for c in conds[:10])}")
     block = r["block"]
-    if not (_whole(block) and 1 <= block <= 10_000_000):
+    if not (is_whole_number(block) and 1 <= block <= 10_000_000):
         raise bad("block", "expected a whole number of episodes >= 1")
     blocks = r["blocks"]
     if not (isinstance(blocks, list) and 1 <= len(blocks) <= MAX_BLOCKS):
@@ -59,7 +59,7 @@ def checked_study(r: object, source: str, condition: str) -> dict:
     last = 0
     for i, seg in enumerate(schedule):
         first_last = (seg.get("first"), seg.get("last")) if isinstance(seg, dict) else (None, None)
-        if not all(_whole(x) for x in first_last) or first_last[0] != last + 1 or first_last[1] < first_last[0]:
+        if not all(is_whole_number(x) for x in first_last) or first_last[0] != last + 1 or first_last[1] < first_last[0]:
             raise bad(f"schedule[{i}]", f"expected first = {last + 1} and last >= first (whole episodes)")
         for k in ("mean", "sd", "max_turn_deg"):
             if seg.get(k) is not None and not _finite(seg[k]):
@@ -68,10 +68,6 @@ def checked_study(r: object, source: str, condition: str) -> dict:
     if -(-last // block) != len(blocks):
         raise bad("blocks", f"{len(blocks)} blocks; the schedule's {last} episodes in blocks of {block} make {-(-last // block)}")
     return r
-
-
-def _whole(x: object) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _finite(x: object) -> bool:
