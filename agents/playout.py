@@ -59,16 +59,16 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     sensed = np.empty((steps, N_SENSORS, n), np.int64)
     tracked = np.zeros((n, steps), dtype=bool)
     detected_at = np.full(n, -1, dtype=np.int64)
-    c, model = T.constants(task), mover.table
+    c, model, member = T.constants(task), mover.tables, mover.member
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
     state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, mover.prev, cmd_h, cmd_s)
     one = (T.TARGET, first)  # each episode's target, where its first run starts
     paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
                           mover.turn_rate[one], mover._vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
-                          model[T.TARGET])  # fmt: skip
+                          model[member[first], T.TARGET])  # fmt: skip
     args = (
         paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
-        range_bias(mover.effects), model, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
+        range_bias(mover.effects), model, member, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
         tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed,
         policy.fired, policy.kind, sensed, tracked, np.zeros(n, dtype=bool), detected_at,
     )  # fmt: skip
@@ -84,8 +84,8 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 
 @T.jit
 def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, prev, cmd_h, cmd_s, m):
-    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; the target's
-    own row of the model's table): its state after every step, (steps, episodes, 11): x, y, heading, turn rate,
+    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; ``m[j]`` the
+    target's row of the episode's member of the model's tables): its state after every step, (steps, episodes, 11): x, y, heading, turn rate,
     vx, vy, speed, the commanded heading and speed it walks on, and the (turn, speed) it asked."""
     out = np.empty((steps, rows.shape[0], 11))
     f = np.empty(4 * WIDTH)
@@ -97,7 +97,7 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, pr
         for t in range(steps):
             ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
                                      z[t, T._SPEED, r])  # fmt: skip
-            px, py, hd, tr, vx, vy, v, pt, ps = step_one(px, py, hd, tr, vx, vy, pt, ps, ch, cs, m, f)
+            px, py, hd, tr, vx, vy, v, pt, ps = step_one(px, py, hd, tr, vx, vy, pt, ps, ch, cs, m[j], f)
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
             o[9], o[10] = pt, ps
@@ -106,10 +106,11 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, pr
 
 @T.jit
 def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, bias,
-           m, masks, valid, default, turn_tab, speed_tab,
+           m, member, masks, valid, default, turn_tab, speed_tab,
            order, strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed,
            tracked, detected, detected_at):  # fmt: skip
-    """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``)."""
+    """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``);
+    episode ``i`` moves with the model's member ``m[member[i]]``."""
     readings = np.empty((4, hi - lo))
     me, it = T.TRACKER, T.TARGET
     e = slice(lo, hi)
@@ -120,7 +121,7 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
     def move(a, i):  # a closure: compiled inline, without passing the arrays
         x, y, h, w, vx, vy, v, pt, ps = step_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
                                                  vrel[a, i, 1], prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i],
-                                                 m[a], f)  # fmt: skip
+                                                 m[member[i], a], f)  # fmt: skip
         pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
         speed[a, i], prev[a, i, 0], prev[a, i, 1] = v, pt, ps
 

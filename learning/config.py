@@ -51,6 +51,16 @@ class OperatorConfig:
 
 
 @dataclass(frozen=True)
+class RobustConfig:
+    """Robust learning: each generation's episodes are spread over ``models`` kinematic models, the model and
+    perturbations of its dynamics by a relative ``spread`` (``world.ensemble``), so a strategy cannot exploit
+    one model's errors. 1 model: the model alone."""
+
+    models: int = field(default=1, metadata={"min": 1, "max": 64, "doc": "the model, then models - 1 perturbed"})
+    spread: float = field(default=0.0, metadata={"min": 0.0, "max": 2.0, "doc": "sd of the log of each dynamic parameter"})
+
+
+@dataclass(frozen=True)
 class LearnerConfig:
     population: int = field(default=50, metadata={"min": 2, "max": 10_000, "doc": "the paper: 50"})
     episodes: int = field(default=20, metadata={"min": 1, "max": 100_000, "doc": "the paper: 20 per generation"})
@@ -71,6 +81,7 @@ class LearnerConfig:
     initial: Shares = Shares()
     restart: RestartConfig = RestartConfig()
     operators: OperatorConfig = OperatorConfig()
+    robust: RobustConfig = RobustConfig()
     hypothesis_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "the paper: 10"})
     hypothesis_top: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "the paper: top 20%"})
     hypothesis_episodes: int = field(default=100, metadata={"min": 1, "max": 100_000, "doc": "the paper: 100"})

@@ -15,6 +15,7 @@ from ..agents.decision import DecisionMaker
 from ..agents.defaults import default_strategies, random_strategy
 from ..agents.playout import rollout
 from ..agents.rules import Strategy
+from ..world.ensemble import members
 from ..world.model import KinematicModel, ModelParams
 from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
 from . import operators as op
@@ -64,7 +65,7 @@ class Learner:
     threads: int = 1  # threads that play the model's episodes (the results do not depend on it; not saved)
 
     def __post_init__(self) -> None:
-        self._world = KinematicModel(self.model)
+        self._world = self._model_world(self.model)
         if not self.population:
             self.population = self.new_population(self.config.initial)
 
@@ -110,13 +111,18 @@ class Learner:
             self.task = task
         if model is not None:
             self.model = model
-            self._world = KinematicModel(model)
+            self._world = self._model_world(model)
         policy = self.config.restart.policy
         shares = self.config.restart.paper if policy == "paper" else self.config.restart.case
         ranked = [self.population[i] for i in np.argsort(-self._last_fitness(), kind="stable")]
         self.population = self.new_population(shares, survivors=ranked)
         self.hypothesis = None
         self.epoch += 1
+
+    def _model_world(self, model: ModelParams) -> KinematicModel:
+        """The model the episodes are played on: ``model``, or with robust learning an ensemble around it."""
+        r = self.config.robust
+        return KinematicModel.over(members(model, r.models, r.spread)) if r.models > 1 else KinematicModel(model)
 
     def _last_fitness(self) -> np.ndarray:
         f = self.fitness

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import task as T
-from .effects import ACTUATOR, Extensions, SensorBias, bound, current_velocity, drag_keep, range_bias, slip_keep
+from .effects import (ACTUATOR, Extensions, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias,
+                      slip_keep)  # fmt: skip
 from .residual import WIDTH, Residual, correct_one, features_one
 
 
@@ -48,9 +50,34 @@ class KinematicModel:
         self._current = current_velocity(ext)
         if params.residual.any:
             self._current = self._current + params.residual.drift()[:, None, :]
-        self._table = table(params)
+        self._tables = table(params)[None]
+        self.member = np.zeros(0, np.int64)
+
+    @classmethod
+    def over(cls, members: Sequence[ModelParams]) -> KinematicModel:
+        """One model whose episodes differ in their dynamics: the episode of draws ``r`` moves as ``members[r %
+        len(members)]``, so every strategy that plays an episode meets the same member in it. The members may
+        differ in everything the model's table holds, not in what the episode loop or the sensors read (a delay,
+        a sensor's bias) or in their current and drift."""
+        first, *rest = members
+        model = cls(first)
+        for m in rest:
+            other = cls(m)
+            same = (delay_steps(other.effects) == delay_steps(model.effects)
+                    and range_bias(other.effects) == range_bias(model.effects)
+                    and np.array_equal(other._current, model._current))  # fmt: skip
+            if not same:
+                raise ValueError("an ensemble's members share their delay, sensor bias, current and drift")
+        model._tables = np.stack([table(m) for m in members])
+        return model
+
+    def _assign(self, n: int, rows: np.ndarray | None) -> None:
+        """Each episode's member: that of its row of draws (of its place in the batch without rows)."""
+        rows = np.arange(n) if rows is None else np.asarray(rows, np.int64)
+        self.member = rows % self._tables.shape[0]
 
     def reset(self, placement: T.Placement) -> None:
+        self._assign(placement.pos.shape[1], placement.rows)
         self.pos = placement.pos.copy()
         self.heading = placement.heading.copy()
         self.speed = placement.speed.copy()
@@ -71,6 +98,7 @@ class KinematicModel:
         the (heading, speed) commanded the step before (the residual's terms read it; default: as it is)."""
         self.pos = np.array(pos, dtype=float)
         self.heading = np.array(heading, dtype=float)
+        self._assign(self.heading.shape[-1], None)
         self.turn_rate = np.zeros_like(self.heading) if turn_rate is None else np.array(turn_rate, dtype=float)
         self._vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
@@ -82,13 +110,14 @@ class KinematicModel:
         return None
 
     @property
-    def table(self) -> np.ndarray:
-        """(2, COLUMNS) per-agent parameters in the ``M_*`` columns: what :func:`move_one` takes after the command."""
-        return self._table
+    def tables(self) -> np.ndarray:
+        """(members, 2, COLUMNS) per-agent parameters in the ``M_*`` columns: what :func:`move_one` takes after the
+        command; episode ``i`` moves with member ``self.member[i]`` (one member unless made by :meth:`over`)."""
+        return self._tables
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, self.prev, cmd_heading, cmd_speed,
-              self._table)  # fmt: skip
+              self._tables, self.member)  # fmt: skip
 
 
 def table(params: ModelParams) -> np.ndarray:
@@ -129,15 +158,16 @@ def table(params: ModelParams) -> np.ndarray:
 
 
 @T.jit
-def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, m):
-    """One decision step of every agent of every episode, in place (see :func:`step_one`)."""
+def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, tables, member):
+    """One decision step of every agent of every episode, in place (see :func:`step_one`); episode ``i`` with
+    the rows ``tables[member[i]]``."""
     f = np.empty(4 * WIDTH)
     for a in range(2):
         for i in range(pos.shape[1]):
             pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i], \
                 prev[a, i, 0], prev[a, i, 1] = step_one(
                     pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
-                    prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i], m[a], f,
+                    prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i], tables[member[i], a], f,
                 )  # fmt: skip
 
 
@@ -169,7 +199,7 @@ def move_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: f
     ones. Plain (no lag, turn limit, drag or slip): the command is met at once. With an actuator effect,
     :func:`_actuated` takes the step.
 
-    ``m`` is the agent's row of :meth:`KinematicModel.table`. Returns the new (x, y, heading, turn rate,
+    ``m`` is the agent's row of :attr:`KinematicModel.tables`. Returns the new (x, y, heading, turn rate,
     vx, vy, speed); scalars in and out, so the batched loop and the learner's compiled playout share this
     one copy."""
     cx, cy = m[M_CX], m[M_CY]

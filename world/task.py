@@ -177,6 +177,7 @@ class Placement:
     pos: np.ndarray
     heading: np.ndarray
     speed: np.ndarray
+    rows: np.ndarray | None = None  # the episodes' draws (``EpisodeNoise.rows``): the same row, the same episode
 
 
 def place(task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise) -> Placement:
@@ -190,7 +191,7 @@ def place(task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise) -> Placemen
     pos[TARGET, :, 1] = rng_ * np.sin(bearing)
     heading = np.stack([2.0 * np.pi * u[:, 2], 2.0 * np.pi * u[:, 3]]) - np.pi
     v0 = np.maximum(speed.mean + speed.sd * ndtri(u[:, 4]), 0.0)
-    return Placement(pos=pos, heading=heading, speed=np.stack([np.zeros(n), v0]))
+    return Placement(pos=pos, heading=heading, speed=np.stack([np.zeros(n), v0]), rows=noise.rows)
 
 
 # The task's constants as one float vector, for the compiled kernels.
