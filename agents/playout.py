@@ -84,9 +84,10 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
 
 @T.jit
 def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, prev, cmd_h, cmd_s, m):
-    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; ``m[j]`` the
-    target's row of the episode's member of the model's tables): its state after every step, (steps, episodes, 11): x, y, heading, turn rate,
-    vx, vy, speed, the commanded heading and speed it walks on, and the (turn, speed) it asked."""
+    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; ``m[j]``
+    the target's row of the episode's member of the model's tables): its state after every step,
+    (steps, episodes, 11): x, y, heading, turn rate, vx, vy, speed, the commanded heading and speed
+    it walks on, and the (turn, speed) it asked."""
     out = np.empty((steps, rows.shape[0], 11))
     f = np.empty(4 * WIDTH)
     for j in range(rows.shape[0]):

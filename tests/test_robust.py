@@ -24,7 +24,6 @@ from anytime_learning.world.ensemble import members, perturb
 from anytime_learning.world.model import KinematicModel, ModelParams
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
-
 from tests.test_playout import population
 
 BOATLIKE = ModelParams(Extensions(

@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import task as T
-from .effects import (ACTUATOR, Extensions, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias,
-                      slip_keep)  # fmt: skip
+from .effects import ACTUATOR, Extensions, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias, slip_keep
 from .residual import WIDTH, Residual, correct_one, features_one
 
 
