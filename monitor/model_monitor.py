@@ -186,7 +186,11 @@ class ModelMonitor:
                 self._disagreement = d
                 self._disagreements.append(d)
             self._disagreeing = True
-        if moved and (explained or v["closure"] >= self._cfg.min_closure):  # the best model it has
+        closure = v["closure"]
+        if found and v["one_step_rms_before"] > 0:  # the model it would adopt is the catalogue's and the residual
+            closure = max(closure, 1.0 - (v["one_step_rms_residual"] / v["one_step_rms_before"]) ** 2)
+        record["closure"] = closure
+        if moved and (explained or closure >= self._cfg.min_closure):  # the best model it has
             self._model = new
             self._changed = new
             record["restart"] = True

@@ -77,6 +77,20 @@ def test_an_effect_left_out_of_the_candidates_is_a_disagreement_and_the_performa
     assert len(r["blocks"]) == 11 and all(np.isfinite(r["blocks"]))
 
 
+def test_an_effect_left_out_that_the_residual_can_express_restarts_learning_with_the_residual() -> None:
+    """A sensor's bias the catalogue may not name: the residual's reading constant takes it, at its size, and
+    the learner restarts on the catalogue's model plus the residual (judged by what the two close together)."""
+    sc = short(on_ideal(load("table1")), [seg(1, 30), seg(31, 90, sensor_bias=E.SensorBias(-260.0))])
+    mm = dataclasses.replace(sc.monitor.model, candidates=tuple(c for c in CANDIDATES if c != "sensor_bias"))
+    sc = dataclasses.replace(sc, monitor=dataclasses.replace(sc.monitor, model=mm))
+    r = run(sc, "anytime_model", 3)
+    took = [f for f in r["model_fits"] if f["restart"] and f["kind"] == "catalogue and residual" and f["episode"] > 31]
+    assert took, [(f["episode"], f["kind"], f["restart"], f.get("closure")) for f in r["model_fits"]]
+    const = took[0]["residual"]["tracker.range_reading"]["const"]
+    assert abs(const + 260.0) < 0.1 * 260.0, const
+    assert took[0]["closure"] >= sc.diagnosis.min_closure and "sensor_bias" not in took[0]["effects"]
+
+
 def test_the_model_monitor_is_a_river_style_estimator() -> None:
     sc = on_ideal(load("table1"))
     m = ModelMonitor(sc.monitor.model, sc.diagnosis, sc.world.task, sc.world.model)
