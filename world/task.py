@@ -15,6 +15,8 @@ import numba
 import numpy as np
 from scipy.special import ndtri
 
+from . import kernel_cache
+
 TRACKER, TARGET = 0, 1
 
 
@@ -135,6 +137,7 @@ def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
 
 
 _TWO_PI = 2.0 * np.pi
+kernel_cache.register()  # before the first kernel: a cached kernel is keyed on every kernel source, not its own file
 jit = numba.njit(cache=True, nogil=True, fastmath=False)
 
 
