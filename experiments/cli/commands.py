@@ -195,7 +195,8 @@ def cmd_run(a: argparse.Namespace) -> int:
         scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(scenario.anytime, record=False))
     out = Path(a.out)
     with claim(out, a.force):
-        res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler)
+        res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler,
+                        threads=a.threads)  # fmt: skip
     blocks = res["blocks"]
     parts = []
     for pair in blocks[0]["p_values"] if blocks else []:
@@ -294,6 +295,12 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="out/table1")
     r.add_argument("--seeds", type=_positive, default=None, help="default: the scenario's anytime.seeds")
     r.add_argument("--workers", type=_positive, default=2)
+    r.add_argument(
+        "--threads",
+        type=_threads,
+        default=1,
+        help="threads per run for the learner's model episodes (same results): for fewer runs than cores",
+    )
     r.add_argument("--executor", choices=("local", "dask"), default="local")
     r.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
     r.add_argument("--quick", action="store_true", help="a small preset for smoke tests")

@@ -38,14 +38,17 @@ def run(
     seed: int,
     record: Path | None = None,
     progress: Callable[[int], None] | None = None,
+    threads: int = 1,
 ) -> dict:
     """One run of the study; returns its result (JSON-ready) and writes its recording.
-    ``progress(k)`` is called after executed episode ``k``."""
+    ``progress(k)`` is called after executed episode ``k``; ``threads`` play the learner's model episodes
+    (the result does not depend on it)."""
     if condition not in CONDITIONS:
         raise ValueError(f"condition {condition!r}; allowed: {', '.join(CONDITIONS)}")
     t0 = time.perf_counter()
     ac, task = scenario.anytime, scenario.world.task
     learner = new_learner(scenario, seed)
+    learner.threads = threads
     monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition != "baseline" else None
     model_monitor = None
     if condition == "anytime_model":

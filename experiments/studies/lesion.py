@@ -35,6 +35,7 @@ from ..runtime.files import note, tie_to_parent, write_json_atomic, write_text_a
 from ..runtime.progress import bar
 from .figure import figure4
 from .segments import segments
+from .warm import compile_before_workers
 
 EXECUTORS = ("local", "dask")
 
@@ -59,7 +60,7 @@ def quick(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, anytime=ac, monitor=mc)
 
 
-def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = None) -> dict:
+def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = None, threads: int = 1) -> dict:
     """One run in a worker; ``ticks`` (a queue, or None) hears every 10th executed episode."""
     runs = Path(out) / "runs"
     record = runs / f"{condition}-seed{seed}.rrd" if scenario.anytime.record else None
@@ -68,7 +69,7 @@ def _job(scenario: Scenario, condition: str, seed: int, out: str, ticks: Any = N
         if k % 10 == 0:
             ticks.put(10)
 
-    return run(scenario, condition, seed, record=record, progress=tick if ticks is not None else None)
+    return run(scenario, condition, seed, record=record, progress=tick if ticks is not None else None, threads=threads)
 
 
 def _executor(kind: str, workers: int, scheduler: str | None) -> tuple[Executor, Any]:
@@ -108,7 +109,10 @@ def run_study(
     executor: str = "local",
     scheduler: str | None = None,
     progress: bool = True,
+    threads: int = 1,
 ) -> dict:
+    """Every (condition, seed) run not already in ``out``, on ``workers`` processes with ``threads`` threads each
+    for the learner's model episodes (the results do not depend on either)."""
     check_learner_memory(scenario)  # before any worker starts
     t0 = time.perf_counter()
     seeds = seeds or scenario.anytime.seeds
@@ -136,7 +140,8 @@ def run_study(
         print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {used} workers)",
               file=sys.stderr, flush=True)  # fmt: skip
     if todo:
-        _run_jobs(scenario, out, todo, results, len(jobs), h, workers, executor, scheduler, progress)
+        compile_before_workers(scenario, progress, threads)  # once, here: not in every worker at once
+        _run_jobs(scenario, out, todo, results, len(jobs), h, workers, executor, scheduler, progress, threads)
     summary = aggregate(scenario, results, seeds)
     summary["wall_s"] = time.perf_counter() - t0
     summary["runs_wall_s"] = {f"{c}-seed{s}": results[(c, s)]["wall_s"] for c, s in jobs}
@@ -150,7 +155,7 @@ def run_study(
 
 
 def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: int, h: str, workers: int, executor: str,
-              scheduler: str | None, progress: bool) -> None:  # fmt: skip
+              scheduler: str | None, progress: bool, threads: int = 1) -> None:  # fmt: skip
     """Run the missing runs; write each one's result as soon as it is finished."""
     workers = max(1, min(workers, len(todo), os.cpu_count() or 1))  # never more processes than jobs or cores
     pool, handle = _executor(executor, workers, scheduler)
@@ -158,7 +163,8 @@ def _run_jobs(scenario: Scenario, out: Path, todo: list, results: dict, total: i
     ticks = manager.Queue() if manager is not None else None
     display = bar(len(todo) * scenario.anytime.episodes, "study", "episode", progress)
     try:
-        futures: dict[Future, tuple[str, int]] = {pool.submit(_job, scenario, c, s, str(out), ticks): (c, s) for c, s in todo}
+        futures: dict[Future, tuple[str, int]] = {pool.submit(_job, scenario, c, s, str(out), ticks, threads): (c, s)
+                                             for c, s in todo}  # fmt: skip
         pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
