@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world.effects import delay_steps
+from ..world.effects import current_velocity, delay_steps
 from ..world.model import ModelParams
 from ..world.residual import LIBRARY as RESIDUAL_LIBRARY
 from ..world.residual import MAX_TERMS, VARIABLES, WIDTH, features_into
@@ -42,7 +42,7 @@ class Residuals:
 def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms), computed by the very
     function the model's residual step uses (``world.residual.features_one``)."""
-    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions))
+    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), current_velocity(model.extensions))
     prev = previous_commands(log, h_cmd, s_cmd)
     shape = h_cmd.shape
     flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)

@@ -185,3 +185,25 @@ def test_two_candidates_the_data_cannot_tell_apart_are_reported_with_what_would_
 class _Log:
     def __init__(self, strategy: np.ndarray) -> None:
         self.strategy = strategy
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+def test_the_true_model_replays_a_current_with_a_delay_exactly(delay: int) -> None:
+    """Until the first command lands, the tracker holds its speed through the water; the replay used to hold its
+    ground speed, so a current with a delay biased the fit (a speed lag of 1.017 or 1.040 with an interval that
+    excluded the true 1.0, and a current 0.5% short)."""
+    from anytime_learning.agents.defaults import default_strategies
+    from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.fitting import model_with
+    from anytime_learning.monitor.replay import residuals
+
+    sc = physics_with(current=E.Current((-35.0, 50.0)), actuation_delay=E.ActuationDelay(delay))
+    log = log_physics(sc, default_strategies(), 24, seed=61)
+    ideal = sc.world.physics.ideal
+    truth = model_with(ModelParams(), {
+        "speed_lag": np.array([ideal.tracker.speed_time_constant, ideal.target.speed_time_constant]),
+        "turn_rate_limit": np.array([ideal.tracker.max_turn_rate_deg, ideal.target.max_turn_rate_deg]),
+        "current": np.array([-35.0, 50.0]), "actuation_delay": np.array([delay]),
+    })  # fmt: skip
+    motion = residuals(log, truth)[:-1]  # the variables of motion (the range reading's residual is its sensor noise)
+    assert np.nanmax(np.abs(motion)) < 1e-6, np.nanmax(np.abs(motion))
