@@ -16,10 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world.effects import current_velocity, delay_steps
-from ..world.model import ModelParams
+from ..world.effects import delay_steps
+from ..world.model import KinematicModel, ModelParams
 from ..world.residual import LIBRARY as RESIDUAL_LIBRARY
 from ..world.residual import MAX_TERMS, VARIABLES, WIDTH, features_into
+from ..world.task import TRACKER
 from .gap import OBS, episode_gaps, gap, paired_p
 from .replay import AGENTS, EpisodeLog, applied_commands, one_step, previous_commands, residuals
 
@@ -42,7 +43,7 @@ class Residuals:
 def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms), computed by the very
     function the model's residual step uses (``world.residual.features_one``)."""
-    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), current_velocity(model.extensions))
+    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
     prev = previous_commands(log, h_cmd, s_cmd)
     shape = h_cmd.shape
     flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)

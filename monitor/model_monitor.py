@@ -29,7 +29,7 @@ from ..world.task import TargetSpeed, TaskParams
 from .config import ModelMonitorConfig
 from .diagnosis import DiagnosisConfig, check, diagnose
 from .fitting import effect_summary, model_with
-from .gap import episode_gaps, floor_residuals
+from .gap import episode_gaps, floor_residuals, gap
 from .replay import EpisodeLog, residuals
 
 
@@ -187,8 +187,10 @@ class ModelMonitor:
                 self._disagreements.append(d)
             self._disagreeing = True
         closure = v["closure"]
-        if found and v["one_step_rms_before"] > 0:  # the model it would adopt is the catalogue's and the residual
-            closure = max(closure, 1.0 - (v["one_step_rms_residual"] / v["one_step_rms_before"]) ** 2)
+        if found:  # the model it would adopt is the catalogue's and the residual: what it closes of the gap its model
+            # leaves now (the diagnosis's own closure is of the catalogue alone, from a model without its residual)
+            now = gap(residuals(ho, self._model))
+            closure = 1.0 - gap(residuals(ho, new)) / now if now > 0 else 0.0
         record["closure"] = closure
         if moved and (explained or closure >= self._cfg.min_closure):  # the best model it has
             self._model = new

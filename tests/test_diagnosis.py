@@ -207,3 +207,20 @@ def test_the_true_model_replays_a_current_with_a_delay_exactly(delay: int) -> No
     })  # fmt: skip
     motion = residuals(log, truth)[:-1]  # the variables of motion (the range reading's residual is its sensor noise)
     assert np.nanmax(np.abs(motion)) < 1e-6, np.nanmax(np.abs(motion))
+
+
+def test_a_model_with_a_drift_and_a_delay_replays_its_own_episodes_exactly() -> None:
+    """The floor: the model against episodes it made itself. With a residual drift (a current the catalogue did not
+    name) and a delay, the replay must hold the tracker's speed through the water as the model has it."""
+    from anytime_learning.agents.defaults import default_strategies
+    from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.gap import floor_residuals
+    from anytime_learning.world.residual import AgentResidual, PositionTerms, Residual
+
+    sc = physics_with(actuation_delay=E.ActuationDelay(2))
+    log = log_physics(sc, default_strategies(), 12, seed=62)
+    drift = AgentResidual(dx=PositionTerms(const=-28.0), dy=PositionTerms(const=33.0))
+    model = dataclasses.replace(ModelParams(E.Extensions(actuation_delay=E.ActuationDelay(2), current=E.Current((10.0, 0.0)))),
+                                residual=Residual(drift, drift))  # fmt: skip
+    floor = floor_residuals(log, default_strategies(), sc.world.task, sc.world.target, model)[:-1]
+    assert np.nanmax(np.abs(floor)) < 1e-6, np.nanmax(np.abs(floor))

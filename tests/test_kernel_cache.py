@@ -84,3 +84,15 @@ def test_after_the_compile_step_the_workers_compile_nothing(tmp_path, threads: i
              "--seeds", "1", "--threads", str(threads), "--out", str(tmp_path / "out")]  # fmt: skip
     second = subprocess.run(study, env=env, capture_output=True, text=True, check=True)
     assert "data saved" not in second.stdout, [ln for ln in second.stdout.splitlines() if "data saved" in ln][:5]
+
+
+def test_a_failed_compile_step_is_one_line_and_the_study_goes_on(capsys) -> None:
+    import dataclasses
+
+    from anytime_learning.experiments.config.scenario import load
+    from anytime_learning.experiments.studies.warm import compile_before_workers
+
+    broken = dataclasses.replace(load("table1"), name=lambda: None)  # cannot be sent to the compile process
+    s = compile_before_workers(broken)
+    err = capsys.readouterr().err
+    assert isinstance(s, float) and "compiling the kernels ahead failed" in err and "the runs compile them" in err

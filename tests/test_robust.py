@@ -21,7 +21,7 @@ from anytime_learning.world.effects import (
     TurnRateLimit,
 )
 from anytime_learning.world.ensemble import members, perturb
-from anytime_learning.world.model import KinematicModel, ModelParams
+from anytime_learning.world.model import M_ACCEL, KinematicModel, ModelParams
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
 from tests.test_playout import population
@@ -53,6 +53,16 @@ def test_a_member_keeps_a_parameter_within_its_range() -> None:
     for _ in range(20):
         e = perturb(m, 2.0, np.random.default_rng(_)).extensions
         assert 0.0 <= e.lateral_slip.slip <= 0.99 and 1.0 <= e.turn_rate_limit.target_deg <= 180.0
+
+
+def test_a_bound_near_its_top_stays_a_bound() -> None:
+    """At the top of its range a bound is no bound: a member drawn above it is held just below, so it keeps the effect."""
+    m = ModelParams(Extensions(acceleration_limit=AccelerationLimit(9000.0, 9e6, 9000.0, 1e4, 1e7, 1e4)))
+    for k in range(30):
+        e = perturb(m, 1.0, np.random.default_rng(k)).extensions.acceleration_limit
+        assert e.tracker < 1e4 and e.tracker_power < 1e7 and e.tracker_brake < 1e4
+        assert e.target == 1e4 and e.target_power == 1e7  # and no bound stays no bound
+    assert KinematicModel(perturb(m, 3.0, np.random.default_rng(0))).tables[0, 0, M_ACCEL] < np.inf
 
 
 def play(model: KinematicModel, loop, noise, pop, task, speed):
@@ -117,7 +127,8 @@ def test_the_learner_plays_the_ensemble_and_stays_reproducible() -> None:
 
 
 def test_a_bad_robust_setting_is_one_line(tmp_path) -> None:
-    for bad, key in (("models: 0", "models"), ("spread: -1", "spread"), ("spread: .nan", "spread")):
+    for bad, key in (("models: 0", "models"), ("spread: -1", "spread"), ("spread: .nan", "spread"),
+                     ("models: 21", "at most learning.episodes")):  # fmt: skip
         p = tmp_path / "s.yaml"
         p.write_text(f"extends: normal\nlearning:\n  robust:\n    {bad}\n")
         with pytest.raises(ConfigError, match=key) as e:

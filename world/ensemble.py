@@ -18,6 +18,7 @@ True
 from __future__ import annotations
 
 import dataclasses
+import json
 import zlib
 from dataclasses import fields
 
@@ -42,9 +43,9 @@ def perturb(params: ModelParams, spread: float, rng: np.random.Generator) -> Mod
         new = {}
         for f in fields(e):
             v, lo, hi = float(getattr(e, f.name)), f.metadata["min"], f.metadata["max"]
-            z = rng.standard_normal()  # drawn for every parameter, so members do not shift when one is absent
-            if v != 0.0 and v < hi:
-                new[f.name] = float(np.clip(v * np.exp(spread * z), lo, hi))
+            z = rng.standard_normal()  # drawn for every parameter of a present effect, absent or at the top or not
+            if v != 0.0 and v < hi:  # below the top, which is "no bound" for a bound: a member keeps its effect
+                new[f.name] = float(np.clip(v * np.exp(spread * z), lo, np.nextafter(hi, lo)))
         kw[name] = dataclasses.replace(e, **new)
     return dataclasses.replace(params, extensions=dataclasses.replace(ext, **kw))
 
@@ -54,5 +55,6 @@ def members(params: ModelParams, k: int, spread: float) -> tuple[ModelParams, ..
     the model's parameters."""
     if k < 1:
         raise ValueError(f"an ensemble has at least 1 model, not {k}")
-    rng = np.random.default_rng(zlib.crc32(repr((params, spread)).encode()))
+    key = json.dumps([dataclasses.asdict(params), spread], sort_keys=True, default=float)  # floats, whatever their type
+    rng = np.random.default_rng(zlib.crc32(key.encode()))
     return (params, *(perturb(params, spread, rng) for _ in range(k - 1)))

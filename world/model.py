@@ -87,6 +87,12 @@ class KinematicModel:
         self.prev = np.stack([self.heading, ground], axis=-1)  # the last (heading, speed) commanded: none yet
 
     @property
+    def water(self) -> np.ndarray:
+        """(2, 2) each agent's velocity of the water under it, as the model moves it: the current plus the residual's
+        drift (ground velocity less this is the velocity through the water)."""
+        return np.broadcast_to(self._current, (2, 1, 2)).reshape(2, 2)
+
+    @property
     def vel(self) -> np.ndarray:
         """Ground velocity (water-relative velocity plus the current)."""
         return self._vrel + self._current
@@ -115,6 +121,8 @@ class KinematicModel:
         return self._tables
 
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
+        if len(self.member) != self.pos.shape[1]:  # the kernel does not check its indices
+            raise RuntimeError("the model moves episodes it was not reset or set for")
         _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, self.prev, cmd_heading, cmd_speed,
               self._tables, self.member)  # fmt: skip
 

@@ -123,6 +123,9 @@ def load(path: str | Path) -> Scenario:
     if lc.elitism >= lc.population:
         raise ConfigError(f"{path}: learning.elitism: {lc.elitism} must be less than learning.population "
                           f"({lc.population}); with no place left for offspring nothing is learned")  # fmt: skip
+    if lc.robust.models > lc.episodes:
+        raise ConfigError(f"{path}: learning.robust.models: {lc.robust.models} must be at most learning.episodes "
+                          f"({lc.episodes}); each generation's episodes are dealt out to the models in turn")  # fmt: skip
     return scenario
 
 

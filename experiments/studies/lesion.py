@@ -139,11 +139,16 @@ def run_study(
         used = max(1, min(workers, len(todo), os.cpu_count() or 1)) if executor == "local" else workers
         print(f"{len(jobs)} runs: {len(results)} done before, {len(todo)} to run ({executor}, {used} workers)",
               file=sys.stderr, flush=True)  # fmt: skip
+    compile_s = 0.0
     if todo:
-        compile_before_workers(scenario, progress, threads)  # once, here: not in every worker at once
+        if executor == "local" or scheduler is None:  # a remote scheduler's workers do not share this disk's cache
+            left = tuple(c for c in conditions if any(c == c_ for c_, _ in todo))
+            ahead = dataclasses.replace(scenario, anytime=dataclasses.replace(scenario.anytime, conditions=left))
+            compile_s = compile_before_workers(ahead, progress, threads)  # once, here: not in every worker at once
         _run_jobs(scenario, out, todo, results, len(jobs), h, workers, executor, scheduler, progress, threads)
     summary = aggregate(scenario, results, seeds)
-    summary["wall_s"] = time.perf_counter() - t0
+    summary["wall_s"] = time.perf_counter() - t0  # all of it, the compile step included
+    summary["compile_s"] = compile_s
     summary["runs_wall_s"] = {f"{c}-seed{s}": results[(c, s)]["wall_s"] for c, s in jobs}
     checks = sum(results[j].get("model_check_s", 0.0) for j in jobs)
     summary["model_check_s"] = checks

@@ -34,16 +34,26 @@ def tiny(scenario: Scenario, threads: int = 1) -> Scenario:
     anytime = dataclasses.replace(ac, episodes=k - 1, schedule=tuple(sched), block=k - 1, block_eval_episodes=20,
                                   adopt_episodes=10, learning_episodes_per_executed=8, record=False)  # fmt: skip
     extract = 2 * MIN_CHUNK if threads > 1 else 10  # the threaded playout runs only on as many episodes
-    learning = dataclasses.replace(scenario.learning, population=4, episodes=2, hypothesis_episodes=extract, elitism=1)
+    robust = dataclasses.replace(scenario.learning.robust, models=min(scenario.learning.robust.models, 2))
+    learning = dataclasses.replace(scenario.learning, population=4, episodes=2, hypothesis_episodes=extract, elitism=1,
+                                   hypothesis_every=1, robust=robust)  # fmt: skip
     return dataclasses.replace(scenario, anytime=anytime, learning=learning)
 
 
 def compile_before_workers(scenario: Scenario, progress: bool = True, threads: int = 1) -> float:
     """:func:`compile_kernels` in a fresh process of its own, which dies with this one: the caller's process never
-    starts numba's threads, which its forked workers could not use (numba's thread pool does not survive a fork)."""
+    starts numba's threads, which its forked workers could not use (numba's thread pool does not survive a fork).
+    It is only a head start: if it fails, the runs compile what they need, and the study goes on."""
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(1, mp_context=ctx, initializer=tie_to_parent, initargs=(os.getpid(),)) as pool:
-        return pool.submit(compile_kernels, scenario, progress, threads).result()
+    t0 = time.perf_counter()
+    try:
+        with ProcessPoolExecutor(1, mp_context=ctx, initializer=tie_to_parent, initargs=(os.getpid(),)) as pool:
+            return pool.submit(compile_kernels, scenario, progress, threads).result()
+    except Exception as e:  # any failure of the head start leaves the runs to compile
+        if progress:
+            print(f"\ncompiling the kernels ahead failed ({type(e).__name__}: {str(e)[:120]}); the runs compile them",
+                  file=sys.stderr, flush=True)  # fmt: skip
+        return time.perf_counter() - t0
 
 
 def compile_kernels(scenario: Scenario, progress: bool = True, threads: int = 1) -> float:
