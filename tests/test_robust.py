@@ -22,6 +22,7 @@ from anytime_learning.world.effects import (
 )
 from anytime_learning.world.ensemble import members, perturb
 from anytime_learning.world.model import M_ACCEL, KinematicModel, ModelParams
+from anytime_learning.world.residual import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
 from tests.test_playout import population
@@ -46,6 +47,18 @@ def test_members_perturb_what_is_there_and_nothing_else() -> None:
     assert members(BOATLIKE, 3, 0.0)[1] == BOATLIKE
     with pytest.raises(ValueError):
         members(BOATLIKE, 0, 0.1)
+
+
+def test_a_member_perturbs_the_residual_terms_and_keeps_its_constants() -> None:
+    res = Residual(AgentResidual(dx=PositionTerms(const=-20.0, lat=0.4), heading=HeadingTerms(v_turn_prev=0.15)),
+                   AgentResidual(speed=SpeedTerms(v=-0.1)), range_reading=-50.0)  # fmt: skip
+    ms = members(dataclasses.replace(BOATLIKE, residual=res), 4, 0.3)
+    for m in ms[1:]:
+        r = m.residual
+        assert r.tracker.dx.const == -20.0 and r.range_reading == -50.0  # a drift and an offset: shared by all
+        assert r.tracker.dx.lat != 0.4 and r.tracker.heading.v_turn_prev != 0.15 and r.target.speed.v != -0.1
+        assert r.tracker.dx.cmd == 0.0 and r.tracker.dy is None  # absent terms stay absent
+    KinematicModel.over(ms)  # and the members share their drift
 
 
 def test_a_member_keeps_a_parameter_within_its_range() -> None:

@@ -26,15 +26,16 @@ import numpy as np
 
 from .effects import ACTUATOR
 from .model import ModelParams
+from .residual import VARIABLES, Residual
 
 PERTURBED = ("speed_lag", "turn_rate_limit", "drag", "lateral_slip", *ACTUATOR)  # the dynamics; not a current,
 # a delay or a sensor's bias, which a fit pins down (they are the same in every member)
 
 
 def perturb(params: ModelParams, spread: float, rng: np.random.Generator) -> ModelParams:
-    """``params`` with each dynamic parameter of its extensions scaled by exp(spread z), z standard normal,
-    within the parameter's range. What is absent stays absent: a zero stays zero, and a bound at the top of
-    its range (no bound) stays there."""
+    """``params`` with each dynamic parameter of its extensions, and each term of its residual, scaled by
+    exp(spread z), z standard normal, within the parameter's range. What is absent stays absent: a zero stays
+    zero, and a bound at the top of its range (no bound) stays there."""
     ext, kw = params.extensions, {}
     for name in PERTURBED:
         e = getattr(ext, name)
@@ -47,7 +48,28 @@ def perturb(params: ModelParams, spread: float, rng: np.random.Generator) -> Mod
             if v != 0.0 and v < hi:  # below the top, which is "no bound" for a bound: a member keeps its effect
                 new[f.name] = float(np.clip(v * np.exp(spread * z), lo, np.nextafter(hi, lo)))
         kw[name] = dataclasses.replace(e, **new)
-    return dataclasses.replace(params, extensions=dataclasses.replace(ext, **kw))
+    return dataclasses.replace(
+        params, extensions=dataclasses.replace(ext, **kw), residual=_perturb_residual(params.residual, spread, rng)
+    )
+
+
+def _perturb_residual(res: Residual, spread: float, rng: np.random.Generator) -> Residual:
+    """The residual's terms scaled as the dynamics are; its constants (a drift, the reading's offset) stay."""
+    agents = {}
+    for who in ("tracker", "target"):
+        agent, kw = getattr(res, who), {}
+        for kind in VARIABLES:
+            terms = getattr(agent, kind)
+            if terms is None:
+                continue
+            new = {}
+            for f in fields(terms):
+                v, z = float(getattr(terms, f.name)), rng.standard_normal()
+                if f.name != "const" and v != 0.0:
+                    new[f.name] = float(np.clip(v * np.exp(spread * z), f.metadata["min"], f.metadata["max"]))
+            kw[kind] = dataclasses.replace(terms, **new)
+        agents[who] = dataclasses.replace(agent, **kw)
+    return dataclasses.replace(res, **agents)
 
 
 def members(params: ModelParams, k: int, spread: float) -> tuple[ModelParams, ...]:
