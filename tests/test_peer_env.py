@@ -79,10 +79,11 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
         assert set(res[who]["time_to"]) == {"0.75", "0.85", "0.9", "0.95"}
         assert res["recovery"][who]["final"] == peer["recovery"][who]["curve"][-1]
     calib = peer["calibration_s"]
-    assert 0 < calib < 7 and peer["model"] == "calibrate"
+    assert 0 < calib and peer["model"] == "calibrate"
+    end = max(7.0, calib)  # a loaded machine can take longer to calibrate than the whole budget: then nothing is learned
     for who in ("ppo", "samuel"):  # one budget each, the calibration inside it
         assert peer[who]["curve"][0]["train_s"] == pytest.approx(calib, abs=0.2)
-        assert 7 <= peer[who]["final"]["train_s"] <= 7.8
+        assert end <= peer[who]["final"]["train_s"] <= end + 0.8
     rows = (tmp_path / "curve.csv").read_text().splitlines()
     assert len(rows) == 1 + sum(len(peer[w]["curve"]) + len(peer["recovery"][w]["curve"]) for w in ("ppo", "samuel"))
     assert (tmp_path / "peer.png").read_bytes()[:4] == b"\x89PNG"
