@@ -21,6 +21,7 @@ import dataclasses
 import json
 import zlib
 from dataclasses import fields
+from typing import Any
 
 import numpy as np
 
@@ -36,38 +37,32 @@ def perturb(params: ModelParams, spread: float, rng: np.random.Generator) -> Mod
     """``params`` with each dynamic parameter of its extensions, and each term of its residual, scaled by
     exp(spread z), z standard normal, within the parameter's range. What is absent stays absent: a zero stays
     zero, and a bound at the top of its range (no bound) stays there."""
-    ext, kw = params.extensions, {}
-    for name in PERTURBED:
-        e = getattr(ext, name)
-        if e is None:
-            continue
-        new = {}
-        for f in fields(e):
-            v, lo, hi = float(getattr(e, f.name)), f.metadata["min"], f.metadata["max"]
-            z = rng.standard_normal()  # drawn for every parameter of a present effect, absent or at the top or not
-            if v != 0.0 and v < hi:  # below the top, which is "no bound" for a bound: a member keeps its effect
-                new[f.name] = float(np.clip(v * np.exp(spread * z), lo, np.nextafter(hi, lo)))
-        kw[name] = dataclasses.replace(e, **new)
+    ext = params.extensions
+    kw = {name: _scaled(getattr(ext, name), spread, rng) for name in PERTURBED if getattr(ext, name) is not None}
     return dataclasses.replace(
         params, extensions=dataclasses.replace(ext, **kw), residual=_perturb_residual(params.residual, spread, rng)
     )
+
+
+def _scaled(obj: Any, spread: float, rng: np.random.Generator, keep: tuple[str, ...] = ()) -> Any:
+    """The parameter dataclass ``obj`` with each field not in ``keep`` scaled by exp(spread z), within its range and
+    below its top (for a bound, the top is "no bound": a member keeps its effect); a zero stays zero."""
+    new = {}
+    for f in fields(obj):
+        v, lo, hi = float(getattr(obj, f.name)), f.metadata["min"], f.metadata["max"]
+        z = rng.standard_normal()  # drawn for every field, kept or not
+        if f.name not in keep and v != 0.0 and v < hi:
+            new[f.name] = float(np.clip(v * np.exp(spread * z), lo, np.nextafter(hi, lo)))
+    return dataclasses.replace(obj, **new)
 
 
 def _perturb_residual(res: Residual, spread: float, rng: np.random.Generator) -> Residual:
     """The residual's terms scaled as the dynamics are; its constants (a drift, the reading's offset) stay."""
     agents = {}
     for who in ("tracker", "target"):
-        agent, kw = getattr(res, who), {}
-        for kind in VARIABLES:
-            terms = getattr(agent, kind)
-            if terms is None:
-                continue
-            new = {}
-            for f in fields(terms):
-                v, z = float(getattr(terms, f.name)), rng.standard_normal()
-                if f.name != "const" and v != 0.0:
-                    new[f.name] = float(np.clip(v * np.exp(spread * z), f.metadata["min"], f.metadata["max"]))
-            kw[kind] = dataclasses.replace(terms, **new)
+        agent = getattr(res, who)
+        kw = {kind: _scaled(getattr(agent, kind), spread, rng, keep=("const",)) for kind in VARIABLES
+              if getattr(agent, kind) is not None}  # fmt: skip
         agents[who] = dataclasses.replace(agent, **kw)
     return dataclasses.replace(res, **agents)
 
