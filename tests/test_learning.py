@@ -130,3 +130,16 @@ def test_a_short_run_scores_what_the_reference_code_scored(ideal, model: str, ex
         advance(learner)
     got = tuple(ev.evaluate([learner.best.strategy], sc, w, 300, 1).mean for w in ("model", "physics"))
     assert got == pytest.approx(expected, abs=1e-9)
+
+
+def test_learn_resumed_to_more_generations_is_the_run_made_to_them_at_once(tmp_path) -> None:
+    """``anytime learn --generations 6`` then ``--resume --generations 12`` answers as ``--generations 12`` does: the
+    saved state is the one the generations left, before the answer's extraction drew from the learner's stream."""
+    from anytime_learning.experiments.cli.commands import main
+
+    base = ["learn", "--scenario", "normal", "--model", "plain", "--quiet"]
+    assert main([*base, "--generations", "12", "--out", str(tmp_path / "once")]) == 0
+    assert main([*base, "--generations", "6", "--out", str(tmp_path / "twice")]) == 0
+    assert main([*base, "--generations", "12", "--out", str(tmp_path / "twice"), "--resume"]) == 0
+    for f in ("best.yaml", "state.npz", "curve.csv"):
+        assert (tmp_path / "once" / f).read_bytes() == (tmp_path / "twice" / f).read_bytes(), f

@@ -100,6 +100,9 @@ def learn(
             write_bytes_atomic(sfile, state.dumps(learner, tag))
     display.close()
     learn_s = time.perf_counter() - t_learn
+    # the state as the generations left it, before the answer is drawn from it: a run resumed from it to more
+    # generations is the run made to those generations at once (the final extraction draws from the learner's stream)
+    saved = state.dumps(learner, tag) if sfile is not None else None
     learner.extract_hypothesis()
     best = learner.keep_best(learner.config.adopt_episodes).strategy.copy()
     best.name = best.name or "learned"
@@ -107,7 +110,7 @@ def learn(
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
     wall = time.perf_counter() - t0
     if out:
-        write_bytes_atomic(sfile, state.dumps(learner, tag))
+        write_bytes_atomic(sfile, saved)
         write_text_atomic(out / "best.yaml", dump(best))
         write_text_atomic(out / "curve.csv", curve_csv(learner.history))
         write_json_atomic(
