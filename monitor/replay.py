@@ -79,13 +79,12 @@ class EpisodeLog:
         )  # fmt: skip
 
 
-def applied_commands(log: EpisodeLog, delay: int, current: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def applied_commands(log: EpisodeLog, delay: int, current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Commanded (heading, speed) of both agents per step (T, 2, N), as a model with ``delay`` applies them. Until
     the first command lands the tracker holds its speed through the water (as the episode loop does): its ground
     speed less ``current``, the water's velocity as the model has it (:attr:`KinematicModel.water`)."""
     turn, spd = log.act_turn, log.act_speed
-    c = np.zeros(2) if current is None else np.asarray(current, float)
-    speed_now = np.hypot(log.vel[:-1, TRACKER, :, 0] - c[0], log.vel[:-1, TRACKER, :, 1] - c[1])
+    speed_now = np.hypot(log.vel[:-1, TRACKER, :, 0] - current[0], log.vel[:-1, TRACKER, :, 1] - current[1])
     d = min(delay, log.steps)  # a delay of a whole episode or more: no command takes effect in it
     if d:
         turn = np.concatenate([np.zeros((d, log.n)), turn[: log.steps - d]])
@@ -117,7 +116,7 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     world = KinematicModel(model)
     # (T, 2, N, ...) -> (2, T*N, ...)
     state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])
-    h, s = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
+    h, s = applied_commands(log, delay_steps(model.extensions), world.water[TRACKER])
     prev = state(previous_commands(log, h, s)) if model.residual.any else None
     world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]), state(log.turn_rate[:-1]), prev)
     world.move(state(h), state(s))
@@ -159,8 +158,8 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
     get the logged speeds, the target the logged (task-defined) commands.
     """
     n = log.n
-    h_all, s_all = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
     world = KinematicModel(model)
+    h_all, s_all = applied_commands(log, delay_steps(model.extensions), world.water[TRACKER])
     m = len(starts) * n
     st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])
     prev = st(previous_commands(log, h_all, s_all)) if model.residual.any else None

@@ -58,16 +58,14 @@ class KinematicModel:
         len(members)]``, so every strategy that plays an episode meets the same member in it. The members may
         differ in everything the model's table holds, not in what the episode loop or the sensors read (a delay,
         a sensor's bias) or in their current and drift."""
-        first, *rest = members
-        model = cls(first)
-        for m in rest:
-            other = cls(m)
+        model, *rest = (cls(m) for m in members)
+        for other in rest:
             same = (delay_steps(other.effects) == delay_steps(model.effects)
                     and range_bias(other.effects) == range_bias(model.effects)
                     and np.array_equal(other._current, model._current))  # fmt: skip
             if not same:
                 raise ValueError("an ensemble's members share their delay, sensor bias, current and drift")
-        model._tables = np.stack([table(m) for m in members])
+        model._tables = np.concatenate([model._tables, *(other._tables for other in rest)])
         return model
 
     def _assign(self, n: int, rows: np.ndarray | None) -> None:
