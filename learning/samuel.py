@@ -119,6 +119,12 @@ class Learner:
         self.hypothesis = None
         self.epoch += 1
 
+    def use_model(self, model: ModelParams) -> None:
+        """Go on learning on a refitted model of the same world: the population, its strengths and the best so
+        far stay (the adoption rule replays the best on the new model); only the episodes change."""
+        self.model = model
+        self._world = self._model_world(model)
+
     def _model_world(self, model: ModelParams) -> KinematicModel:
         """The model the episodes are played on: ``model``, or with robust learning an ensemble around it."""
         r = self.config.robust

@@ -27,6 +27,16 @@ class ModelMonitorConfig:
 
 
 @dataclass(frozen=True)
+class CalibrationConfig:
+    """``anytime learn --model calibrate``: refit the model on the learned strategy's own physics episodes at
+    generations ``refit_first`` x ``refit_factor``^k. A model fitted to the default strategies' episodes is right
+    where they go; a strategy learned on it goes where it is wrong, and gains there."""
+
+    refit_first: int = field(default=100, metadata={"min": 0, "max": 10**9, "doc": "first refit's generation; 0: none"})
+    refit_factor: int = field(default=4, metadata={"min": 2, "max": 1000, "doc": "each refit this many times later"})
+
+
+@dataclass(frozen=True)
 class MonitorConfig:
     window: int = field(default=50, metadata={"min": 2, "max": 100_000, "doc": "the paper: 50 samples"})
     alpha: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
@@ -36,3 +46,4 @@ class MonitorConfig:
     speed: bool = True
     turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
     model: ModelMonitorConfig = ModelMonitorConfig()
+    calibration: CalibrationConfig = CalibrationConfig()

@@ -93,9 +93,11 @@ def cmd_learn(a: argparse.Namespace) -> int:
     out = Path(a.out) if a.out else None
     t0 = time.perf_counter()
     with claim(out, a.force) if out else contextlib.nullcontext():
-        scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, seed)
+        scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
-                  progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads)  # fmt: skip
+                  progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads,
+                  calibration=calibration)  # fmt: skip
+        model_info = calibration.info() if calibration else model_info
     h = r.learner.best or r.learner.hypothesis
     res = {
         "generations": r.learner.generation,
@@ -132,7 +134,7 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     from ..studies.learn import with_model
 
     scenario = sc.load(a.scenario)
-    scenario, model_info = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
+    scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
     try:
         gens = [int(g) for g in a.generations.split(",")]
     except ValueError:
@@ -140,12 +142,12 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     if not gens or min(gens) < 1:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
     if a.kind == "curve":
-        res = ls.curve_study(scenario, a.seeds, gens, a.workers)
+        res = ls.curve_study(scenario, a.seeds, gens, a.workers, calibration)
     elif a.kind == "ablation":
         res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
     else:
         res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
-    res["learned_on"] = model_info
+    res["learned_on"] = {k: v for k, v in model_info.items() if k != "refits"}  # each seed's are under "refits"
     with claim(Path(a.out), a.force) if a.out else contextlib.nullcontext():
         ls.write(Path(a.out) if a.out else None, a.kind, res)
     print(dumps(res, indent=1))

@@ -113,7 +113,7 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
         return lambda r: say(f"{who:>16}: {r['train_s']:6.1f} s {r['timesteps']:>11,} steps  model {r['model']:.3f}  "
                              f"physics {r['physics']:.3f}")  # fmt: skip
 
-    learned_on, info = with_model(scenario, model, seed=seed)
+    learned_on, info, _ = with_model(scenario, model, seed=seed)  # both learn on the first fit: no refits
     calib_s = time.perf_counter() - t0
     say(f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")
     out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS), "model": model,

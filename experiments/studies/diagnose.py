@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
 from ...monitor.config import CALIBRATION_EPISODES
-from ...monitor.diagnosis import diagnose
+from ...monitor.diagnosis import DiagnosisConfig, diagnose
 from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
 from ...monitor.replay import EpisodeLog, open_loop, residuals
@@ -33,14 +33,17 @@ from ..runtime.recording import Recording
 from ..runtime.seeding import generator
 
 
-def log_physics(scenario: Scenario, strategies: list[Strategy], episodes: int, seed: int) -> EpisodeLog:
-    """Play ``episodes`` physics episodes, strategies taking turns, and log everything."""
+def log_physics(
+    scenario: Scenario, strategies: list[Strategy], episodes: int, seed: int, stream: tuple[int, ...] = ()
+) -> EpisodeLog:
+    """Play ``episodes`` physics episodes, strategies taking turns, and log everything; ``stream`` names
+    further independent episodes of the same seed."""
     task = scenario.world.task
-    noise = draw_noise(generator(seed, "diagnosis"), episodes, task.steps)
+    noise = draw_noise(generator(seed, "diagnosis", *stream), episodes, task.steps)
     group = np.arange(episodes) % len(strategies)
     world = PhysicsWorld(scenario.world.physics)
     dm = decision_maker(scenario, strategies)
-    policy = dm.policy(group, task.steps, generator(seed, "policy", 7) if dm.needs_rng else None)
+    policy = dm.policy(group, task.steps, generator(seed, "policy", 7, *stream) if dm.needs_rng else None)
     out = rollout(world, policy, task, scenario.world.target, noise, trace=True)
     return EpisodeLog.from_rollout(out, group, noise.u)
 
@@ -72,14 +75,22 @@ def run_diagnosis(
     strategies = default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(cfg.random_strategies)]
     strategies += list(extra or [])
     log = log_physics(scenario, strategies, episodes, seed)
-    idx = np.arange(episodes)
+    result, ho_set = diagnose_log(scenario, model, log, strategies, cfg, seed)
+    result["wall_s"] = time.perf_counter() - t0
+    return result, ho_set, strategies
+
+
+def diagnose_log(
+    scenario: Scenario, model: ModelParams, log: EpisodeLog, strategies: list[Strategy], cfg: DiagnosisConfig, seed: int
+) -> tuple[dict, EpisodeLog]:
+    """The diagnosis of ``model`` against logged episodes: even episodes fit, odd ones are held out."""
+    idx = np.arange(log.n)
     fit_set, ho_set = log.subset(idx[idx % 2 == 0]), log.subset(idx[idx % 2 == 1])
     result = diagnose(fit_set, ho_set, strategies, scenario.world.task, scenario.world.target, model, cfg,
                       generator(seed, "diagnosis", 1), scenario.learning.decision)  # fmt: skip
-    result["episodes"] = {"total": episodes, "fit": int(fit_set.n), "heldout": int(ho_set.n)}
+    result["episodes"] = {"total": int(log.n), "fit": int(fit_set.n), "heldout": int(ho_set.n)}
     result["strategies"] = [s.name for s in strategies]
-    result["wall_s"] = time.perf_counter() - t0
-    return result, ho_set, strategies
+    return result, ho_set
 
 
 def calibrated(scenario: Scenario, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> tuple[ModelParams, dict]:

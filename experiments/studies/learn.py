@@ -20,7 +20,8 @@ from ..runtime.build import new_learner
 from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..runtime.progress import bar
 from ..runtime.recording import record_curves
-from .diagnose import calibrated, load_model
+from .calibration import Calibration
+from .diagnose import load_model
 
 CURVE_KEYS = ("generation", "epoch", "best", "mean", "hypothesis", "rules")
 
@@ -37,19 +38,22 @@ class LearnResult:
 MODELS = ("calibrate", "plain")
 
 
-def with_model(scenario: Scenario, spec: str, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> tuple[Scenario, dict]:
+def with_model(
+    scenario: Scenario, spec: str, episodes: int = CALIBRATION_EPISODES, seed: int = 0
+) -> tuple[Scenario, dict, Calibration | None]:
     """The scenario with the model the learner trains on: ``calibrate`` (the scenario's model fitted to
-    logged physics episodes by the gap diagnosis), ``plain`` (the scenario's model as it is) or a
-    MODEL.yaml file (``world.model`` form, as ``anytime diagnose`` writes it)."""
+    logged physics episodes by the gap diagnosis, then refitted as the learner goes: see ``calibration``),
+    ``plain`` (the scenario's model as it is) or a MODEL.yaml file (``world.model`` form, as ``anytime
+    diagnose`` writes it). The calibration, if any, is what ``learn`` refits with."""
     if spec == "plain":
-        return scenario, {"model": "plain"}
+        return scenario, {"model": "plain"}, None
+    cal = None
     if spec == "calibrate":
-        model, verdict = calibrated(scenario, episodes, seed)
-        info = {"model": "calibrate", "effects": verdict["model_params"], "residual": verdict.get("residual", {}),
-                "explained": verdict["explained"], "calibration_episodes": episodes}  # fmt: skip
+        cal = Calibration(scenario, episodes, seed)
+        model, info = cal.model, cal.info()
     else:
         model, info = load_model(spec), {"model": spec}
-    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info
+    return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info, cal
 
 
 def advance(learner: Learner) -> dict:
@@ -73,15 +77,21 @@ def learn(
     learner: Learner | None = None,
     info: dict | None = None,
     threads: int = 1,
+    calibration: Calibration | None = None,
 ) -> LearnResult:
     """Run (or continue: from ``OUT/state.npz`` with ``resume``, or a given ``learner``) to ``generations``
-    generations; score the final hypothesis in both worlds."""
+    generations, refitting the model with ``calibration`` when it is due; score the final hypothesis in both
+    worlds (the model: the one learned on last)."""
     t0 = time.perf_counter()
     sfile = out / "state.npz" if out else None
+    rfile = out / "refits.json" if out else None
     tag = config_hash(scenario, seed)
     if learner is None and resume and sfile is not None and sfile.exists():
         w = scenario.world
         learner = state.load(sfile, scenario.learning, w.task, w.model, tag)
+        if calibration is not None:
+            calibration.restore(rfile, learner.generation)  # type: ignore[arg-type]
+            learner.use_model(calibration.model)
     if learner is None:
         learner = new_learner(scenario, seed)
     if out:
@@ -90,6 +100,12 @@ def learn(
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
     t_learn = time.perf_counter()
     while learner.generation < generations:
+        if calibration is not None and calibration.pending(learner.generation):
+            # before the next generation, so a saved state is always from before the refit it precedes
+            display.set_postfix_str(f"refitting the model on generation {learner.generation}'s strategy in physics")
+            calibration.refit(learner, learner.config.adopt_episodes)
+            if rfile is not None:
+                calibration.save(rfile)
         rec = advance(learner)
         g = learner.generation
         h = rec["hypothesis"]
@@ -106,7 +122,8 @@ def learn(
     learner.extract_hypothesis()
     best = learner.keep_best(learner.config.adopt_episodes).strategy.copy()
     best.name = best.name or "learned"
-    model = ev.evaluate([best], scenario, "model", score_episodes, seed).mean
+    learned_on = dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=learner.model))
+    model = ev.evaluate([best], learned_on, "model", score_episodes, seed).mean
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
     wall = time.perf_counter() - t0
     if out:
@@ -123,6 +140,7 @@ def learn(
                 "gap": model - physics,
                 "wall_s": wall,
                 **(info or {}),
+                **({"learned_on": {**(info or {}).get("learned_on", {}), **calibration.info()}} if calibration else {}),
                 "curve": learner.history,
             },  # fmt: skip
         )

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -18,6 +19,7 @@ from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.files import write_json_atomic
 from ..runtime.progress import bar
+from .calibration import Calibration
 from .learn import learn
 
 ENVIRONMENTS = {"normal": (250.0, 33.3), "fast": (450.0, 10.0), "slow": (50.0, 16.6)}
@@ -43,17 +45,19 @@ def ablated(scenario: Scenario, name: str) -> Scenario:
 
 
 def _learn_one(args: tuple) -> dict:
-    scenario, generations, seed, checkpoints = args
+    scenario, generations, seed, checkpoints, *rest = args
+    calibration = copy.deepcopy(rest[0]) if rest else None  # each seed refits on its own strategies
     marks: dict[int, float] = {}
     physics: dict[int, float] = {}
     seconds: dict[int, float] = {}
     r, spent = None, 0.0
     for g in checkpoints:
-        r = learn(scenario, g, seed, score_episodes=1000, learner=None if r is None else r.learner)
+        r = learn(scenario, g, seed, score_episodes=1000, learner=None if r is None else r.learner, calibration=calibration)
         spent += r.learn_s
         marks[g], physics[g], seconds[g] = r.model_score, r.physics_score, spent
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
-            "physics_at": physics, "learn_s_at": seconds, "strategy": r.learner.hypothesis.strategy}  # fmt: skip
+            "physics_at": physics, "learn_s_at": seconds, "strategy": r.learner.hypothesis.strategy,
+            "refits": calibration.refits if calibration else []}  # fmt: skip
 
 
 def run_many(jobs: list[tuple], workers: int, progress: bool = True) -> list[dict]:
@@ -78,8 +82,11 @@ def summary(vals: list[float]) -> dict:
     return {"mean": float(a.mean()), "sd": float(a.std(ddof=1)) if len(a) > 1 else 0.0, "runs": a.tolist()}
 
 
-def curve_study(scenario: Scenario, seeds: int, generations: list[int], workers: int) -> dict:
-    res = run_many([(scenario, max(generations), s, sorted(generations)) for s in range(seeds)], workers)
+def curve_study(
+    scenario: Scenario, seeds: int, generations: list[int], workers: int, calibration: Calibration | None = None
+) -> dict:
+    """Learning curves over seeds; with a ``calibration``, each seed refits its model as ``anytime learn`` does."""
+    res = run_many([(scenario, max(generations), s, sorted(generations), calibration) for s in range(seeds)], workers)
     defaults = ev.evaluate(default_strategies(), scenario, "model", 1000, 0).per_strategy()
     return {
         "defaults_model": {d.name: m for d, (m, _) in zip(default_strategies(), defaults, strict=True)},
@@ -87,6 +94,7 @@ def curve_study(scenario: Scenario, seeds: int, generations: list[int], workers:
         "physics_score_at": {str(g): summary([r["physics_at"][g] for r in res]) for g in sorted(generations)},
         "learn_s_at": {str(g): summary([r["learn_s_at"][g] for r in res]) for g in sorted(generations)},
         "physics_score": summary([r["physics_score"] for r in res]),
+        **({"refits": [r["refits"] for r in res]} if calibration else {}),
     }
 
 

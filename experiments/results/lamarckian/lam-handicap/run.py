@@ -22,7 +22,7 @@ def handicapped(st, j, lo, hi, turn=None, speed=None, fresh=False):
 
 if variant == "handicap":
     op._one = handicapped
-sc, info = with_model(load("scenario.yaml"), "calibrate", 100, 0)
+sc, info, _ = with_model(load("scenario.yaml"), "calibrate", 100, 0)
 res = ls.curve_study(sc, 5, [100, 500], 1)
 ph = res["physics_score_at"]
 print(variant, {g: (round(v["mean"], 3), round(min(v["runs"]), 3)) for g, v in ph.items()}, flush=True)

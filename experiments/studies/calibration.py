@@ -1,0 +1,147 @@
+"""The calibrated model of ``anytime learn --model calibrate``, refitted on the learner's own strategies.
+
+A model fitted to the default strategies' physics episodes is right where those strategies go. A strategy
+learned on it goes where the model is wrong and gains there: on a heavy hull with a weak rudder the learned
+strategies scored 0.70 on the model and 0.62 in physics. So, as the execution system's model monitor does in
+the loop, the learner's best strategy plays physics episodes at generations ``first``, ``first x factor``, ...;
+they join the log and the model is fitted again to all of it. Learning never sees those episodes: only the
+model's parameters come from them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ...agents.defaults import default_strategies, random_strategy
+from ...agents.rules import Strategy, from_dict, to_dict
+from ...learning.samuel import Learner
+from ...monitor.config import CalibrationConfig
+from ...monitor.replay import EpisodeLog
+from ...world.errors import InputError
+from ...world.model import ModelParams
+from ..config.scenario import Scenario
+from ..config.schema import read_json
+from ..runtime.files import write_json_atomic
+from ..runtime.seeding import generator
+from .diagnose import diagnose_log, final_model, log_physics
+
+REFIT_STREAM = 2  # the refits' physics episodes: generator(seed, "diagnosis", 2, generation)
+
+
+def refit_due(generation: int, config: CalibrationConfig) -> bool:
+    """Refits fall at ``first x factor^k`` generations.
+
+    >>> [g for g in range(1, 2000) if refit_due(g, CalibrationConfig(100, 4))]
+    [100, 400, 1600]
+    >>> any(refit_due(g, CalibrationConfig(0, 4)) for g in range(1, 2000))
+    False
+    """
+    first = config.refit_first
+    if first <= 0 or generation < first or generation % first:
+        return False
+    q = generation // first
+    while q % config.refit_factor == 0:
+        q //= config.refit_factor
+    return q == 1
+
+
+class CalibrationError(InputError):
+    """A refits file that this project did not write, or that does not fit the run."""
+
+
+class Calibration:
+    """The logged physics episodes, the strategies that played them and the model fitted to all of them."""
+
+    def __init__(self, scenario: Scenario, episodes: int, seed: int, config: CalibrationConfig | None = None) -> None:
+        self.scenario, self.episodes, self.seed = scenario, episodes, seed
+        self.config = config or scenario.monitor.calibration
+        self.base = scenario.world.model
+        self._diagnosis = dataclasses.replace(scenario.diagnosis, episodes=episodes, bootstrap=0)
+        rng = generator(seed, "strategies", 7)
+        self.strategies = default_strategies() + [
+            random_strategy(rng, 24, name=f"random-{i}") for i in range(self._diagnosis.random_strategies)
+        ]
+        self._logs = [log_physics(scenario, self.strategies, episodes, seed)]
+        self.refits: list[dict] = []
+        self.played: list[tuple[int, Strategy]] = []
+        self.model, self.verdict = self._fit()
+
+    def _fit(self) -> tuple[ModelParams, dict]:
+        r, _ = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
+        return final_model(r, self.base), r["verdict"]
+
+    @property
+    def logs(self) -> tuple[EpisodeLog, ...]:
+        """The calibration's log, then one per refit."""
+        return tuple(self._logs)
+
+    def due(self, generation: int) -> bool:
+        return refit_due(generation, self.config)
+
+    def pending(self, generation: int) -> bool:
+        """A refit is due at ``generation`` and has not been made."""
+        return self.due(generation) and all(g != generation for g, _ in self.played)
+
+    def refit(self, learner: Learner, adopt_episodes: int) -> dict:
+        """Play the learner's best strategy in physics, refit on everything logged, and hand the learner the
+        new model. Returns the refit's record."""
+        learner.extract_hypothesis()
+        best = learner.keep_best(adopt_episodes).strategy.copy()
+        return self._add(learner.generation, best, learner)
+
+    def _add(self, generation: int, strategy: Strategy, learner: Learner | None) -> dict:
+        t0 = time.perf_counter()
+        strategy.name = f"learned-{generation}"
+        self.strategies.append(strategy)
+        self.played.append((generation, strategy))
+        log = log_physics(self.scenario, [strategy], self.episodes, self.seed, (REFIT_STREAM, generation))
+        self._logs.append(dataclasses.replace(log, strategy=np.full(log.n, len(self.strategies) - 1)))
+        self.model, self.verdict = self._fit()
+        if learner is not None:
+            learner.use_model(self.model)
+        v = self.verdict
+        rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v["effects"],
+               "residual_terms": sum(len(t) for t in v["residual"].values()),
+               "one_step_rms_after": v["one_step_rms_after"], "explained": v["explained"],
+               "wall_s": time.perf_counter() - t0}  # fmt: skip
+        self.refits.append(rec)
+        return rec
+
+    def info(self) -> dict:
+        v = self.verdict
+        return {"model": "calibrate", "effects": v["model_params"], "residual": v.get("residual", {}),
+                "explained": v["explained"], "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
+
+    def save(self, path: Path) -> None:
+        """The strategies the refits played, so that a resumed run refits the same model."""
+        write_json_atomic(path, {"kind": "anytime-refits", "episodes": self.episodes, "seed": self.seed,
+                                 "played": [{"generation": g, "strategy": to_dict(s)} for g, s in self.played]})  # fmt: skip
+
+    def restore(self, path: Path, before: int) -> None:
+        """Replay a saved run's refits made before generation ``before``, that of the resumed state (a state is
+        saved before the refit of its own generation, which is made again). The episodes come out the same."""
+        if not path.exists():
+            first = self.config.refit_first
+            if 0 < first < before:
+                raise CalibrationError(f"{path}: missing, and the state to resume is past the refit at generation "
+                                       f"{first} (keep the folder's files together, or start without --resume)")  # fmt: skip
+            return
+        data = read_json(path)
+        if not isinstance(data, dict) or data.get("kind") != "anytime-refits" or not isinstance(data.get("played"), list):
+            raise CalibrationError(f"{path}: not a refits file of this project (kind: anytime-refits)")
+        if data.get("episodes") != self.episodes or data.get("seed") != self.seed:
+            raise CalibrationError(f"{path}: episodes, seed: saved {data.get('episodes')}, {data.get('seed')}; this "
+                                   f"run {self.episodes}, {self.seed} (resume with the same --calibration-episodes "
+                                   "and seed)")  # fmt: skip
+        last = 0
+        for k, p in enumerate(data["played"]):
+            g = p.get("generation") if isinstance(p, dict) else None
+            if not isinstance(g, int) or isinstance(g, bool) or not self.due(g) or g <= last:
+                raise CalibrationError(f"{path}: played[{k}].generation: {g!r} is not this run's next refit")
+            last = g
+            if g < before:
+                self._add(g, from_dict(p.get("strategy"), f"{path}: played[{k}].strategy"), None)
