@@ -14,28 +14,31 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ...agents import rules
-from ...agents.defaults import default_strategies, random_strategy
-from ...agents.rules import Strategy
-from ...monitor.config import CALIBRATION_EPISODES
 from ...world.errors import InputError
-from ..config import scenario as sc
-from ..config.anytime import CONDITIONS
+from ..config.conditions import CONDITIONS
 from ..config.schema import ConfigError, read_yaml, short
 from ..runtime.files import claim, dumps, require_memory
-from ..runtime.seeding import generator
+
+if TYPE_CHECKING:
+    from ...agents.rules import Strategy
 
 WORLDS = ("physics", "model")
 
 
 def load_strategy(path: str) -> Strategy:
     """A strategy file, read through the one boundary for user files."""
+    from ...agents import rules
+
     return rules.from_dict(read_yaml(Path(path)), path)
 
 
 def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bool]:
     """``default`` (all), ``default:NAME``, ``random`` (a fresh one per episode) or a YAML file."""
+    from ...agents.defaults import default_strategies, random_strategy
+    from ..runtime.seeding import generator
+
     if spec == "random":
         require_memory(episodes * 12_000.0, f"--episodes {episodes:,} random strategies")  # rules, tables, draws
         rng = generator(seed, "strategies")
@@ -53,6 +56,7 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
 
 
 def cmd_evaluate(a: argparse.Namespace) -> int:
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..runtime import evaluate as ev  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
@@ -86,6 +90,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
 
 
 def cmd_learn(a: argparse.Namespace) -> int:
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..studies.learn import learn, with_model  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
@@ -130,6 +135,7 @@ def _learned_on(info: dict) -> str:
 
 
 def cmd_study_learning(a: argparse.Namespace) -> int:
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..studies import learning as ls  # lazy: see the module's docstring
     from ..studies.learn import with_model
 
@@ -177,6 +183,7 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
 
 
 def cmd_run(a: argparse.Namespace) -> int:
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..studies.lesion import quick, run_study  # lazy: see the module's docstring
 
     scenario = sc.load(a.scenario)
@@ -213,6 +220,7 @@ def cmd_run(a: argparse.Namespace) -> int:
 
 def cmd_diagnose(a: argparse.Namespace) -> int:
     from ...monitor.diagnosis import CANDIDATES  # lazy: see the module's docstring
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..studies.diagnose import load_model, run_diagnosis, verdict_line, write_outputs
 
     scenario = sc.load(a.scenario)
@@ -243,6 +251,7 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
 
 
 def cmd_bench(a: argparse.Namespace) -> int:
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..studies.bench import bench, study_seconds  # lazy: see the module's docstring
     from ..studies.detectors import detector_benchmark
 
@@ -319,8 +328,8 @@ def parser() -> argparse.ArgumentParser:
     n.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
     n.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
                    "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
-    n.add_argument("--calibration-episodes", type=_positive, default=CALIBRATION_EPISODES,
-                   help="physics episodes logged to calibrate")  # fmt: skip
+    n.add_argument("--calibration-episodes", type=_positive, default=None,
+                   help="physics episodes logged to calibrate (default: as many as the model monitor's calibration)")  # fmt: skip
     n.add_argument("--threads", type=_threads, default=1, help="threads that play the model's episodes (same results)")
     n.add_argument("--json", action="store_true")
     n.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
@@ -335,7 +344,7 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=None)
     t.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
     t.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    t.add_argument("--calibration-episodes", type=_positive, default=CALIBRATION_EPISODES)
+    t.add_argument("--calibration-episodes", type=_positive, default=None, help="as for learn")
     t.set_defaults(fn=cmd_study_learning)
     m = sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices")
     m.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")
@@ -404,6 +413,8 @@ def cmd_peer(a: argparse.Namespace) -> int:
     import importlib.util
     import json
     import math
+
+    from ..config import scenario as sc  # lazy: see the module's docstring
 
     for mod in ("gymnasium", "stable_baselines3", "torch"):
         if importlib.util.find_spec(mod) is None:

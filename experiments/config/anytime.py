@@ -7,8 +7,9 @@ from dataclasses import dataclass, field, replace
 
 from ...world.effects import Effects
 from ...world.task import TaskParams
+from .conditions import CONDITIONS
 
-CONDITIONS = ("baseline", "anytime", "anytime_model")
+__all__ = ["CONDITIONS", "AnytimeConfig", "Segment"]
 
 
 @dataclass(frozen=True)

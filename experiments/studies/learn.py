@@ -39,7 +39,7 @@ MODELS = ("calibrate", "plain")
 
 
 def with_model(
-    scenario: Scenario, spec: str, episodes: int = CALIBRATION_EPISODES, seed: int = 0
+    scenario: Scenario, spec: str, episodes: int | None = None, seed: int = 0
 ) -> tuple[Scenario, dict, Calibration | None]:
     """The scenario with the model the learner trains on: ``calibrate`` (the scenario's model fitted to
     logged physics episodes by the gap diagnosis, then refitted as the learner goes: see ``calibration``),
@@ -49,7 +49,7 @@ def with_model(
         return scenario, {"model": "plain"}, None
     cal = None
     if spec == "calibrate":
-        cal = Calibration(scenario, episodes, seed)
+        cal = Calibration(scenario, CALIBRATION_EPISODES if episodes is None else episodes, seed)
         model, info = cal.model, cal.info()
     else:
         model, info = load_model(spec), {"model": spec}
