@@ -148,18 +148,23 @@ def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParam
     return residuals(EpisodeLog.from_rollout(out, log.strategy, log.noise_u), model)
 
 
+def model_payoffs(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+                  decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
+    """(N,) each logged episode's payoff when the model plays it again: the same strategy and the same draws."""
+    dm = DecisionMaker(strategies, decision or DecisionSettings())
+    policy = dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None)
+    return rollout(KinematicModel(model), policy, task, target, EpisodeNoise(log.noise_u)).payoff
+
+
 def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
              decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> dict:  # fmt: skip
     """Payoff in the model vs the physics world, per strategy, on the same episodes."""
-    noise = EpisodeNoise(log.noise_u)
-    dm = DecisionMaker(strategies, decision or DecisionSettings())
-    out = rollout(KinematicModel(model), dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None), task, target,
-                  noise)  # fmt: skip
+    pay = model_payoffs(log, strategies, task, target, model, decision, rng)
     model_pay, phys_pay = [], []
     for g in range(len(strategies)):
         m = log.strategy == g
         if m.any():
-            model_pay.append(float(out.payoff[m].mean()))
+            model_pay.append(float(pay[m].mean()))
             phys_pay.append(float(log.payoff[m].mean()))
     mp, pp = np.array(model_pay), np.array(phys_pay)
     rho = float(stats.spearmanr(mp, pp).statistic) if len(mp) > 2 and np.ptp(mp) > 0 and np.ptp(pp) > 0 else None

@@ -121,3 +121,28 @@ def test_a_state_past_a_refit_without_its_refits_file_is_refused(tiny, tmp_path,
     assert _learn(tiny, out, 5, "--resume") == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "refits.json: missing" in err and "generation 2" in err, err
+
+
+def test_a_residual_that_mispredicts_the_learned_strategies_is_left_out(tiny) -> None:
+    """The residual is chosen by one-step closure; a refit keeps it only if it predicts the learned strategies'
+    held-out payoffs no worse than the model without it. A drift of 300 per step (which no world here has) does not."""
+    import dataclasses
+
+    from anytime_learning.monitor.replay import EpisodeLog
+    from anytime_learning.world.residual import from_coefficients
+
+    sc = load(tiny)
+    cal = Calibration(sc, 8, 0)
+    learner = new_learner(sc, 3)
+    for _ in range(2):
+        learner.step()
+    cal.refit(learner, learner.config.adopt_episodes)
+    ho = EpisodeLog.concat(list(cal.logs))
+    ho = ho.subset(np.arange(1, ho.n, 2))
+    drifting = dataclasses.replace(cal.model, residual=from_coefficients({"tracker.dx": {"const": 300.0}}))
+    verdict: dict = {}
+    cal.check_residual(drifting, verdict, ho)
+    g = verdict["learned_payoff_gap"]
+    assert not verdict["residual_kept"] and g["with"] > g["without"], g
+    rec = cal.refits[-1]
+    assert rec["residual_kept"] in (True, False) and (rec["residual_terms"] == 0 or rec["learned_payoff_gap"] is not None)

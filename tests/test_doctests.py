@@ -8,6 +8,7 @@ from the checkout's directory, since the folders are mapped into ``anytime_learn
 import doctest
 import importlib
 import pkgutil
+from pathlib import Path
 
 import pytest
 
@@ -27,3 +28,13 @@ def test_the_package_has_examples_to_run() -> None:
     total = sum(len(t.examples) for m in MODULES if not m.endswith("__main__")
                 for t in finder.find(importlib.import_module(m)))  # fmt: skip
     assert total >= 15, total
+
+
+def test_the_readme_api_example_runs() -> None:
+    """The README's Python API section is a doctest: its example runs and answers as it says."""
+    text = (Path(anytime_learning.__file__).parent / "README.md").read_text()
+    block = text.split("## Python API", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    test = doctest.DocTestParser().get_doctest(block, {}, "README: Python API", "README.md", 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    assert runner.failures == 0 and runner.tries >= 6, (runner.failures, runner.tries)

@@ -117,3 +117,28 @@ def test_registered_env_and_vector_entry_point() -> None:
     assert isinstance(vec, TrackingVecEnv) and vec.num_envs == 16
     obs, _ = vec.reset(seed=7)
     assert obs.shape == (16, 6)
+
+
+@pytest.mark.parametrize("order", ["anytime_learning, gymnasium", "gymnasium, anytime_learning"])
+def test_importing_the_package_registers_the_env_in_either_order(order) -> None:
+    """``import anytime_learning`` registers the environment with Gymnasium without importing it: now if Gymnasium
+    is loaded, otherwise once it is."""
+    import subprocess
+    import sys
+
+    code = (f"import sys\nimport {order}\nimport gymnasium as gym\n"
+            "env = gym.make('anytime_learning/Tracking-v0', world='physics')\nobs, _ = env.reset(seed=3)\n"
+            "print(obs.shape)")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "(6,)", r.stderr
+
+
+def test_importing_the_package_loads_nothing_heavy() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, anytime_learning as al\nprint(sorted(m for m in ('numpy', 'numba', 'pymunk', 'gymnasium', "
+            "'scipy', 'anytime_learning.experiments.api') if m in sys.modules))\nprint(callable(al.learn))")  # fmt: skip
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[:2] == ["[]", "True"], r.stdout

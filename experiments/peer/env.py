@@ -31,6 +31,7 @@ from ...world.task import Readings, draw_noise
 from ..config.scenario import Scenario
 from ..runtime.build import make_world
 from ..runtime.seeding import generator
+from . import registration
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
 SPEED_VALUES = np.array(SPEEDS)
@@ -136,9 +137,6 @@ class TrackingEnv(gym.Env):
         return obs[0], float(reward[0]), False, False, {}
 
 
-ENV_ID = "anytime_learning/Tracking-v0"
-
-
 def make_env(world: str = "model", scenario: str = "normal") -> TrackingEnv:
     """``gymnasium.make(ENV_ID, world=..., scenario=...)``: ``scenario`` is a path or a shipped name."""
     from ..config.scenario import load
@@ -154,11 +152,8 @@ def make_vec_env(num_envs: int = 1, world: str = "model", scenario: str = "norma
 
 
 def register() -> None:
-    """Register ``ENV_ID`` (done when this module is imported, e.g. through
-    ``gymnasium.make("anytime_learning.experiments.peer.env:anytime_learning/Tracking-v0")``)."""
-    if ENV_ID not in gym.registry:
-        gym.register(ENV_ID, entry_point=f"{__name__}:make_env", vector_entry_point=f"{__name__}:make_vec_env",
-                     kwargs={"world": "model", "scenario": "normal"})  # fmt: skip
+    """Register ``ENV_ID`` (done when this module or ``anytime_learning`` is imported)."""
+    registration.register(gym)
 
 
 register()

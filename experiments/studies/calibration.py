@@ -20,9 +20,11 @@ from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy, from_dict, to_dict
 from ...learning.samuel import Learner
 from ...monitor.config import CalibrationConfig
+from ...monitor.gap import model_payoffs
 from ...monitor.replay import EpisodeLog
 from ...world.errors import InputError
 from ...world.model import ModelParams
+from ...world.residual import Residual
 from ..config.scenario import Scenario
 from ..config.schema import read_json
 from ..runtime.files import write_json_atomic
@@ -71,8 +73,29 @@ class Calibration:
         self.model, self.verdict = self._fit()
 
     def _fit(self) -> tuple[ModelParams, dict]:
-        r, _ = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
-        return final_model(r, self.base), r["verdict"]
+        r, ho = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
+        model, v = final_model(r, self.base), r["verdict"]
+        if self.played and model.residual.any:
+            self.check_residual(model, v, ho)
+            if not v["residual_kept"]:
+                model = dataclasses.replace(model, residual=Residual())
+        return model, v
+
+    def check_residual(self, model: ModelParams, verdict: dict, ho: EpisodeLog) -> None:
+        """The residual is chosen by its one-step closure; what matters is whether the learner's strategies score
+        in the model what they score in physics. Replayed in the model with their own draws, the held-out episodes
+        the learned strategies played must come out no further from their physics payoffs, episode by episode
+        (mean absolute difference), with the residual than without it, or it is left out."""
+        learned = np.isin(ho.strategy, [len(self.strategies) - len(self.played) + k for k in range(len(self.played))])
+        log = ho.subset(np.nonzero(learned)[0])
+        w = self.scenario.world
+        gaps = {}
+        for key, m in (("with", model), ("without", dataclasses.replace(model, residual=Residual()))):
+            pay = model_payoffs(log, self.strategies, w.task, w.target, m, self.scenario.learning.decision,
+                                generator(self.seed, "diagnosis", 3))  # fmt: skip
+            gaps[key] = float(np.mean(np.abs(pay - log.payoff)))
+        verdict["learned_payoff_gap"] = gaps  # per episode, on the learned strategies' held-out episodes
+        verdict["residual_kept"] = gaps["with"] <= gaps["without"]
 
     @property
     def logs(self) -> tuple[EpisodeLog, ...]:
@@ -107,13 +130,15 @@ class Calibration:
         rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v["effects"],
                "residual_terms": sum(len(t) for t in v["residual"].values()),
                "one_step_rms_after": v["one_step_rms_after"], "explained": v["explained"],
+               "residual_kept": v.get("residual_kept", bool(v["residual"])), "learned_payoff_gap": v.get("learned_payoff_gap"),
                "wall_s": time.perf_counter() - t0}  # fmt: skip
         self.refits.append(rec)
         return rec
 
     def info(self) -> dict:
         v = self.verdict
-        return {"model": "calibrate", "effects": v["model_params"], "residual": v.get("residual", {}),
+        kept = v.get("residual_kept", True)
+        return {"model": "calibrate", "effects": v["model_params"], "residual": v.get("residual", {}) if kept else {},
                 "explained": v["explained"], "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
 
     def save(self, path: Path) -> None:

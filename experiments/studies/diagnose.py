@@ -15,7 +15,6 @@ from matplotlib.figure import Figure
 
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
-from ...monitor.config import CALIBRATION_EPISODES
 from ...monitor.diagnosis import DiagnosisConfig, diagnose
 from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
@@ -91,13 +90,6 @@ def diagnose_log(
     result["episodes"] = {"total": int(log.n), "fit": int(fit_set.n), "heldout": int(ho_set.n)}
     result["strategies"] = [s.name for s in strategies]
     return result, ho_set
-
-
-def calibrated(scenario: Scenario, episodes: int = CALIBRATION_EPISODES, seed: int = 0) -> tuple[ModelParams, dict]:
-    """The scenario's model, diagnosed against logged physics episodes: what the execution system's
-    model monitor does at the start of a run, done once before learning. Returns the model and the verdict."""
-    r, _, _ = run_diagnosis(scenario, scenario.world.model, episodes=episodes, seed=seed, bootstrap=0)
-    return final_model(r, scenario.world.model), r["verdict"]
 
 
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:

@@ -1,0 +1,89 @@
+"""The Python API: what the ``anytime`` command does, as functions (``import anytime_learning as al``).
+
+Each function takes a scenario (a ``Scenario`` from :func:`load_scenario`, a shipped scenario's name or a
+YAML path) and answers with typed results; none of them prints. They are the command's own code paths, so a
+seed gives the same numbers here as on the command line.
+
+>>> import anytime_learning as al
+>>> sc = al.load_scenario("normal")
+>>> r = al.learn(sc, generations=3, seed=1, model="plain", score_episodes=50)
+>>> 0.0 <= r.physics_score <= 1.0, r.learner.generation
+(True, 3)
+>>> scores = al.evaluate(al.default_strategies(), sc, world="model", episodes=50, seed=0)
+>>> len(scores.per_strategy())
+3
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..agents.defaults import default_strategies
+from ..agents.rules import Strategy
+from .config.scenario import Scenario, load
+from .runtime.evaluate import Evaluation
+from .runtime.evaluate import evaluate as _evaluate_in
+from .studies.learn import LearnResult, with_model
+from .studies.learn import learn as _learn_for
+
+__all__ = ["default_strategies", "diagnose", "evaluate", "learn", "load_scenario", "run_study"]
+
+
+def load_scenario(name: str | Path) -> Scenario:
+    """A scenario: a shipped one's name (``normal``, ``table1``, ...) or a YAML file (``extends:`` allowed).
+    Bad input raises ``ConfigError`` naming the file, the key and the allowed values."""
+    return load(name)
+
+
+def _scenario(scenario: Scenario | str | Path) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load(scenario)
+
+
+def learn(
+    scenario: Scenario | str | Path,
+    generations: int = 100,
+    seed: int | None = None,
+    model: str = "calibrate",
+    out: Path | None = None,
+    score_episodes: int = 1000,
+) -> LearnResult:
+    """SAMUEL on the kinematic model, as ``anytime learn``: ``model`` is ``calibrate`` (fitted to logged physics
+    episodes, then refitted on the learned strategy's own), ``plain`` or a ``model.yaml`` path. The result holds
+    the learner (``.learner.best.strategy`` is the answer) and its model and physics scores."""
+    sc = _scenario(scenario)
+    seed = sc.seed if seed is None else seed
+    sc, info, calibration = with_model(sc, model, seed=seed)
+    return _learn_for(sc, generations, seed, Path(out) if out else None, score_episodes=score_episodes,
+                      info={"learned_on": info}, calibration=calibration)  # fmt: skip
+
+
+def evaluate(
+    strategies: list[Strategy], scenario: Scenario | str | Path, world: str = "physics", episodes: int = 1000, seed: int = 0
+) -> Evaluation:
+    """Every strategy on the same episodes of ``world`` (``physics`` or ``model``): ``.mean``, ``.per_strategy()``
+    (mean and standard error each) and the ``.payoffs`` array."""
+    if world not in ("physics", "model"):
+        raise ValueError(f"world: {world!r}; allowed: physics, model")
+    return _evaluate_in(list(strategies), _scenario(scenario), world, episodes, seed)
+
+
+def diagnose(scenario: Scenario | str | Path, model: str | Path | None = None, episodes: int | None = None,
+             seed: int = 0) -> dict:  # fmt: skip
+    """Where the gap between the physics world and the model lies, as ``anytime diagnose`` (without its files):
+    the result's ``["verdict"]`` names the effects, their fitted parameters and intervals, and what remains."""
+    from .studies.diagnose import load_model, run_diagnosis  # matplotlib and Rerun: only when diagnosing
+
+    sc = _scenario(scenario)
+    result, _, _ = run_diagnosis(sc, load_model(None if model is None else str(model)), episodes, seed)
+    return result
+
+
+def run_study(scenario: Scenario | str | Path, out: str | Path, seeds: int | None = None, workers: int = 2) -> dict:
+    """The lesion study of an ``anytime:`` scenario (``table1`` by default on the command line) into ``out``,
+    resuming the runs already there; answers with what ``results.json`` holds."""
+    from .config.scenario import require_anytime
+    from .studies.lesion import run_study as _run
+
+    sc = _scenario(scenario)
+    require_anytime(sc, str(scenario) if not isinstance(scenario, Scenario) else sc.name)
+    return _run(sc, Path(out), seeds=seeds, workers=workers, progress=False)
