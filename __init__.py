@@ -9,6 +9,7 @@ with Gymnasium, now if it is loaded and otherwise once it is.
 
 from __future__ import annotations
 
+import copy
 import importlib
 import importlib.abc
 import importlib.util
@@ -30,32 +31,55 @@ def __dir__() -> list[str]:
 
 
 class _RegisterAfterImport(importlib.abc.MetaPathFinder):
-    """Finds ``gymnasium`` as the other finders do, and registers the environment once its module has run."""
+    """Finds ``gymnasium`` as the finders after it do, and hands back a copy of that spec whose loader registers
+    the environment once the module has run. It stays on ``sys.meta_path`` (a probe such as ``find_spec`` must
+    not switch it off) and does nothing after the registration or for any other module."""
 
     def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
-        if fullname != "gymnasium":
+        if fullname != "gymnasium" or _REGISTERED:
             return None
-        sys.meta_path.remove(self)  # once, and never in the way of the real finders below
-        spec = importlib.util.find_spec(fullname)
-        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
-            return spec
-        run = spec.loader.exec_module
+        for finder in [f for f in sys.meta_path if f is not self]:
+            find = getattr(finder, "find_spec", None)
+            spec = find(fullname, path, target) if find is not None else None
+            if spec is not None:
+                if spec.loader is None or not hasattr(spec.loader, "exec_module"):
+                    return spec
+                spec = copy.copy(spec)
+                spec.loader = _Registering(spec.loader)
+                return spec
+        return None
 
-        def exec_module(module: Any) -> None:
-            run(module)
+
+class _Registering(importlib.abc.Loader):
+    """Another loader's module, then the registration; everything else is the other loader's."""
+
+    def __init__(self, loader: Any) -> None:
+        self._loader = loader
+
+    def create_module(self, spec: Any) -> Any:
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module: Any) -> None:
+        self._loader.exec_module(module)
+        if module.__name__ == "gymnasium":
             _register(module)
 
-        spec.loader.exec_module = exec_module  # type: ignore[method-assign]
-        return spec
+    def __getattr__(self, name: str) -> Any:  # resources, source, code: the wrapped loader's
+        return getattr(self._loader, name)
+
+
+_REGISTERED = False
 
 
 def _register(gym: Any) -> None:
+    global _REGISTERED
     from .experiments.peer.registration import register
 
     register(gym)
+    _REGISTERED = True
 
 
 if "gymnasium" in sys.modules:
     _register(sys.modules["gymnasium"])
-elif not any(isinstance(f, _RegisterAfterImport) for f in sys.meta_path):
+elif not any(type(f).__name__ == "_RegisterAfterImport" for f in sys.meta_path):
     sys.meta_path.insert(0, _RegisterAfterImport())

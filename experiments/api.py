@@ -16,6 +16,7 @@ seed gives the same numbers here as on the command line.
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..agents.defaults import default_strategies
@@ -23,6 +24,7 @@ from ..agents.rules import Strategy
 from .config.scenario import Scenario, load
 from .runtime.evaluate import Evaluation
 from .runtime.evaluate import evaluate as _evaluate_in
+from .runtime.files import claim
 from .studies.learn import LearnResult, with_model
 from .studies.learn import learn as _learn_for
 
@@ -44,46 +46,63 @@ def learn(
     generations: int = 100,
     seed: int | None = None,
     model: str = "calibrate",
-    out: Path | None = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    calibration_episodes: int | None = None,
     score_episodes: int = 1000,
+    threads: int = 1,
+    force: bool = False,
 ) -> LearnResult:
     """SAMUEL on the kinematic model, as ``anytime learn``: ``model`` is ``calibrate`` (fitted to logged physics
-    episodes, then refitted on the learned strategy's own), ``plain`` or a ``model.yaml`` path. The result holds
-    the learner (``.learner.best.strategy`` is the answer) and its model and physics scores."""
+    episodes, then refitted on the learned strategy's own), ``plain`` or a ``model.yaml`` path; ``seed`` defaults
+    to the scenario's. The result holds the learner (``.learner.best.strategy`` is the answer) and its model and
+    physics scores. ``out`` is claimed as the command claims it (``force`` as ``--force``)."""
     sc = _scenario(scenario)
     seed = sc.seed if seed is None else seed
-    sc, info, calibration = with_model(sc, model, seed=seed)
-    return _learn_for(sc, generations, seed, Path(out) if out else None, score_episodes=score_episodes,
-                      info={"learned_on": info}, calibration=calibration)  # fmt: skip
+    with claim(Path(out), force) if out else contextlib.nullcontext():
+        sc, info, calibration = with_model(sc, model, calibration_episodes, seed)
+        return _learn_for(sc, generations, seed, Path(out) if out else None, resume=resume, score_episodes=score_episodes,
+                          info={"learned_on": info}, threads=threads, calibration=calibration)  # fmt: skip
 
 
 def evaluate(
-    strategies: list[Strategy], scenario: Scenario | str | Path, world: str = "physics", episodes: int = 1000, seed: int = 0
+    strategies: list[Strategy],
+    scenario: Scenario | str | Path,
+    world: str = "physics",
+    episodes: int | None = None,
+    seed: int | None = None,
 ) -> Evaluation:
-    """Every strategy on the same episodes of ``world`` (``physics`` or ``model``): ``.mean``, ``.per_strategy()``
-    (mean and standard error each) and the ``.payoffs`` array."""
+    """Every strategy on the same episodes of ``world`` (``physics`` or ``model``), as ``anytime evaluate``:
+    ``episodes`` and ``seed`` default to the scenario's. ``.mean``, ``.per_strategy()`` (mean and standard error
+    each) and the ``.payoffs`` array."""
     if world not in ("physics", "model"):
         raise ValueError(f"world: {world!r}; allowed: physics, model")
-    return _evaluate_in(list(strategies), _scenario(scenario), world, episodes, seed)
+    sc = _scenario(scenario)
+    n = sc.evaluation.episodes if episodes is None else episodes
+    return _evaluate_in(list(strategies), sc, world, n, sc.seed if seed is None else seed)
 
 
 def diagnose(scenario: Scenario | str | Path, model: str | Path | None = None, episodes: int | None = None,
-             seed: int = 0) -> dict:  # fmt: skip
-    """Where the gap between the physics world and the model lies, as ``anytime diagnose`` (without its files):
-    the result's ``["verdict"]`` names the effects, their fitted parameters and intervals, and what remains."""
+             seed: int | None = None) -> dict:  # fmt: skip
+    """Where the gap between the physics world and the model lies, as ``anytime diagnose`` (without its files;
+    ``seed`` defaults to the scenario's): ``["verdict"]`` names the effects, their fitted parameters and
+    intervals, and what remains."""
     from .studies.diagnose import load_model, run_diagnosis  # matplotlib and Rerun: only when diagnosing
 
     sc = _scenario(scenario)
+    seed = sc.seed if seed is None else seed
     result, _, _ = run_diagnosis(sc, load_model(None if model is None else str(model)), episodes, seed)
     return result
 
 
-def run_study(scenario: Scenario | str | Path, out: str | Path, seeds: int | None = None, workers: int = 2) -> dict:
-    """The lesion study of an ``anytime:`` scenario (``table1`` by default on the command line) into ``out``,
-    resuming the runs already there; answers with what ``results.json`` holds."""
+def run_study(scenario: Scenario | str | Path, out: str | Path, seeds: int | None = None, workers: int = 2,
+              force: bool = False) -> dict:  # fmt: skip
+    """The lesion study of an ``anytime:`` scenario into ``out`` (claimed as ``anytime run`` claims it), resuming
+    the runs already there; answers with what ``results.json`` holds."""
     from .config.scenario import require_anytime
     from .studies.lesion import run_study as _run
 
     sc = _scenario(scenario)
     require_anytime(sc, str(scenario) if not isinstance(scenario, Scenario) else sc.name)
-    return _run(sc, Path(out), seeds=seeds, workers=workers, progress=False)
+    with claim(Path(out), force):
+        return _run(sc, Path(out), seeds=seeds, workers=workers, progress=False)

@@ -9,7 +9,7 @@ from scipy import stats
 from ..agents.decision import DecisionMaker, DecisionSettings
 from ..agents.rules import Strategy
 from ..world.model import KinematicModel, ModelParams
-from ..world.rollout import rollout
+from ..world.rollout import Outcome, rollout
 from ..world.task import EpisodeNoise, TargetSpeed, TaskParams
 from .replay import LEVELS, VARIABLES, EpisodeLog, residuals
 
@@ -148,12 +148,19 @@ def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParam
     return residuals(EpisodeLog.from_rollout(out, log.strategy, log.noise_u), model)
 
 
-def model_payoffs(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
-                  decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
-    """(N,) each logged episode's payoff when the model plays it again: the same strategy and the same draws."""
+def replay(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+           decision: DecisionSettings | None = None, rng: np.random.Generator | None = None,
+           trace: bool = False) -> Outcome:  # fmt: skip
+    """The logged episodes played again in the model, closed loop: the same strategies and the same draws."""
     dm = DecisionMaker(strategies, decision or DecisionSettings())
     policy = dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None)
-    return rollout(KinematicModel(model), policy, task, target, EpisodeNoise(log.noise_u)).payoff
+    return rollout(KinematicModel(model), policy, task, target, EpisodeNoise(log.noise_u), trace)
+
+
+def model_payoffs(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+                  decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
+    """(N,) each logged episode's payoff when the model plays it again (:func:`replay`)."""
+    return replay(log, strategies, task, target, model, decision, rng).payoff
 
 
 def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,

@@ -39,7 +39,7 @@ def test_a_refit_hands_the_learner_the_model_fitted_to_every_logged_episode(tiny
     learner = new_learner(sc, 3)
     for _ in range(2):
         learner.step()
-    rec = cal.refit(learner, learner.config.adopt_episodes)
+    rec = cal.refit(learner, learner.config.adopt_episodes, 3)
     assert rec["generation"] == 2 and rec["episodes"] == 16  # the defaults' 8 and the learned strategy's 8
     assert cal.strategies[-1].name == "learned-2" and len(cal.played) == 1
     assert learner.model is cal.model
@@ -75,6 +75,9 @@ def test_refits_can_be_turned_off(tmp_path) -> None:
         (lambda d: d.update(kind="other"), "not a refits file"),
         (lambda d: d.update(seed=99), "episodes, seed"),
         (lambda d: d["played"][0].update(strategy={"rules": "x"}), "played[0].strategy"),
+        (lambda d: d.update(played=[]), "a state at generation 5 comes after refits at [2, 4]"),
+        (lambda d: d["played"].pop(0), "refits at [4]"),
+        (lambda d: d["played"][1].update(learner_seed=-1), "played[1].learner_seed"),
     ],
 )
 def test_a_tampered_refits_file_is_one_line_and_changes_nothing(tiny, tmp_path, capsys, edit, says) -> None:
@@ -100,17 +103,18 @@ def test_refit_settings_out_of_range_are_one_line(tmp_path, capsys) -> None:
         assert len(err.splitlines()) == 1 and "monitor.calibration" in err, err
 
 
-def test_the_refit_episodes_are_new_episodes_of_the_same_seed(tiny) -> None:
+def test_each_learner_seed_refits_on_episodes_of_its_own(tiny) -> None:
     sc = load(tiny)
-    a, b = Calibration(sc, 8, 0), Calibration(sc, 8, 0)
-    la, lb = new_learner(sc, 1), new_learner(sc, 1)
-    for lr in (la, lb):
+    a, b, c = Calibration(sc, 8, 0), Calibration(sc, 8, 0), Calibration(sc, 8, 0)
+    learners = [new_learner(sc, 1), new_learner(sc, 1), new_learner(sc, 1)]
+    for lr in learners:
         for _ in range(2):
             lr.step()
-    a.refit(la, 4)
-    b.refit(lb, 4)
-    assert np.array_equal(a.logs[-1].pos, b.logs[-1].pos)  # the same seed: the same refit episodes
-    assert not np.array_equal(a.logs[-1].noise_u, a.logs[0].noise_u[:8])  # but not the calibration's draws
+    for cal, lr, seed in zip((a, b, c), learners, (1, 1, 2), strict=True):
+        cal.refit(lr, 4, seed)
+    assert np.array_equal(a.logs[-1].pos, b.logs[-1].pos)  # the same seeds: the same refit episodes
+    assert not np.array_equal(a.logs[-1].noise_u, c.logs[-1].noise_u)  # another learner's seed: other draws
+    assert not np.array_equal(a.logs[-1].noise_u, a.logs[0].noise_u[:8])  # and never the calibration's
 
 
 def test_a_state_past_a_refit_without_its_refits_file_is_refused(tiny, tmp_path, capsys) -> None:
@@ -124,8 +128,8 @@ def test_a_state_past_a_refit_without_its_refits_file_is_refused(tiny, tmp_path,
 
 
 def test_a_residual_that_mispredicts_the_learned_strategies_is_left_out(tiny) -> None:
-    """The residual is chosen by one-step closure; a refit keeps it only if it predicts the learned strategies'
-    held-out payoffs no worse than the model without it. A drift of 300 per step (which no world here has) does not."""
+    """The residual is chosen by one-step closure; a refit keeps it only if the learned strategies' held-out
+    episodes, replayed in the model, stay as close to the physics world's range. A drift of 300 per step does not."""
     import dataclasses
 
     from anytime_learning.monitor.replay import EpisodeLog
@@ -136,13 +140,17 @@ def test_a_residual_that_mispredicts_the_learned_strategies_is_left_out(tiny) ->
     learner = new_learner(sc, 3)
     for _ in range(2):
         learner.step()
-    cal.refit(learner, learner.config.adopt_episodes)
+    cal.refit(learner, learner.config.adopt_episodes, 3)
     ho = EpisodeLog.concat(list(cal.logs))
     ho = ho.subset(np.arange(1, ho.n, 2))
     drifting = dataclasses.replace(cal.model, residual=from_coefficients({"tracker.dx": {"const": 300.0}}))
     verdict: dict = {}
     cal.check_residual(drifting, verdict, ho)
-    g = verdict["learned_payoff_gap"]
-    assert not verdict["residual_kept"] and g["with"] > g["without"], g
+    g = verdict["learned_replay"]
+    assert not verdict["residual_kept"] and g["with"]["range_error"] > 2 * g["without"]["range_error"], g
+    kept = dataclasses.replace(cal.model, residual=from_coefficients({"tracker.dx": {"const": 0.0}}))
+    verdict = {}
+    cal.check_residual(kept, verdict, ho)  # a residual of nothing replays exactly as the model without one
+    assert verdict["residual_kept"] and verdict["learned_replay"]["with"] == verdict["learned_replay"]["without"]
     rec = cal.refits[-1]
-    assert rec["residual_kept"] in (True, False) and (rec["residual_terms"] == 0 or rec["learned_payoff_gap"] is not None)
+    assert rec["residual_kept"] in (True, False) and (rec["residual_terms"] == 0 or rec["learned_replay"] is not None)

@@ -32,6 +32,7 @@ from ..config.scenario import Scenario
 from ..runtime.build import make_world
 from ..runtime.seeding import generator
 from . import registration
+from .registration import ENV_ID as ENV_ID  # the id, for gymnasium.make(ENV_ID)
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
 SPEED_VALUES = np.array(SPEEDS)

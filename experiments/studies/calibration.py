@@ -20,18 +20,24 @@ from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy, from_dict, to_dict
 from ...learning.samuel import Learner
 from ...monitor.config import CalibrationConfig
-from ...monitor.gap import model_payoffs
+from ...monitor.gap import replay
 from ...monitor.replay import EpisodeLog
 from ...world.errors import InputError
 from ...world.model import ModelParams
 from ...world.residual import Residual
 from ..config.scenario import Scenario
 from ..config.schema import read_json
-from ..runtime.files import write_json_atomic
+from ..runtime.files import require_memory, write_json_atomic
 from ..runtime.seeding import generator
 from .diagnose import diagnose_log, final_model, log_physics
 
 REFIT_STREAM = 2  # the refits' physics episodes: generator(seed, "diagnosis", 2, generation)
+
+
+def _ranges(pos: np.ndarray) -> np.ndarray:
+    """(T+1, N) the distance between the agents, from positions (T+1, 2, N, 2)."""
+    d = pos[:, 1] - pos[:, 0]
+    return np.hypot(d[..., 0], d[..., 1])
 
 
 def refit_due(generation: int, config: CalibrationConfig) -> bool:
@@ -63,14 +69,18 @@ class Calibration:
         self.config = config or scenario.monitor.calibration
         self.base = scenario.world.model
         self._diagnosis = dataclasses.replace(scenario.diagnosis, episodes=episodes, bootstrap=0)
+        self._require(episodes)
         rng = generator(seed, "strategies", 7)
         self.strategies = default_strategies() + [
             random_strategy(rng, 24, name=f"random-{i}") for i in range(self._diagnosis.random_strategies)
         ]
         self._logs = [log_physics(scenario, self.strategies, episodes, seed)]
         self.refits: list[dict] = []
-        self.played: list[tuple[int, Strategy]] = []
+        self.played: list[tuple[int, int, Strategy]] = []  # (generation, learner seed, strategy)
         self.model, self.verdict = self._fit()
+
+    def _require(self, episodes: int) -> None:
+        require_memory(episodes * self.scenario.world.task.steps * 2 * 400.0, f"a calibration on {episodes:,} episodes")
 
     def _fit(self) -> tuple[ModelParams, dict]:
         r, ho = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
@@ -82,20 +92,24 @@ class Calibration:
         return model, v
 
     def check_residual(self, model: ModelParams, verdict: dict, ho: EpisodeLog) -> None:
-        """The residual is chosen by its one-step closure; what matters is whether the learner's strategies score
-        in the model what they score in physics. Replayed in the model with their own draws, the held-out episodes
-        the learned strategies played must come out no further from their physics payoffs, episode by episode
-        (mean absolute difference), with the residual than without it, or it is left out."""
+        """The residual is chosen by its one-step closure; what matters is what the learner's strategies meet in
+        the model over whole episodes. Replayed closed loop in the model (their own strategies, their own draws),
+        the held-out episodes the learned strategies played must stay no further from the physics world's range
+        between the agents, step by step, with the residual than without it, or it is left out. (The payoffs are
+        recorded too, but are too coarse to decide: a model that loses the target everywhere predicts a weak
+        strategy's payoffs well.)"""
         learned = np.isin(ho.strategy, [len(self.strategies) - len(self.played) + k for k in range(len(self.played))])
         log = ho.subset(np.nonzero(learned)[0])
         w = self.scenario.world
-        gaps = {}
+        true = _ranges(log.pos)
+        check: dict[str, dict[str, float]] = {}
         for key, m in (("with", model), ("without", dataclasses.replace(model, residual=Residual()))):
-            pay = model_payoffs(log, self.strategies, w.task, w.target, m, self.scenario.learning.decision,
-                                generator(self.seed, "diagnosis", 3))  # fmt: skip
-            gaps[key] = float(np.mean(np.abs(pay - log.payoff)))
-        verdict["learned_payoff_gap"] = gaps  # per episode, on the learned strategies' held-out episodes
-        verdict["residual_kept"] = gaps["with"] <= gaps["without"]
+            out = replay(log, self.strategies, w.task, w.target, m, self.scenario.learning.decision,
+                         generator(self.seed, "diagnosis", 3), trace=True)  # fmt: skip
+            check[key] = {"range_error": float(np.mean(np.abs(_ranges(out.trace.arrays()["pos"]) - true))),
+                          "payoff_error": float(np.mean(np.abs(out.payoff - log.payoff)))}  # fmt: skip
+        verdict["learned_replay"] = check  # per step and episode, on the learned strategies' held-out episodes
+        verdict["residual_kept"] = check["with"]["range_error"] <= check["without"]["range_error"]
 
     @property
     def logs(self) -> tuple[EpisodeLog, ...]:
@@ -105,32 +119,41 @@ class Calibration:
     def due(self, generation: int) -> bool:
         return refit_due(generation, self.config)
 
+    def _due_before(self, before: int) -> list[int]:
+        out, g = [], self.config.refit_first
+        while 0 < g < before:
+            out.append(g)
+            g *= self.config.refit_factor
+        return out
+
     def pending(self, generation: int) -> bool:
         """A refit is due at ``generation`` and has not been made."""
-        return self.due(generation) and all(g != generation for g, _ in self.played)
+        return self.due(generation) and all(g != generation for g, _, _ in self.played)
 
-    def refit(self, learner: Learner, adopt_episodes: int) -> dict:
+    def refit(self, learner: Learner, adopt_episodes: int, seed: int) -> dict:
         """Play the learner's best strategy in physics, refit on everything logged, and hand the learner the
-        new model. Returns the refit's record."""
+        new model. ``seed`` is the learner's: each learner's refits play episodes of their own. Returns the
+        refit's record."""
         learner.extract_hypothesis()
         best = learner.keep_best(adopt_episodes).strategy.copy()
-        return self._add(learner.generation, best, learner)
+        return self._add(learner.generation, seed, best, learner)
 
-    def _add(self, generation: int, strategy: Strategy, learner: Learner | None) -> dict:
+    def _add(self, generation: int, seed: int, strategy: Strategy, learner: Learner | None) -> dict:
         t0 = time.perf_counter()
+        self._require(sum(lg.n for lg in self._logs) + self.episodes)
         strategy.name = f"learned-{generation}"
         self.strategies.append(strategy)
-        self.played.append((generation, strategy))
-        log = log_physics(self.scenario, [strategy], self.episodes, self.seed, (REFIT_STREAM, generation))
+        self.played.append((generation, seed, strategy))
+        log = log_physics(self.scenario, [strategy], self.episodes, self.seed, (REFIT_STREAM, seed, generation))
         self._logs.append(dataclasses.replace(log, strategy=np.full(log.n, len(self.strategies) - 1)))
         self.model, self.verdict = self._fit()
         if learner is not None:
             learner.use_model(self.model)
         v = self.verdict
         rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v["effects"],
-               "residual_terms": sum(len(t) for t in v["residual"].values()),
+               "residual_terms": sum(len(t) for t in v["residual"].values()) if v.get("residual_kept", True) else 0,
                "one_step_rms_after": v["one_step_rms_after"], "explained": v["explained"],
-               "residual_kept": v.get("residual_kept", bool(v["residual"])), "learned_payoff_gap": v.get("learned_payoff_gap"),
+               "residual_kept": v.get("residual_kept", bool(v["residual"])), "learned_replay": v.get("learned_replay"),
                "wall_s": time.perf_counter() - t0}  # fmt: skip
         self.refits.append(rec)
         return rec
@@ -144,7 +167,8 @@ class Calibration:
     def save(self, path: Path) -> None:
         """The strategies the refits played, so that a resumed run refits the same model."""
         write_json_atomic(path, {"kind": "anytime-refits", "episodes": self.episodes, "seed": self.seed,
-                                 "played": [{"generation": g, "strategy": to_dict(s)} for g, s in self.played]})  # fmt: skip
+                                 "played": [{"generation": g, "learner_seed": k, "strategy": to_dict(s)}
+                                            for g, k, s in self.played]})  # fmt: skip
 
     def restore(self, path: Path, before: int) -> None:
         """Replay a saved run's refits made before generation ``before``, that of the resumed state (a state is
@@ -162,11 +186,20 @@ class Calibration:
             raise CalibrationError(f"{path}: episodes, seed: saved {data.get('episodes')}, {data.get('seed')}; this "
                                    f"run {self.episodes}, {self.seed} (resume with the same --calibration-episodes "
                                    "and seed)")  # fmt: skip
-        last = 0
-        for k, p in enumerate(data["played"]):
+        entries: list[tuple[int, int, Strategy]] = []
+        for k, p in enumerate(data["played"]):  # every entry checked before any is replayed
             g = p.get("generation") if isinstance(p, dict) else None
-            if not isinstance(g, int) or isinstance(g, bool) or not self.due(g) or g <= last:
+            ok = isinstance(g, int) and not isinstance(g, bool) and self.due(g) and (not entries or g > entries[-1][0])
+            if not ok:
                 raise CalibrationError(f"{path}: played[{k}].generation: {g!r} is not this run's next refit")
-            last = g
+            seed = p.get("learner_seed")
+            if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+                raise CalibrationError(f"{path}: played[{k}].learner_seed: {seed!r}; allowed: a whole number >= 0")
+            entries.append((g, seed, from_dict(p.get("strategy"), f"{path}: played[{k}].strategy")))
+        made, due = [g for g, _, _ in entries if g < before], self._due_before(before)
+        if made != due:
+            raise CalibrationError(f"{path}: played: refits at {made or 'no generation'}; a state at generation "
+                                   f"{before} comes after refits at {due} (keep the folder's files together)")  # fmt: skip
+        for g, seed, strategy in entries:
             if g < before:
-                self._add(g, from_dict(p.get("strategy"), f"{path}: played[{k}].strategy"), None)
+                self._add(g, seed, strategy, None)

@@ -103,7 +103,7 @@ def learn(
         if calibration is not None and calibration.pending(learner.generation):
             # before the next generation, so a saved state is always from before the refit it precedes
             display.set_postfix_str(f"refitting the model on generation {learner.generation}'s strategy in physics")
-            calibration.refit(learner, learner.config.adopt_episodes)
+            calibration.refit(learner, learner.config.adopt_episodes, seed)
             if rfile is not None:
                 calibration.save(rfile)
         rec = advance(learner)
