@@ -47,7 +47,7 @@ def test_a_refit_hands_the_learner_the_model_fitted_to_every_logged_episode(tiny
     assert not cal.pending(2) and not cal.pending(3) and cal.pending(4)
 
 
-def test_learn_resumed_across_refits_is_the_run_made_at_once(tiny, tmp_path) -> None:
+def test_learn_resumed_across_refits_is_the_run_made_at_once(tiny, tmp_path, capsys) -> None:
     """A saved state is from before its own generation's refit: resuming replays the earlier refits from
     ``refits.json`` and makes that one again, so 3, then 5 and then 6 generations answer as 6 at once."""
     assert _learn(tiny, tmp_path / "once", 6) == 0
@@ -55,9 +55,15 @@ def test_learn_resumed_across_refits_is_the_run_made_at_once(tiny, tmp_path) -> 
         assert _learn(tiny, tmp_path / "twice", g, *(["--resume"] if g > 3 else [])) == 0
     for f in ("best.yaml", "state.npz", "curve.csv", "refits.json"):
         assert (tmp_path / "once" / f).read_bytes() == (tmp_path / "twice" / f).read_bytes(), f
-    info = json.loads((tmp_path / "once" / "learn.json").read_text())["learned_on"]
+    learned = json.loads((tmp_path / "once" / "learn.json").read_text())
+    info = learned["learned_on"]
     assert [r["generation"] for r in info["refits"]] == [2, 4]
     assert [r["episodes"] for r in info["refits"]] == [16, 24]
+    # config.yaml holds the model learned on last, so the model score can be checked against it
+    once = tmp_path / "once"
+    assert main(["evaluate", "--strategy", str(once / "best.yaml"), "--scenario", str(once / "config.yaml"),
+                 "--episodes", "1000", "--world", "model", "--json"]) == 0  # fmt: skip
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["mean_payoff"] == learned["model_score"]
 
 
 def test_refits_can_be_turned_off(tmp_path) -> None:

@@ -127,6 +127,7 @@ def learn(
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
     wall = time.perf_counter() - t0
     if out:
+        write_text_atomic(out / "config.yaml", dump_scenario(learned_on))  # the model last learned on, as scored
         write_bytes_atomic(sfile, saved)
         write_text_atomic(out / "best.yaml", dump(best))
         write_text_atomic(out / "curve.csv", curve_csv(learner.history))
