@@ -1,0 +1,4 @@
+extends: fourth.yaml
+name: fourth-off
+monitor:
+  calibration: {refit_first: 0}
