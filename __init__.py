@@ -65,6 +65,8 @@ class _Registering(importlib.abc.Loader):
             _register(module)
 
     def __getattr__(self, name: str) -> Any:  # resources, source, code: the wrapped loader's
+        if name == "_loader":  # not set yet (a copy being made): no recursion
+            raise AttributeError(name)
         return getattr(self._loader, name)
 
 

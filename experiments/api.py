@@ -51,6 +51,7 @@ def learn(
     calibration_episodes: int | None = None,
     score_episodes: int = 1000,
     threads: int = 1,
+    checkpoint_every: int = 10,
     force: bool = False,
 ) -> LearnResult:
     """SAMUEL on the kinematic model, as ``anytime learn``: ``model`` is ``calibrate`` (fitted to logged physics
@@ -62,7 +63,8 @@ def learn(
     with claim(Path(out), force) if out else contextlib.nullcontext():
         sc, info, calibration = with_model(sc, model, calibration_episodes, seed)
         return _learn_for(sc, generations, seed, Path(out) if out else None, resume=resume, score_episodes=score_episodes,
-                          info={"learned_on": info}, threads=threads, calibration=calibration)  # fmt: skip
+                          checkpoint_every=checkpoint_every, info={"learned_on": info}, threads=threads,
+                          calibration=calibration)  # fmt: skip
 
 
 def evaluate(

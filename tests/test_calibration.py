@@ -84,6 +84,8 @@ def test_refits_can_be_turned_off(tmp_path) -> None:
         (lambda d: d.update(played=[]), "a state at generation 5 comes after refits at [2, 4]"),
         (lambda d: d["played"].pop(0), "refits at [4]"),
         (lambda d: d["played"][1].update(learner_seed=-1), "played[1].learner_seed"),
+        (lambda d: d["played"][0].update(learner_seed=5), "played[0].learner_seed: 5; this run's is 0"),
+        (lambda d: d.update(tag="0" * 16), "tag: the refits of another run"),
     ],
 )
 def test_a_tampered_refits_file_is_one_line_and_changes_nothing(tiny, tmp_path, capsys, edit, says) -> None:

@@ -149,7 +149,8 @@ def test_a_probe_before_the_import_still_registers_and_leaves_the_loader_whole()
     import sys
 
     code = ("import importlib.util, anytime_learning\nimportlib.util.find_spec('gymnasium')\nimport gymnasium as gym\n"
-            "import importlib.resources as r\nprint('anytime_learning/Tracking-v0' in gym.registry, "
+            "import importlib.resources as r, copy\ncopy.copy(gym.__spec__.loader)\n"
+            "print('anytime_learning/Tracking-v0' in gym.registry, "
             "r.files('gymnasium').joinpath('__init__.py').is_file())")  # fmt: skip
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "True True", r.stderr

@@ -164,13 +164,14 @@ class Calibration:
         return {"model": "calibrate", "effects": v["model_params"], "residual": v.get("residual", {}) if kept else {},
                 "explained": v["explained"], "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
 
-    def save(self, path: Path) -> None:
-        """The strategies the refits played, so that a resumed run refits the same model."""
-        write_json_atomic(path, {"kind": "anytime-refits", "episodes": self.episodes, "seed": self.seed,
+    def save(self, path: Path, tag: str) -> None:
+        """The strategies the refits played, so that a resumed run refits the same model; ``tag`` names the run
+        (its configuration and seed), as the learner's state does."""
+        write_json_atomic(path, {"kind": "anytime-refits", "tag": tag, "episodes": self.episodes, "seed": self.seed,
                                  "played": [{"generation": g, "learner_seed": k, "strategy": to_dict(s)}
                                             for g, k, s in self.played]})  # fmt: skip
 
-    def restore(self, path: Path, before: int) -> None:
+    def restore(self, path: Path, before: int, seed: int, tag: str) -> None:
         """Replay a saved run's refits made before generation ``before``, that of the resumed state (a state is
         saved before the refit of its own generation, which is made again). The episodes come out the same."""
         if not path.exists():
@@ -182,6 +183,9 @@ class Calibration:
         data = read_json(path)
         if not isinstance(data, dict) or data.get("kind") != "anytime-refits" or not isinstance(data.get("played"), list):
             raise CalibrationError(f"{path}: not a refits file of this project (kind: anytime-refits)")
+        if data.get("tag") != tag:
+            raise CalibrationError(f"{path}: tag: the refits of another run (another scenario or seed); this run's is "
+                                   f"{tag} (keep the folder's files together)")  # fmt: skip
         if data.get("episodes") != self.episodes or data.get("seed") != self.seed:
             raise CalibrationError(f"{path}: episodes, seed: saved {data.get('episodes')}, {data.get('seed')}; this "
                                    f"run {self.episodes}, {self.seed} (resume with the same --calibration-episodes "
@@ -192,9 +196,8 @@ class Calibration:
             ok = isinstance(g, int) and not isinstance(g, bool) and self.due(g) and (not entries or g > entries[-1][0])
             if not ok:
                 raise CalibrationError(f"{path}: played[{k}].generation: {g!r} is not this run's next refit")
-            seed = p.get("learner_seed")
-            if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-                raise CalibrationError(f"{path}: played[{k}].learner_seed: {seed!r}; allowed: a whole number >= 0")
+            if p.get("learner_seed") != seed or isinstance(p.get("learner_seed"), bool):
+                raise CalibrationError(f"{path}: played[{k}].learner_seed: {p.get('learner_seed')!r}; this run's is {seed}")
             entries.append((g, seed, from_dict(p.get("strategy"), f"{path}: played[{k}].strategy")))
         made, due = [g for g, _, _ in entries if g < before], self._due_before(before)
         if made != due:

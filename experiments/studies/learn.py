@@ -90,7 +90,7 @@ def learn(
         w = scenario.world
         learner = state.load(sfile, scenario.learning, w.task, w.model, tag)
         if calibration is not None:
-            calibration.restore(rfile, learner.generation)  # type: ignore[arg-type]
+            calibration.restore(rfile, learner.generation, seed, tag)  # type: ignore[arg-type]
             learner.use_model(calibration.model)
     if learner is None:
         learner = new_learner(scenario, seed)
@@ -98,14 +98,16 @@ def learn(
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))
     learner.threads = threads
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
-    t_learn = time.perf_counter()
+    t_learn, refit_s = time.perf_counter(), 0.0
     while learner.generation < generations:
         if calibration is not None and calibration.pending(learner.generation):
             # before the next generation, so a saved state is always from before the refit it precedes
             display.set_postfix_str(f"refitting the model on generation {learner.generation}'s strategy in physics")
+            t_refit = time.perf_counter()
             calibration.refit(learner, learner.config.adopt_episodes, seed)
             if rfile is not None:
-                calibration.save(rfile)
+                calibration.save(rfile, tag)
+            refit_s += time.perf_counter() - t_refit
         rec = advance(learner)
         g = learner.generation
         h = rec["hypothesis"]
@@ -115,7 +117,7 @@ def learn(
         if sfile is not None and checkpoint_every and g % checkpoint_every == 0:
             write_bytes_atomic(sfile, state.dumps(learner, tag))
     display.close()
-    learn_s = time.perf_counter() - t_learn
+    learn_s = time.perf_counter() - t_learn - refit_s  # the refits are in wall_s and in each refit's record
     # the state as the generations left it, before the answer is drawn from it: a run resumed from it to more
     # generations is the run made to those generations at once (the final extraction draws from the learner's stream)
     saved = state.dumps(learner, tag) if sfile is not None else None
