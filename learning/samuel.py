@@ -110,8 +110,7 @@ class Learner:
         if task is not None:
             self.task = task
         if model is not None:
-            self.model = model
-            self._world = self._model_world(model)
+            self.use_model(model)
         policy = self.config.restart.policy
         shares = self.config.restart.paper if policy == "paper" else self.config.restart.case
         ranked = [self.population[i] for i in np.argsort(-self._last_fitness(), kind="stable")]

@@ -141,10 +141,7 @@ def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParam
     """The residuals (variables, T, N) of ``model`` against data it made itself: the logged episodes replayed
     in the model (same strategies, same draws of the task's randomness), then diagnosed. A model
     that is right leaves no more than this on the physics episodes (sensor noise, mostly)."""
-    dm = DecisionMaker(strategies, decision or DecisionSettings())
-    noise = EpisodeNoise(log.noise_u)
-    out = rollout(KinematicModel(model), dm.policy(log.strategy, task.steps, rng if dm.needs_rng else None), task, target,
-                  noise, trace=True)  # fmt: skip
+    out = replay(log, strategies, task, target, model, decision, rng, trace=True)
     return residuals(EpisodeLog.from_rollout(out, log.strategy, log.noise_u), model)
 
 
@@ -157,16 +154,10 @@ def replay(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target
     return rollout(KinematicModel(model), policy, task, target, EpisodeNoise(log.noise_u), trace)
 
 
-def model_payoffs(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
-                  decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
-    """(N,) each logged episode's payoff when the model plays it again (:func:`replay`)."""
-    return replay(log, strategies, task, target, model, decision, rng).payoff
-
-
 def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
              decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> dict:  # fmt: skip
     """Payoff in the model vs the physics world, per strategy, on the same episodes."""
-    pay = model_payoffs(log, strategies, task, target, model, decision, rng)
+    pay = replay(log, strategies, task, target, model, decision, rng).payoff
     model_pay, phys_pay = [], []
     for g in range(len(strategies)):
         m = log.strategy == g

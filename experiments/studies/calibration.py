@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy, from_dict, to_dict
 from ...learning.samuel import Learner
 from ...monitor.config import CalibrationConfig
@@ -27,9 +26,9 @@ from ...world.model import ModelParams
 from ...world.residual import Residual
 from ..config.scenario import Scenario
 from ..config.schema import read_json
-from ..runtime.files import require_memory, write_json_atomic
+from ..runtime.files import write_json_atomic
 from ..runtime.seeding import generator
-from .diagnose import diagnose_log, final_model, log_physics
+from .diagnose import diagnose_log, diagnosis_strategies, final_model, log_physics, require_diagnosis_memory
 
 REFIT_STREAM = 2  # the refits' physics episodes: generator(seed, "diagnosis", 2, generation)
 
@@ -69,22 +68,17 @@ class Calibration:
         self.config = config or scenario.monitor.calibration
         self.base = scenario.world.model
         self._diagnosis = dataclasses.replace(scenario.diagnosis, episodes=episodes, bootstrap=0)
-        self._require(episodes)
-        rng = generator(seed, "strategies", 7)
-        self.strategies = default_strategies() + [
-            random_strategy(rng, 24, name=f"random-{i}") for i in range(self._diagnosis.random_strategies)
-        ]
+        require_diagnosis_memory(scenario, episodes, "a calibration")
+        self.strategies = diagnosis_strategies(self._diagnosis, seed)
         self._logs = [log_physics(scenario, self.strategies, episodes, seed)]
         self.refits: list[dict] = []
         self.played: list[tuple[int, int, Strategy]] = []  # (generation, learner seed, strategy)
         self.model, self.verdict = self._fit()
 
-    def _require(self, episodes: int) -> None:
-        require_memory(episodes * self.scenario.world.task.steps * 2 * 400.0, f"a calibration on {episodes:,} episodes")
-
     def _fit(self) -> tuple[ModelParams, dict]:
         r, ho = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
         model, v = final_model(r, self.base), r["verdict"]
+        v["residual_kept"] = model.residual.any
         if self.played and model.residual.any:
             self.check_residual(model, v, ho)
             if not v["residual_kept"]:
@@ -98,8 +92,7 @@ class Calibration:
         between the agents, step by step, with the residual than without it, or it is left out. (The payoffs are
         recorded too, but are too coarse to decide: a model that loses the target everywhere predicts a weak
         strategy's payoffs well.)"""
-        learned = np.isin(ho.strategy, [len(self.strategies) - len(self.played) + k for k in range(len(self.played))])
-        log = ho.subset(np.nonzero(learned)[0])
+        log = ho.subset(np.nonzero(ho.strategy >= len(self.strategies) - len(self.played))[0])  # appended last
         w = self.scenario.world
         true = _ranges(log.pos)
         check: dict[str, dict[str, float]] = {}
@@ -140,7 +133,7 @@ class Calibration:
 
     def _add(self, generation: int, seed: int, strategy: Strategy, learner: Learner | None) -> dict:
         t0 = time.perf_counter()
-        self._require(sum(lg.n for lg in self._logs) + self.episodes)
+        require_diagnosis_memory(self.scenario, sum(lg.n for lg in self._logs) + self.episodes, "a refit")
         strategy.name = f"learned-{generation}"
         self.strategies.append(strategy)
         self.played.append((generation, seed, strategy))
@@ -151,17 +144,16 @@ class Calibration:
             learner.use_model(self.model)
         v = self.verdict
         rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v["effects"],
-               "residual_terms": sum(len(t) for t in v["residual"].values()) if v.get("residual_kept", True) else 0,
+               "residual_terms": sum(len(t) for t in v["residual"].values()) if v["residual_kept"] else 0,
                "one_step_rms_after": v["one_step_rms_after"], "explained": v["explained"],
-               "residual_kept": v.get("residual_kept", bool(v["residual"])), "learned_replay": v.get("learned_replay"),
+               "residual_kept": v["residual_kept"], "learned_replay": v.get("learned_replay"),
                "wall_s": time.perf_counter() - t0}  # fmt: skip
         self.refits.append(rec)
         return rec
 
     def info(self) -> dict:
         v = self.verdict
-        kept = v.get("residual_kept", True)
-        return {"model": "calibrate", "effects": v["model_params"], "residual": v.get("residual", {}) if kept else {},
+        return {"model": "calibrate", "effects": v["model_params"], "residual": v["residual"] if v["residual_kept"] else {},
                 "explained": v["explained"], "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
 
     def save(self, path: Path, tag: str) -> None:

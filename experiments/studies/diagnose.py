@@ -69,14 +69,23 @@ def run_diagnosis(
     cfg = dataclasses.replace(cfg, **{k: v for k, v in (("episodes", episodes), ("candidates", candidates),
                                                        ("bootstrap", bootstrap)) if v is not None})  # fmt: skip
     episodes = cfg.episodes
-    require_memory(episodes * scenario.world.task.steps * 2 * 400.0, f"a diagnosis of {episodes:,} episodes")  # traces, replays
-    rng = generator(seed, "strategies", 7)
-    strategies = default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(cfg.random_strategies)]
-    strategies += list(extra or [])
+    require_diagnosis_memory(scenario, episodes, "a diagnosis")
+    strategies = diagnosis_strategies(cfg, seed) + list(extra or [])
     log = log_physics(scenario, strategies, episodes, seed)
     result, ho_set = diagnose_log(scenario, model, log, strategies, cfg, seed)
     result["wall_s"] = time.perf_counter() - t0
     return result, ho_set, strategies
+
+
+def require_diagnosis_memory(scenario: Scenario, episodes: int, what: str) -> None:
+    """A one-line refusal before a diagnosis of ``episodes`` episodes that this machine cannot hold."""
+    require_memory(episodes * scenario.world.task.steps * 2 * 400.0, f"{what} of {episodes:,} episodes")  # traces, replays
+
+
+def diagnosis_strategies(cfg: DiagnosisConfig, seed: int) -> list[Strategy]:
+    """The strategies whose physics episodes a diagnosis logs: the defaults and ``cfg.random_strategies`` random ones."""
+    rng = generator(seed, "strategies", 7)
+    return default_strategies() + [random_strategy(rng, 24, name=f"random-{i}") for i in range(cfg.random_strategies)]
 
 
 def diagnose_log(

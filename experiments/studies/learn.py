@@ -129,7 +129,8 @@ def learn(
     physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
     wall = time.perf_counter() - t0
     if out:
-        write_text_atomic(out / "config.yaml", dump_scenario(learned_on))  # the model last learned on, as scored
+        if calibration is not None:  # the model refitted, learned on last and scored
+            write_text_atomic(out / "config.yaml", dump_scenario(learned_on))
         write_bytes_atomic(sfile, saved)
         write_text_atomic(out / "best.yaml", dump(best))
         write_text_atomic(out / "curve.csv", curve_csv(learner.history))
@@ -143,7 +144,7 @@ def learn(
                 "gap": model - physics,
                 "wall_s": wall,
                 **(info or {}),
-                **({"learned_on": {**(info or {}).get("learned_on", {}), **calibration.info()}} if calibration else {}),
+                **({"learned_on": calibration.info()} if calibration else {}),
                 "curve": learner.history,
             },  # fmt: skip
         )
