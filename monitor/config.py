@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .fitting import CANDIDATES
+from .observation import ObservationConfig
 
 # Physics episodes logged to calibrate the model before learning (``anytime learn --model calibrate``). On
 # normal.yaml, seeds 0-9, 20 and 30 episodes give the same verdict and the same fitted lags and limits as 100
@@ -47,3 +48,4 @@ class MonitorConfig:
     turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
     model: ModelMonitorConfig = ModelMonitorConfig()
     calibration: CalibrationConfig = CalibrationConfig()
+    observation: ObservationConfig = ObservationConfig()

@@ -34,6 +34,7 @@ from ..world.model import ModelParams
 from ..world.residual import Residual, from_coefficients
 from ..world.task import TargetSpeed, TaskParams
 from .discovery import discover
+from .estimate import observed_k_step, residuals, states
 from .fitting import (
     CANDIDATES,
     SPACE,
@@ -58,7 +59,9 @@ from .gap import (
     transitions,
     where,
 )  # fmt: skip
-from .replay import EpisodeLog, k_step, residuals, situations
+from .observation import ObservedLog
+from .replay import EpisodeLog, k_step, situations
+from .target_fit import fit_target
 
 FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by side (the results do not depend on it)
 
@@ -74,6 +77,7 @@ class DiagnosisConfig:
     alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0, "doc": "family-wise level per round"})
     bootstrap: int = field(default=200, metadata={"min": 0, "max": 100_000})
     k: int = field(default=5, metadata={"min": 1, "max": 100, "doc": "open-loop horizon"})
+    privileged: bool = field(default=False, metadata={"doc": "the simulator's whole log; else what a deployment records"})
 
 
 def lr_p_value(lr: float, k: int, bounded: int) -> float:
@@ -254,9 +258,32 @@ def check(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, strategie
     return discover(log_fit, log_ho, model, floor, config.min_closure, config.alpha)
 
 
+def _with_target(sel: dict, final: ModelParams, record: dict) -> dict:
+    """The selection's values and intervals with the target's parameters as :func:`fit_target` found them."""
+    values, intervals = dict(sel["values"]), dict(sel["intervals"])
+    for key, iv in record.get("intervals", {}).items():
+        nm, par = key.split(".")
+        j = [p.name for p in SPACE[nm]].index(par)
+        values[nm] = effect_params(final, nm)
+        if nm in intervals:
+            intervals[nm] = np.array(intervals[nm], float).copy()
+            intervals[nm][j] = iv
+    return {**sel, "final": final, "values": values, "intervals": intervals}
+
+
+def _mean(x: np.ndarray) -> float:
+    """The mean over the defined entries (a deployment's record leaves some undefined); NaN if none is."""
+    ok = np.isfinite(x)
+    return float(x[ok].mean()) if ok.any() else float("nan")
+
+
+def _k_step(log: EpisodeLog | ObservedLog, model: ModelParams, k: int) -> np.ndarray:
+    return observed_k_step(log, model, k) if isinstance(log, ObservedLog) else k_step(log, model, k)
+
+
 def diagnose(
-    log_fit: EpisodeLog,
-    log_ho: EpisodeLog,
+    log_fit: EpisodeLog | ObservedLog,
+    log_ho: EpisodeLog | ObservedLog,
     strategies: list[Strategy],
     task: TaskParams,
     target: TargetSpeed,
@@ -271,11 +298,15 @@ def diagnose(
     res0 = residuals(log_ho, base)
     gap0 = gap(res0)
     n_ho, n_fit = transitions(res0), transitions(residuals(log_fit, base))
-    sit = situations(log_ho, task)
+    sit = situations(states(log_ho, base), task)
     names = [s.name for s in strategies]
     floor0 = gap(floor_residuals(log_ho, strategies, task, target, base, decision, rng))
     sel = select(log_fit, log_ho, base, config, sit, names, rng, floor0)
     final, chosen = sel["final"], sel["chosen"]
+    target_fit = {}
+    if isinstance(log_fit, ObservedLog):  # the target's dynamics: its motion is not replayed, its track is matched
+        final, target_fit = fit_target(log_fit, strategies, task, target, final, decision, rng)
+        sel = _with_target(sel, final, target_fit)
     floor = floor_residuals(log_ho, strategies, task, target, final, decision, rng)
     disc = discover(log_fit, log_ho, final, floor, config.min_closure, config.alpha)
     remaining = disc["remaining_gap"]
@@ -289,7 +320,7 @@ def diagnose(
     gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]
     floor_gap = gap(floor)
     tg2 = task_gap(log_ho, strategies, task, target, with_residual, decision, rng) if found else None
-    kb, ka = k_step(log_ho, base, config.k), k_step(log_ho, final, config.k)
+    kb, ka = _k_step(log_ho, base, config.k), _k_step(log_ho, final, config.k)
     tg0 = task_gap(log_ho, strategies, task, target, base, decision, rng)
     tg1 = task_gap(log_ho, strategies, task, target, final, decision, rng)
     rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
@@ -322,9 +353,9 @@ def diagnose(
             "closure": closure,
             "one_step_rms_before": rms0,
             "one_step_rms_after": float(np.sqrt(sel["gap"] / max(n_ho, 1))),
-            "kstep_before": float(np.mean(kb)),
-            "kstep_after": float(np.mean(ka)),
-            "kstep_closure": float(1.0 - np.mean(ka) / np.mean(kb)) if np.mean(kb) > 0 else 0.0,
+            "kstep_before": _mean(kb),
+            "kstep_after": _mean(ka),
+            "kstep_closure": 1.0 - _mean(ka) / _mean(kb) if _mean(kb) > 0 else 0.0,
             "task_gap_before": tg0["gap"],
             "task_gap_after": tg1["gap"],
             "rank_correlation_before": tg0["rank_correlation"],
@@ -336,6 +367,8 @@ def diagnose(
             "task_gap_residual": tg1["gap"] if tg2 is None else tg2["gap"],
         },
         "task": {"before": tg0, "after": tg1},
+        "mode": "observable" if isinstance(log_ho, ObservedLog) else "privileged",
+        "target_fit": target_fit,
         "model": {"base": effect_summary(base), "final": effect_summary(final)},
         "transitions": {"fit": n_fit, "heldout": n_ho},
     }

@@ -15,14 +15,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from ..world.effects import delay_steps
 from ..world.model import KinematicModel, ModelParams
 from ..world.residual import LIBRARY as RESIDUAL_LIBRARY
 from ..world.residual import MAX_TERMS, VARIABLES, WIDTH, features_into
 from ..world.task import TRACKER
+from .estimate import estimate, observed_residuals, residuals
 from .gap import OBS, episode_gaps, gap, paired_p
-from .replay import AGENTS, EpisodeLog, applied_commands, one_step, previous_commands, residuals
+from .observation import ObservedLog
+from .replay import AGENTS, EpisodeLog, applied_commands, one_step, previous_commands
 
 TRACE = 0.005  # a formula that closes less of the whole held-out gap than this is not reported
 # Each variable's library is the residual extension's (``world.residual``), in the frame where the effects it
@@ -38,6 +41,7 @@ class Residuals:
     miss: dict[str, np.ndarray]
     library: dict[str, np.ndarray]
     res: np.ndarray  # the (variables, T, N) residuals, for the gap
+    heading: np.ndarray  # (T, 2, N) the heading each step starts with: the frame of the position rows
 
 
 def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
@@ -56,21 +60,27 @@ def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     return out
 
 
-def misses(log: EpisodeLog, model: ModelParams) -> Residuals:
-    res = residuals(log, model)
-    err = one_step(log, model)["pos"] - log.pos[1:]  # (T, 2, N, 2) world frame
+def misses(log: EpisodeLog | ObservedLog, model: ModelParams) -> Residuals:
+    if isinstance(log, ObservedLog):  # the states are the model's estimates, the truth the measured poses
+        e = estimate(log, model)
+        res, states = observed_residuals(log, model), e.log
+        err = np.where(np.isfinite(res[:2]).all(axis=0)[:, None, :, None] & (np.arange(2) == TRACKER)[None, :, None, None],
+                       e.pred["pos"] - log.pose[1:, ..., :2], np.nan)  # fmt: skip
+    else:
+        res, states = residuals(log, model), log
+        err = one_step(log, model)["pos"] - log.pos[1:]  # (T, 2, N, 2) world frame
     miss = {}
     for a, ag in enumerate(AGENTS):
         miss[f"{ag}.dx"], miss[f"{ag}.dy"] = -err[:, a, :, 0], -err[:, a, :, 1]
         miss[f"{ag}.heading"], miss[f"{ag}.speed"] = -res[4 * a + 2], -res[4 * a + 3]
     miss["tracker.range_reading"] = -res[OBS]
-    return Residuals(miss, library(log, model), res)
+    return Residuals(miss, library(states, model), res, states.heading[:-1])
 
 
-def _corrected(r: Residuals, log: EpisodeLog, pred: dict[str, np.ndarray]) -> np.ndarray:
+def _corrected(r: Residuals, pred: dict[str, np.ndarray]) -> np.ndarray:
     """The residual array after adding the predicted corrections of some targets."""
     res = r.res.copy()
-    hd = log.heading[:-1]
+    hd = r.heading
     c, s = np.cos(hd), np.sin(hd)
     for a, ag in enumerate(AGENTS):
         dx, dy = pred.get(f"{ag}.dx"), pred.get(f"{ag}.dy")
@@ -104,8 +114,8 @@ def formula(target: str, coef: dict[str, float]) -> str:
     return f"missing {target} = " + (" ".join(parts).lstrip("+") if parts else "0")
 
 
-def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor: np.ndarray, min_closure: float,
-             alpha: float) -> dict:  # fmt: skip
+def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog, model: ModelParams, floor: np.ndarray,
+             min_closure: float, alpha: float) -> dict:  # fmt: skip
     """The discovered terms and the tests of the remaining gap, on held-out episodes. ``floor`` holds
     the model's residuals on data it simulated itself for the same episodes (``gap.floor_residuals``).
 
@@ -133,7 +143,7 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
         sse1 = float(np.sum((yh[okh] - pred[okh]) ** 2))
         n = yh.shape[1]  # BIC counts episodes: the steps of one episode are not independent
         delta_bic = n * np.log(max(sse0, 1e-300) / max(sse1, 1e-300)) - len(chosen) * np.log(n)
-        closure = 1.0 - gap(_corrected(ho_r, log_ho, {target: pred})) / gap0 if gap0 > 0 else 0.0
+        closure = 1.0 - gap(_corrected(ho_r, {target: pred})) / gap0 if gap0 > 0 else 0.0
         own = 1.0 - sse1 / sse0 if sse0 > 0 else 0.0  # of this variable's own held-out miss
         coef = {LIBRARY[kind][c]: float(b) for c, b in zip(chosen, beta, strict=True)}
         # positive evidence, or (on few episodes, where BIC's per-term price in episodes is high) any evidence for a
@@ -145,13 +155,16 @@ def discover(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, floor:
                             "support": _support(delta_bic, closure, own, min_closure),
                             "delta_bic": float(delta_bic)})  # fmt: skip
     entries.sort(key=lambda e: -e["heldout_closure"])
-    after = _corrected(ho_r, log_ho, preds)
+    after = _corrected(ho_r, preds)
     total = 1.0 - gap(after) / gap0 if gap0 > 0 else 0.0
     eps = episode_gaps(ho_r.res)
     p_pred = paired_p(eps, episode_gaps(after))
     floor_eps = episode_gaps(floor)
-    p_excess = paired_p(eps, floor_eps)  # one-sided: the physics episodes leave more than the floor
-    excess = float(1.0 - floor_eps.sum() / eps.sum()) if eps.sum() > 0 else 0.0
+    if isinstance(log_ho, ObservedLog):  # the floor's episodes are fresh ones, not these: unpaired
+        p_excess = float(stats.mannwhitneyu(eps, floor_eps, alternative="greater").pvalue) if len(eps) else 1.0
+    else:
+        p_excess = paired_p(eps, floor_eps)  # one-sided: the physics episodes leave more than the floor
+    excess = float(1.0 - floor_eps.sum() / eps.sum()) if eps.sum() > 0 else 0.0  # as many floor episodes as logged
     n_tr = int(np.isfinite(ho_r.res[:OBS]).sum())
     exceeds = p_excess < alpha / 2 and excess >= min_closure
     predictable = p_pred < alpha / 2 and total >= min_closure

@@ -17,8 +17,9 @@ from scipy import optimize
 from ..world import effects as E
 from ..world.model import ModelParams
 from ..world.residual import TERM_CLASSES, from_coefficients
+from .estimate import residuals
 from .gap import gap, transitions
-from .replay import VARIABLES, EpisodeLog, residuals
+from .replay import EpisodeLog
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,14 @@ def effect_summary(model: ModelParams) -> dict:
 
 
 def _vector(res: np.ndarray) -> np.ndarray:
-    return np.nan_to_num(res.reshape(-1), nan=0.0)
+    """The residuals as least squares takes them: undefined entries 0, and the variables that are undefined
+    throughout left out (a deployment's record has no target motion and no speeds; which ones are is the data's,
+    not the model's, so the vector keeps its length)."""
+    return np.nan_to_num(res[_defined(res)].reshape(-1), nan=0.0)
+
+
+def _defined(res: np.ndarray) -> np.ndarray:
+    return ~np.isnan(res).all(axis=tuple(range(1, res.ndim)))
 
 
 @dataclass
@@ -150,8 +158,8 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             )  # fmt: skip
             values = unpack(r.x)
             cost = gap(residuals(log, with_effects(base, values)))
-            mask = np.isfinite(residuals(log, with_effects(base, values))).reshape(-1)
-            ci = _intervals(r, names, len(VARIABLES), mask)
+            res = residuals(log, with_effects(base, values))
+            ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1))
             result = Fit(values, ci, _unidentifiable(ci))
         if cost < best_cost:
             best_cost, best = cost, result

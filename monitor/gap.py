@@ -10,8 +10,10 @@ from ..agents.decision import DecisionMaker, DecisionSettings
 from ..agents.rules import Strategy
 from ..world.model import KinematicModel, ModelParams
 from ..world.rollout import Outcome, rollout
-from ..world.task import EpisodeNoise, TargetSpeed, TaskParams
-from .replay import LEVELS, VARIABLES, EpisodeLog, residuals
+from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+from .estimate import residuals
+from .observation import ObservedLog, observe
+from .replay import LEVELS, VARIABLES, EpisodeLog
 
 OBS = len(VARIABLES) - 1  # the row of the range reading
 
@@ -136,13 +138,31 @@ def paired_p(before: np.ndarray, after: np.ndarray) -> float:
     return float(stats.wilcoxon(d, alternative="greater", method="exact" if exact else "approx").pvalue)
 
 
-def floor_residuals(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
-                    decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
-    """The residuals (variables, T, N) of ``model`` against data it made itself: the logged episodes replayed
-    in the model (same strategies, same draws of the task's randomness), then diagnosed. A model
-    that is right leaves no more than this on the physics episodes (sensor noise, mostly)."""
+def floor_residuals(log: EpisodeLog | ObservedLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed,
+                    model: ModelParams, decision: DecisionSettings | None = None,
+                    rng: np.random.Generator | None = None) -> np.ndarray:  # fmt: skip
+    """The residuals (variables, T, N) of ``model`` against data it made itself. A model that is right leaves no
+    more than this on the physics episodes (sensor noise, mostly; in a deployment's log, the pose tracker's too).
+
+    With the simulator's log: the logged episodes replayed in the model (same strategies, same draws of the task's
+    randomness), then diagnosed. A deployment's log has no draws: the model plays the same strategies with fresh
+    draws, seen through the same pose tracker, then diagnosed as the log is (a parametric bootstrap; ``rng``
+    draws them)."""
+    if isinstance(log, ObservedLog):
+        rng = rng if rng is not None else np.random.default_rng(0)
+        out = simulate(log.strategy, strategies, task, target, model, decision, rng, trace=True)
+        sim = EpisodeLog.from_rollout(out, log.strategy, np.zeros((log.n, 0)))
+        return residuals(observe(sim, log.observation, rng), model)
     out = replay(log, strategies, task, target, model, decision, rng, trace=True)
     return residuals(EpisodeLog.from_rollout(out, log.strategy, log.noise_u), model)
+
+
+def simulate(strategy: np.ndarray, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
+             decision: DecisionSettings | None, rng: np.random.Generator, trace: bool = False) -> Outcome:  # fmt: skip
+    """Episodes in the model with fresh draws, episode ``i`` played by ``strategies[strategy[i]]``."""
+    dm = DecisionMaker(strategies, decision or DecisionSettings())
+    policy = dm.policy(np.asarray(strategy), task.steps, rng if dm.needs_rng else None)
+    return rollout(KinematicModel(model), policy, task, target, draw_noise(rng, len(strategy), task.steps), trace)
 
 
 def replay(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
@@ -154,17 +174,40 @@ def replay(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target
     return rollout(KinematicModel(model), policy, task, target, EpisodeNoise(log.noise_u), trace)
 
 
-def task_gap(log: EpisodeLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
-             decision: DecisionSettings | None = None, rng: np.random.Generator | None = None) -> dict:  # fmt: skip
-    """Payoff in the model vs the physics world, per strategy, on the same episodes."""
-    pay = replay(log, strategies, task, target, model, decision, rng).payoff
-    model_pay, phys_pay = [], []
-    for g in range(len(strategies)):
-        m = log.strategy == g
-        if m.any():
-            model_pay.append(float(pay[m].mean()))
-            phys_pay.append(float(log.payoff[m].mean()))
-    mp, pp = np.array(model_pay), np.array(phys_pay)
+SIMULATED = 4  # a deployment's task gap: model episodes per logged episode of each strategy
+
+
+def task_gap(log: EpisodeLog | ObservedLog, strategies: list[Strategy], task: TaskParams, target: TargetSpeed,
+             model: ModelParams, decision: DecisionSettings | None = None,
+             rng: np.random.Generator | None = None) -> dict:  # fmt: skip
+    """Payoff in the model vs the physics world, per strategy. With the simulator's log, on the same episodes
+    (same draws). A deployment's log has none: the model's payoffs come from ``SIMULATED`` times as many fresh
+    episodes of each strategy, and the gap gets a 95% interval from a bootstrap over the episodes of both."""
+    observed = isinstance(log, ObservedLog)
+    if observed:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        strategy = np.repeat(log.strategy, SIMULATED)
+        pay = simulate(strategy, strategies, task, target, model, decision, rng).payoff
+    else:
+        strategy = log.strategy
+        pay = replay(log, strategies, task, target, model, decision, rng).payoff
+    groups = [g for g in range(len(strategies)) if (log.strategy == g).any()]
+    model_eps = [pay[strategy == g] for g in groups]
+    phys_eps = [log.payoff[log.strategy == g] for g in groups]
+    mp, pp = np.array([x.mean() for x in model_eps]), np.array([x.mean() for x in phys_eps])
     rho = float(stats.spearmanr(mp, pp).statistic) if len(mp) > 2 and np.ptp(mp) > 0 and np.ptp(pp) > 0 else None
-    return {"model": model_pay, "physics": phys_pay, "gap": float(np.mean(np.abs(mp - pp))) if len(mp) else 0.0,
-            "rank_correlation": rho}  # fmt: skip
+    out = {"model": mp.tolist(), "physics": pp.tolist(), "gap": float(np.mean(np.abs(mp - pp))) if len(mp) else 0.0,
+           "rank_correlation": rho}  # fmt: skip
+    if observed and len(mp):
+        gaps = np.mean([np.abs(_resampled_means(m, rng) - _resampled_means(p, rng)) for m, p in
+                        zip(model_eps, phys_eps, strict=True)], axis=0)  # fmt: skip
+        out["ci"] = np.percentile(gaps, [2.5, 97.5]).tolist()
+    return out
+
+
+BOOT = 400  # bootstrap resamples of the task gap
+
+
+def _resampled_means(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(BOOT,) means of bootstrap resamples of ``x``."""
+    return x[rng.integers(0, len(x), (BOOT, len(x)))].mean(axis=1)

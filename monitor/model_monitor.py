@@ -28,9 +28,11 @@ from ..world.residual import Residual, from_coefficients
 from ..world.task import TargetSpeed, TaskParams
 from .config import ModelMonitorConfig
 from .diagnosis import DiagnosisConfig, check, diagnose
+from .estimate import residuals
 from .fitting import effect_summary, model_with
 from .gap import episode_gaps, floor_residuals, gap
-from .replay import EpisodeLog, residuals
+from .observation import ObservedLog
+from .replay import EpisodeLog
 
 
 def change_point(excess: np.ndarray, min_side: int = 2) -> int:
@@ -85,7 +87,7 @@ class ModelMonitor:
 
     def _reset(self) -> None:
         self._model = self.initial_model
-        self._window: deque[tuple[int, EpisodeLog]] = deque(maxlen=self.config.window)
+        self._window: deque[tuple[int, EpisodeLog | ObservedLog]] = deque(maxlen=self.config.window)
         self._since = 0
         self._changed: ModelParams | None = None
         self._disagreement: dict | None = None
@@ -99,7 +101,7 @@ class ModelMonitor:
         self._seconds = 0.0
         self._cfg = dataclasses.replace(self.diagnosis, candidates=self.config.candidates, bootstrap=0)
 
-    def update(self, episode: int, log: EpisodeLog, strategies: list[Strategy], target: TargetSpeed,
+    def update(self, episode: int, log: EpisodeLog | ObservedLog, strategies: list[Strategy], target: TargetSpeed,
                force: bool = False) -> ModelMonitor:  # fmt: skip
         """One executed episode (its log, strategy ids indexing ``strategies``); ``force`` checks now."""
         self._window.append((episode, log))
@@ -134,7 +136,7 @@ class ModelMonitor:
     def _check(self, episode: int, strategies: list[Strategy], target: TargetSpeed) -> None:
         self._checks += 1
         logs = [lg for _, lg in self._window]
-        both = EpisodeLog.concat(logs)
+        both = type(logs[0]).concat(logs)
         idx = np.arange(both.n)
         fit, ho = both.subset(idx[idx % 2 == 0]), both.subset(idx[idx % 2 == 1])
         if self._disagreeing and self._left is not None and not self._moved_gap(both):
@@ -145,8 +147,10 @@ class ModelMonitor:
             self._agrees, self._disagreeing = True, False
             return
         self._agrees = False
-        excess = episode_gaps(residuals(both, self._model)) - episode_gaps(
-            floor_residuals(both, strategies, self.task, target, self._model, self.decision, self.rng))  # fmt: skip
+        floor = episode_gaps(floor_residuals(both, strategies, self.task, target, self._model, self.decision, self.rng))
+        if isinstance(both, ObservedLog):  # the floor's episodes are fresh ones: only their level compares
+            floor = np.full_like(floor, floor.mean())
+        excess = episode_gaps(residuals(both, self._model)) - floor
         start = change_point(excess)
         if start > 0:
             start = min(start + 1, len(excess))  # a margin: the split can land one episode early
@@ -158,7 +162,7 @@ class ModelMonitor:
 
     def _refit(self, entries: list[tuple[int, EpisodeLog]], episode: int, strategies: list[Strategy], target: TargetSpeed,
                reason: str) -> None:  # fmt: skip
-        both = EpisodeLog.concat([lg for _, lg in entries])
+        both = type(entries[0][1]).concat([lg for _, lg in entries])
         idx = np.arange(both.n)
         fit, ho = both.subset(idx[idx % 2 == 0]), both.subset(idx[idx % 2 == 1])
         r = diagnose(fit, ho, strategies, self.task, target, self._model, self._cfg, self.rng or np.random.default_rng(0),

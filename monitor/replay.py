@@ -125,30 +125,38 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     return {"pos": back(world.pos), "heading": back(world.heading), "speed": back(np.hypot(v[..., 0], v[..., 1]))}
 
 
-def residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
+def state_residuals(log: EpisodeLog, model: ModelParams) -> np.ndarray:
     """(variables, T, N) one-step residuals in distance units (NaN where undefined).
 
     Position errors are split along and across the agent's true heading; the heading error is
     weighted by the true speed (the sideways distance it would cost in one step); the range
     reading's residual is the reading minus the model's reading (true range plus bias, at least 0).
+    From the simulator's true states; a deployment's record has none (``monitor.estimate.residuals``
+    takes either).
     """
-    p = one_step(log, model)
-    true_pos = log.pos[1:]
+    return rows(log, one_step(log, model), log.pos[1:], log.heading[1:], model)
+
+
+def rows(log: EpisodeLog, p: dict[str, np.ndarray], true_pos: np.ndarray, true_heading: np.ndarray,
+         model: ModelParams) -> np.ndarray:  # fmt: skip
+    """The residual rows of predictions ``p`` (as :func:`one_step` gives) against the poses that followed, in the
+    frame of the headings ``log`` starts each step with; the range reading against the range between ``log``'s
+    positions."""
     err = p["pos"] - true_pos  # (T, 2, N, 2)
     hd = log.heading[:-1]
     c, s = np.cos(hd), np.sin(hd)
     along = err[..., 0] * c + err[..., 1] * s
     cross = -err[..., 0] * s + err[..., 1] * c
     v1 = np.hypot(log.vel[1:, ..., 0], log.vel[1:, ..., 1])
-    head = wrap_angle(p["heading"] - log.heading[1:]) * v1
+    head = wrap_angle(p["heading"] - true_heading) * v1
     spd = p["speed"] - v1
     d = log.pos[:-1, TARGET] - log.pos[:-1, TRACKER]
     dist = np.hypot(d[..., 0], d[..., 1])
     bias = range_bias(model.extensions) + model.residual.range_reading
     reading = np.maximum(dist + bias, 0.0)  # the sensor reads no less than 0
     rr = np.where(np.isfinite(log.read_range), log.read_range - reading, np.nan)
-    rows = [x[:, a] for a in range(2) for x in (along, cross, head, spd)]
-    return np.stack([*rows, rr])
+    out = [x[:, a] for a in range(2) for x in (along, cross, head, spd)]
+    return np.stack([*out, rr])
 
 
 def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -> np.ndarray:

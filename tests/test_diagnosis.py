@@ -23,9 +23,11 @@ BUILT_IN = {"speed_lag", "turn_rate_limit"}
 
 def physics_with(**effects):
     """The ideal vehicle with ``effects``: a world the catalogue can close exactly, so each check is of the diagnosis
-    itself (the boat's out-of-family gap is measured in ``anytime diagnose normal``)."""
+    itself (the boat's out-of-family gap is measured in ``anytime diagnose normal``). Privileged: these checks hold
+    the precision the simulator's whole log allows (a deployment's record: ``test_observable.py``)."""
     sc = load("normal")
     phys = dataclasses.replace(sc.world.physics, vehicle="ideal", effects=E.Effects(**effects))
+    sc = dataclasses.replace(sc, diagnosis=dataclasses.replace(sc.diagnosis, privileged=True))
     return dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=phys))
 
 
@@ -143,10 +145,12 @@ def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -
     for chunk in rr.chunk.RrdReader(str(out / "diagnosis.rrd")).stream().collect().stream():
         if not chunk.is_static:
             rows[str(chunk.entity_path)] = rows.get(str(chunk.entity_path), 0) + chunk.num_rows
-    for e in ("/overlay/physics/tracker", "/overlay/model_after/target", "/error/motion/before", "/error/motion/after",
-              "/error/range/after", "/verdict"):  # fmt: skip
+    for e in ("/overlay/physics/tracker", "/overlay/physics/target", "/overlay/model_after/tracker",
+              "/error/motion/before", "/error/motion/after", "/error/range/after", "/verdict"):  # fmt: skip
         assert rows.get(e, 0) > 0, (e, rows)
-    assert rows["/error/motion/before"] == 10 * 20  # every step of the 10 recorded episodes
+    # a deployment's record (the default): no target commands, so no model target; and the steps whose tracker
+    # state the model has estimated (after the burn-in, between two measured poses) of the 10 recorded episodes
+    assert "/overlay/model_after/target" not in rows and res["verdict"] and 0.5 * 10 * 20 < rows["/error/motion/before"] < 10 * 20
     report = (out / "report.md").read_text()
     assert "What remains" in report and "floor" in report and "Forward selection" in report
     # the diagnosed model, passed back, agrees with the world
@@ -194,8 +198,8 @@ def test_the_true_model_replays_a_current_with_a_delay_exactly(delay: int) -> No
     excluded the true 1.0, and a current 0.5% short)."""
     from anytime_learning.agents.defaults import default_strategies
     from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.estimate import residuals
     from anytime_learning.monitor.fitting import model_with
-    from anytime_learning.monitor.replay import residuals
 
     sc = physics_with(current=E.Current((-35.0, 50.0)), actuation_delay=E.ActuationDelay(delay))
     log = log_physics(sc, default_strategies(), 24, seed=61)

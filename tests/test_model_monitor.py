@@ -37,8 +37,13 @@ def test_after_the_first_calibration_the_model_predicts_the_physics_payoff() -> 
     (cal,) = [f for f in r["model_fits"] if f["reason"] == "calibration"]
     assert cal["episode"] == sc.monitor.model.calibrate_after and cal["explained"] and cal["restart"]
     assert set(cal["effects"]) == {"speed_lag", "turn_rate_limit"}
-    np.testing.assert_allclose(cal["params"]["speed_lag"], [1.0, 0.5], rtol=0.02)
-    np.testing.assert_allclose(cal["params"]["turn_rate_limit"], [45.0, 60.0], rtol=0.02)
+    # from what a deployment records (the default): the tracker's own lag and limit to 2%, the target's (from its
+    # measured track, 12 episodes) inside the intervals the fit gives
+    assert cal["params"]["speed_lag"][0] == pytest.approx(1.0, rel=0.02)
+    assert cal["params"]["turn_rate_limit"][0] == pytest.approx(45.0, rel=0.02)
+    for nm, truth in (("speed_lag", 0.5), ("turn_rate_limit", 60.0)):
+        lo, hi = cal["intervals"][nm][1]
+        assert lo <= truth <= hi and np.isfinite(hi - lo), (nm, lo, hi)
     # the strategy in use, scored by the calibrated model and by the physics world on the same 1000 episodes
     from anytime_learning.agents.rules import from_dict
     from anytime_learning.monitor.fitting import model_with

@@ -296,7 +296,10 @@ def test_a_diagnosis_from_too_few_episodes_says_so(tmp_path, capsys) -> None:
     for n in (8, 10, 12):
         assert main(["diagnose", "normal", "--episodes", str(n), "--out", str(tmp_path / str(n))]) == 0
         line = capsys.readouterr().out
-        assert "too few episodes to decide" in line and "no significant gap" not in line
+        # what a deployment records (the default) can show the boat's gap is there, but not name it
+        assert (
+            "too few episodes to decide" in line or "too few episodes to identify it" in line
+        ) and "no significant gap" not in line
         v = json.loads((tmp_path / str(n) / "diagnosis.json").read_text())["verdict"]
         assert v["decidable"] is False and v["explained"] is False
     assert main(["diagnose", "normal", "--episodes", "40"]) == 0

@@ -170,11 +170,21 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
     bad = [k for k in kinds if k not in MATRICES]
     if bad or not kinds:
         raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: {', '.join(MATRICES)}")
+    from ...monitor.observation import ObservationConfig
+    from ..config.schema import build, to_dict
+
+    given = {k: v for k, v in (("position_sd", a.position_sd), ("heading_sd_deg", a.heading_sd_deg),
+                               ("dropout", a.dropout)) if v is not None}  # fmt: skip
+    if a.privileged and given:
+        raise ConfigError(
+            f"--privileged: the simulator's whole log has no pose tracker; drop --{next(iter(given)).replace('_', '-')}"
+        )
+    observation = None if a.privileged else build(ObservationConfig, {**to_dict(ObservationConfig()), **given}, "study-diagnosis")
     out = Path(a.out)
     with claim(out, a.force):
         result = {}
         for k in kinds:
-            rows = run(k, a.workers)
+            rows = run(k, a.workers, observation)
             write_text_atomic(out / f"{k}.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
             result[k] = summary(k, rows)
             print(f"{k}: {json.dumps(result[k])}", flush=True)
@@ -224,6 +234,8 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
     from ..studies.diagnose import load_model, run_diagnosis, verdict_line, write_outputs
 
     scenario = sc.load(a.scenario)
+    if a.privileged:
+        scenario = dataclasses.replace(scenario, diagnosis=dataclasses.replace(scenario.diagnosis, privileged=True))
     model = load_model(a.model)
     cands = tuple(c.strip() for c in a.candidates.split(",")) if a.candidates else scenario.diagnosis.candidates
     bad = [c for c in cands if c not in CANDIDATES]
@@ -241,8 +253,9 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
                           "inseparable": result["inseparable"], "wall_s": result["wall_s"]}))  # fmt: skip
     else:
         top = result["where"][0]
-        print(f"gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS {v['one_step_rms_before']:.1f} -> "
-              f"{v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}; "
+        print(f"{result['mode']}: gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS "
+              f"{v['one_step_rms_before']:.1f} -> {v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> "
+              f"{v['task_gap_after']:.3f}; "
               f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%})"
               + (f"; with the discovered residual, RMS {v['one_step_rms_residual']:.1f} ({v['residual_closure']:.0%} of "
                  f"what lay above the floor), task gap {v['task_gap_residual']:.3f}" if v.get("residual") else "")
@@ -349,6 +362,12 @@ def parser() -> argparse.ArgumentParser:
     m = sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices")
     m.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")
     m.add_argument("--workers", type=_positive, default=2)
+    m.add_argument("--privileged", action="store_true", help="diagnose the simulator's whole log, not a deployment's record")
+    m.add_argument(
+        "--position-sd", type=_nonneg_float, default=None, help="the pose tracker's position noise (default: monitor.observation's)"
+    )
+    m.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
+    m.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, below 0.9")
     m.add_argument("--out", default="out/diagnosis-matrix")
     m.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     m.set_defaults(fn=cmd_study_diagnosis)
@@ -360,6 +379,12 @@ def parser() -> argparse.ArgumentParser:
                    help="default: the scenario's diagnosis.episodes (8 to 100,000)")  # fmt: skip
     d.add_argument("--seed", type=_nonneg, default=None)
     d.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
+    d.add_argument(
+        "--privileged",
+        action="store_true",
+        help="diagnose the simulator's whole log (true states, the "
+        "target's commands, the episodes' draws), not what a deployment records (diagnosis.privileged)",
+    )
     d.add_argument("--out", default=None)
     d.add_argument("--json", action="store_true")
     d.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
@@ -538,6 +563,16 @@ def _tolerance(s: str) -> float:
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a number") from None
     if not 0 <= v <= 1:  # NaN fails this too
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is out of range; allowed: 0 to 1 (a block score)")
+    return v
+
+
+def _nonneg_float(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a number") from None
+    if not 0 <= v < float("inf"):  # NaN fails this too
+        raise argparse.ArgumentTypeError(f"{s[:20]!r} is out of range; allowed: a finite number >= 0")
     return v
 
 

@@ -56,7 +56,7 @@ def run(
                                      scenario.learning.decision, generator(seed, "monitor", 3))  # fmt: skip
     initial = {d.name: d for d in default_strategies()}[ac.initial_strategy].copy()
     system = ExecutionSystem(scenario, initial, learner, generator(seed, "execution"), generator(seed, "monitor", 1),
-                             monitor, model_monitor, generator(seed, "monitor", 2))  # fmt: skip
+                             monitor, model_monitor, generator(seed, "monitor", 2), generator(seed, "observation", 1))  # fmt: skip
     clock = LearningClock(ac.learning_episodes_per_executed, learner.config.population * learner.config.episodes)
     blocks: list[int] = []
     for k in range(1, ac.episodes + 1):

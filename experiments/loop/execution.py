@@ -21,6 +21,7 @@ from ...monitor.detectors import GLRGaussian
 from ...monitor.drift import GaussianMonitor
 from ...monitor.fitting import effect_summary
 from ...monitor.model_monitor import ModelMonitor
+from ...monitor.observation import ObservedLog, observe
 from ...monitor.observe import target_samples
 from ...monitor.replay import EpisodeLog
 from ...world.effects import Effects
@@ -52,7 +53,7 @@ class Observation:
     speeds: np.ndarray  # target speed samples
     turns: np.ndarray  # target turn samples (deg)
     trace: dict[str, np.ndarray]  # Trace.arrays() of the episode, and its "payoff" (1,)
-    log: EpisodeLog  # the same episode in the form the diagnosis reads
+    log: EpisodeLog | ObservedLog  # the same episode as the diagnosis reads it: what the deployment recorded
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,7 @@ class ExecutionSystem:
         monitor: SpeedMonitor | None,
         model_monitor: ModelMonitor | None = None,
         perf_rng: np.random.Generator | None = None,
+        record_rng: np.random.Generator | None = None,
     ) -> None:
         self.scenario = scenario
         self._worlds: dict[Effects, PhysicsWorld] = {}
@@ -175,6 +177,7 @@ class ExecutionSystem:
         self.monitor = monitor
         self.model_monitor = model_monitor
         self.perf_rng = perf_rng
+        self.record_rng = record_rng  # the pose tracker's noise (``monitor.observation``) in the model monitor's record
         self.strategies: list[Strategy] = [strategy]
         self.current_id = 0
         self._dm = decision_maker(scenario, [strategy])
@@ -211,8 +214,10 @@ class ExecutionSystem:
         i, b.next = b.next, b.next + 1
         one = episodes_of(b.arrays, slice(i, i + 1))
         speeds, turns = target_samples(one)
-        obs = Observation(episode, float(one["payoff"][0]), speeds, turns, one,
-                          EpisodeLog.from_arrays(one, np.array([self.current_id]), b.u[i : i + 1]))  # fmt: skip
+        log = EpisodeLog.from_arrays(one, np.array([self.current_id]), b.u[i : i + 1])
+        if self.model_monitor is not None and not self.scenario.diagnosis.privileged:
+            log = observe(log, self.scenario.monitor.observation, self.record_rng or np.random.default_rng(episode))
+        obs = Observation(episode, float(one["payoff"][0]), speeds, turns, one, log)
         log, ac = self.log, self.scenario.anytime
         log.payoff.append(obs.payoff)
         log.strategy_id.append(self.current_id)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-COMPONENTS = ("episodes", "strategies", "policy", "learner", "monitor", "execution", "evaluation", "diagnosis")
+COMPONENTS = ("episodes", "strategies", "policy", "learner", "monitor", "execution", "evaluation", "diagnosis", "observation")
 
 
 def generator(seed: int, component: str, *more: int) -> np.random.Generator:

@@ -67,7 +67,9 @@ class Calibration:
         self.scenario, self.episodes, self.seed = scenario, episodes, seed
         self.config = config or scenario.monitor.calibration
         self.base = scenario.world.model
-        self._diagnosis = dataclasses.replace(scenario.diagnosis, episodes=episodes, bootstrap=0)
+        # privileged: the residual's check replays the learned strategies' episodes with their own draws, which a
+        # deployment's record does not have (the diagnosis and the model monitor work from that record alone)
+        self._diagnosis = dataclasses.replace(scenario.diagnosis, episodes=episodes, bootstrap=0, privileged=True)
         require_diagnosis_memory(scenario, episodes, "a calibration")
         self.strategies = diagnosis_strategies(self._diagnosis, seed)
         self._logs = [log_physics(scenario, self.strategies, episodes, seed)]

@@ -16,9 +16,11 @@ from matplotlib.figure import Figure
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
 from ...monitor.diagnosis import DiagnosisConfig, diagnose
+from ...monitor.estimate import residuals, states
 from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
-from ...monitor.replay import EpisodeLog, open_loop, residuals
+from ...monitor.observation import ObservedLog, observe
+from ...monitor.replay import EpisodeLog, open_loop
 from ...world.model import ModelParams
 from ...world.physics import PhysicsWorld
 from ...world.residual import from_coefficients
@@ -91,14 +93,23 @@ def diagnosis_strategies(cfg: DiagnosisConfig, seed: int) -> list[Strategy]:
 def diagnose_log(
     scenario: Scenario, model: ModelParams, log: EpisodeLog, strategies: list[Strategy], cfg: DiagnosisConfig, seed: int
 ) -> tuple[dict, EpisodeLog]:
-    """The diagnosis of ``model`` against logged episodes: even episodes fit, odd ones are held out."""
-    idx = np.arange(log.n)
-    fit_set, ho_set = log.subset(idx[idx % 2 == 0]), log.subset(idx[idx % 2 == 1])
+    """The diagnosis of ``model`` against logged episodes: even episodes fit, odd ones are held out. Unless the
+    diagnosis is ``privileged``, it sees the episodes only as a deployment would record them."""
+    seen = log if cfg.privileged else as_recorded(scenario, log, seed)
+    idx = np.arange(seen.n)
+    fit_set, ho_set = seen.subset(idx[idx % 2 == 0]), seen.subset(idx[idx % 2 == 1])
     result = diagnose(fit_set, ho_set, strategies, scenario.world.task, scenario.world.target, model, cfg,
                       generator(seed, "diagnosis", 1), scenario.learning.decision)  # fmt: skip
     result["episodes"] = {"total": int(log.n), "fit": int(fit_set.n), "heldout": int(ho_set.n)}
+    if not cfg.privileged:
+        result["observation"] = to_dict(scenario.monitor.observation)
     result["strategies"] = [s.name for s in strategies]
     return result, ho_set
+
+
+def as_recorded(scenario: Scenario, log: EpisodeLog, seed: int, stream: tuple[int, ...] = ()) -> ObservedLog:
+    """The logged episodes through the scenario's pose tracker (``monitor.observation``)."""
+    return observe(log, scenario.monitor.observation, generator(seed, "observation", *stream))
 
 
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:
@@ -108,8 +119,41 @@ def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, 
     write_text_atomic(out / "model.yaml", "# the diagnosed model: pass it back with --model\n"
                       + yaml.safe_dump(to_dict(final), sort_keys=False))  # fmt: skip
     write_text_atomic(out / "report.md", report(result))
-    plots(out, result, log, model)
-    record(out / "diagnosis.rrd", result, log, model)
+    shown = _drawable(log)
+    plots(out, result, shown, model)
+    record(out / "diagnosis.rrd", result, shown, model)
+
+
+def _drawable(log: EpisodeLog | ObservedLog) -> EpisodeLog | ObservedLog:
+    """The episodes a picture can start from: with a deployment's log, those whose first two poses of both agents
+    were measured (the model's estimate of the first state needs them)."""
+    if not isinstance(log, ObservedLog):
+        return log
+    ok = log.seen[:2].all(axis=(0, 1))
+    return log.subset(np.nonzero(ok)[0]) if ok.any() else log
+
+
+def _positions(log: EpisodeLog | ObservedLog) -> np.ndarray:
+    """(T+1, 2, N, 2) where the agents were: the simulator's positions, or the measured poses with their gaps
+    drawn straight."""
+    if not isinstance(log, ObservedLog):
+        return log.pos
+    p = log.pose[..., :2].copy()
+    t = np.arange(p.shape[0])
+    for a in range(2):
+        for i in range(p.shape[2]):
+            ok = log.seen[:, a, i]
+            for c in range(2):
+                p[:, a, i, c] = np.interp(t, t[ok], p[ok, a, i, c]) if ok.any() else np.nan
+    return p
+
+
+def _ci(r: dict, which: str, value: bool = False) -> str:
+    """A deployment's task gap has an interval (fresh model episodes against the logged ones)."""
+    ci = r.get("task", {}).get(which, {}).get("ci")
+    if ci is None:
+        return ""
+    return f" [{ci[0]:.3f}, {ci[1]:.3f}]" if value else " (95% interval)"
 
 
 def _fmt(x: float | None, spec: str) -> str:
@@ -141,10 +185,23 @@ def verdict_line(v: dict) -> str:
     )
 
 
+def data_line(r: dict) -> str:
+    """What the diagnosis saw: a deployment's record, or the simulator's whole log."""
+    if r.get("mode") != "observable":
+        return ("privileged mode: the simulator's whole log (true states of both agents, the target's commands, the "
+                "episodes' random draws)")  # fmt: skip
+    o = r.get("observation", {})
+    return (f"observable mode: what a deployment records. Poses of both agents from an external tracker (position sd "
+            f"{o.get('position_sd', '?')}, heading sd {o.get('heading_sd_deg', '?')} deg, one every "
+            f"{o.get('pose_every', '?')} steps, {o.get('dropout', 0):.0%} missing); the tracker's own commands, range "
+            f"readings and payoffs. States are the model's estimates; the floor and the task gap come from fresh model "
+            f"episodes (a parametric bootstrap)")  # fmt: skip
+
+
 def report(r: dict) -> str:
     v = r["verdict"]
     rg = v["remaining_gap"]
-    lines = ["# Sim-to-real gap diagnosis", "", f"**Verdict:** {verdict_line(v)}.", ""]
+    lines = ["# Sim-to-real gap diagnosis", "", f"**Verdict:** {verdict_line(v)}.", "", f"**Data:** {data_line(r)}.", ""]
     if v["params"]:
         lines += ["| effect | fitted | 95% interval |", "| --- | --- | --- |"]
         for nm, val in v["params"].items():
@@ -180,7 +237,8 @@ def report(r: dict) -> str:
     lines += ["## How far it shrinks (held-out episodes)", "", "| measure | before | after |", "| --- | --- | --- |",
               f"| one-step RMS residual (distance) | {v['one_step_rms_before']:.2f} | {v['one_step_rms_after']:.2f} |",
               f"| {r.get('k', 5)}-step divergence (distance) | {v['kstep_before']:.1f} | {v['kstep_after']:.1f} |",
-              f"| task-level payoff gap | {v['task_gap_before']:.3f} | {v['task_gap_after']:.3f} |",
+              f"| task-level payoff gap{_ci(r, 'before')} | {v['task_gap_before']:.3f} | {v['task_gap_after']:.3f}"
+              f"{_ci(r, 'after', True)} |",
               f"| rank correlation of strategies | {_fmt(v['rank_correlation_before'], '.2f')} | "
               f"{_fmt(v['rank_correlation_after'], '.2f')} |", "",
               "## Forward selection (best candidate of each round)", "",
@@ -229,9 +287,10 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
     fig = Figure(figsize=(12, 4), dpi=110)
     axes = fig.subplots(1, 3)
     before, after = _open_loop(log, model), _open_loop(log, final_model(r, model))
+    seen = _positions(log)
     for k, ax in enumerate(axes):
         for agent, c in ((0, "tab:blue"), (1, "tab:red")):
-            ax.plot(*log.pos[:, agent, k].T, color=c, lw=2, label="physics" if agent == 0 else None)
+            ax.plot(*seen[:, agent, k].T, color=c, lw=2, label="physics" if agent == 0 else None)
             ax.plot(*before[:, agent, k].T, color=c, ls=":", label="model before" if agent == 0 else None)
             ax.plot(*after[:, agent, k].T, color=c, ls="--", label="model after" if agent == 0 else None)
         ax.set_aspect("equal")
@@ -247,9 +306,10 @@ def final_model(r: dict, model: ModelParams) -> ModelParams:
     return dataclasses.replace(m, residual=from_coefficients(r["verdict"].get("residual", {})))
 
 
-def _open_loop(log: EpisodeLog, model: ModelParams) -> np.ndarray:
-    """Whole episodes in the model from the true initial state with the logged actions: (T+1, 2, N, 2)."""
-    return open_loop(log, model, np.array([0]), log.steps)
+def _open_loop(log: EpisodeLog | ObservedLog, model: ModelParams) -> np.ndarray:
+    """Whole episodes in the model from the initial state (the true one, or the model's estimate from a deployment's
+    poses) with the logged actions: (T+1, 2, N, 2). A deployment's log has no target commands: its target is NaN."""
+    return open_loop(states(log, model), model, np.array([0]), log.steps)
 
 
 def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: int = 10) -> None:
@@ -270,7 +330,7 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
     )
     with Recording(path, "anytime-diagnose", bp) as rec:
         final = final_model(r, model)
-        paths = {"physics": log.pos, "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
+        paths = {"physics": _positions(log), "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
         colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
         t1 = log.steps + 1
         n = min(episodes, log.n)
@@ -282,12 +342,16 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
             for name, p in paths.items():
                 for agent, who in ((0, "tracker"), (1, "target")):
                     q = p[:, agent, e]
+                    if not np.isfinite(q).all():  # the target of a deployment's log: the model cannot play it
+                        continue
                     rec.rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
                         strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
         steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
         for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
             res = residuals(log, m)[:, :, :n]  # (variables, T, n)
-            motion = np.sqrt(np.nanmean(res[:OBS] ** 2, axis=0)).T.ravel()
+            sq = res[:OBS] ** 2  # a deployment's log leaves steps with no motion row (before its states are estimated)
+            counted = np.isfinite(sq).sum(axis=0)
+            motion = np.where(counted > 0, np.sqrt(np.nansum(sq, axis=0) / np.maximum(counted, 1)), np.nan).T.ravel()
             reading = np.abs(res[OBS]).T.ravel()
             for kind, values in (("motion", motion), ("range", reading)):
                 ok = np.isfinite(values)

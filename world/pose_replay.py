@@ -1,0 +1,57 @@
+"""The kinematic model stepped from measured poses: the compiled loop of the monitor's state estimator.
+
+Each step starts from the measured pose where there is one (else from the model's own prediction) with the
+model's own velocity, turn rate and last command, carried from the step before (``monitor.estimate`` says
+why). One agent, the tracker: its commands are the only ones a deployment records.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import task as T
+from .model import step_one
+from .residual import WIDTH
+
+
+@T.jit
+def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred, cmd, start):
+    """In place, per episode ``i``: ``states[t, i]`` (x, y, heading, vx, vy, turn rate) each step starts with
+    (velocity on the ground), ``pred[t, i]`` (x, y, heading, ground speed) the step's prediction, ``cmd[t, i]``
+    the (heading, speed) commanded, ``start[i]`` the step the velocity started at (the difference of the first two
+    measured poses; -1 if never). ``meas`` (T+1, N, 3) and ``seen`` (T+1, N) are the measured poses; ``m`` the agent's
+    row of :attr:`KinematicModel.tables`; (wx, wy) the water's velocity under it."""
+    steps, n = act_turn.shape
+    f = np.empty(4 * WIDTH)
+    for i in range(n):
+        px = py = hd = vx = vy = hp = vp = np.nan
+        tr = 0.0
+        start[i] = -1
+        for t in range(steps + 1):
+            if seen[t, i]:
+                px, py, hd = meas[t, i, 0], meas[t, i, 1], meas[t, i, 2]
+            if t < steps and start[i] < 0 and seen[t, i]:
+                later = t + 1
+                while later <= steps and not seen[later, i]:
+                    later += 1
+                if later <= steps:  # the mean velocity and turn rate to the next measured pose
+                    g = float(later - t)
+                    gx, gy = (meas[later, i, 0] - meas[t, i, 0]) / g, (meas[later, i, 1] - meas[t, i, 1]) / g
+                    vx, vy = gx - wx, gy - wy
+                    tr = T.wrap(meas[later, i, 2] - meas[t, i, 2]) / g
+                    hp, vp = hd, np.sqrt(gx * gx + gy * gy)
+                    start[i] = t
+            s = states[t, i]
+            s[0], s[1], s[2], s[3], s[4], s[5] = px, py, hd, vx + wx, vy + wy, tr
+            if t == steps:
+                break
+            if t >= delay:
+                turn, spd = act_turn[t - delay, i], act_speed[t - delay, i]
+            else:  # until the first command lands, the tracker holds its speed through the water
+                turn, spd = 0.0, np.sqrt(vx * vx + vy * vy)
+            ch = T.wrap(hd + turn)
+            cmd[t, i, 0], cmd[t, i, 1] = ch, spd
+            px, py, hd, tr, vx, vy, _, hp, vp = step_one(px, py, hd, tr, vx, vy, hp, vp, ch, spd, m, f)
+            gx, gy = vx + wx, vy + wy
+            p = pred[t, i]
+            p[0], p[1], p[2], p[3] = px, py, hd, np.sqrt(gx * gx + gy * gy)
