@@ -30,6 +30,7 @@ from scipy import stats
 
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
+from ..world.errors import InputError
 from ..world.model import ModelParams
 from ..world.residual import Residual, from_coefficients
 from ..world.task import TargetSpeed, TaskParams
@@ -261,14 +262,18 @@ def check(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, strategie
 def _with_target(sel: dict, final: ModelParams, record: dict) -> dict:
     """The selection's values and intervals with the target's parameters as :func:`fit_target` found them."""
     values, intervals = dict(sel["values"]), dict(sel["intervals"])
+    unident = [u for u in sel["unidentifiable"] if u not in record.get("intervals", {})]
     for key, iv in record.get("intervals", {}).items():
         nm, par = key.split(".")
         j = [p.name for p in SPACE[nm]].index(par)
         values[nm] = effect_params(final, nm)
-        if nm in intervals:
-            intervals[nm] = np.array(intervals[nm], float).copy()
-            intervals[nm][j] = iv
-    return {**sel, "final": final, "values": values, "intervals": intervals}
+        if nm not in intervals:  # an effect of the model given that no round refitted: only its target's interval
+            intervals[nm] = np.full((len(SPACE[nm]), 2), [-np.inf, np.inf])
+        intervals[nm] = np.array(intervals[nm], float).copy()
+        intervals[nm][j] = iv
+        if not np.isfinite(iv[1] - iv[0]) or iv[1] - iv[0] > SPACE[nm][j].hi - SPACE[nm][j].lo:
+            unident.append(key)
+    return {**sel, "final": final, "values": values, "intervals": intervals, "unidentifiable": unident}
 
 
 def _mean(x: np.ndarray) -> float:
@@ -298,6 +303,11 @@ def diagnose(
     res0 = residuals(log_ho, base)
     gap0 = gap(res0)
     n_ho, n_fit = transitions(res0), transitions(residuals(log_fit, base))
+    if isinstance(log_ho, ObservedLog) and not (n_ho and n_fit):
+        o = log_ho.observation
+        raise InputError(f"monitor.observation: a pose every {o.pose_every} steps with {o.dropout:.0%} missing leaves "
+                         f"{'no held-out' if not n_ho else 'no fitting'} step whose motion the model can judge in "
+                         f"{log_fit.n + log_ho.n} episodes of {log_ho.steps} steps; log more episodes or poses")  # fmt: skip
     sit = situations(states(log_ho, base), task)
     names = [s.name for s in strategies]
     floor0 = gap(floor_residuals(log_ho, strategies, task, target, base, decision, rng))

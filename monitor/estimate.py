@@ -86,6 +86,9 @@ def observed_residuals(obs: ObservedLog, model: ModelParams) -> np.ndarray:
     e = estimate(obs, model)
     measured = dataclasses.replace(e.log, pos=obs.pose[..., :2])  # the range between the measured poses only
     res = rows(measured, e.pred, obs.pose[1:, ..., :2], obs.pose[1:, ..., 2], model)
+    # the heading error weighted by the speed the tracker commanded (a record), not by the model's own estimate
+    # of it: a fit must not shrink the row by predicting a slower tracker
+    res[2] = wrap_angle(e.pred["heading"][:, TRACKER] - obs.pose[1:, TRACKER, :, 2]) * np.abs(obs.act_speed)
     res[:4][:, ~e.counted] = np.nan
     res[3] = np.nan  # the speed row: a speed is not measured, its error shows along the track
     res[4:8] = np.nan

@@ -18,6 +18,7 @@ from ..world import effects as E
 from ..world.model import ModelParams
 from ..world.residual import TERM_CLASSES, from_coefficients
 from .estimate import residuals
+from .observation import ObservedLog
 from .gap import gap, transitions
 from .replay import EpisodeLog
 
@@ -159,7 +160,8 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             values = unpack(r.x)
             cost = gap(residuals(log, with_effects(base, values)))
             res = residuals(log, with_effects(base, values))
-            ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1))
+            ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1),
+                            log.n if isinstance(log, ObservedLog) else None)  # fmt: skip
             result = Fit(values, ci, _unidentifiable(ci))
         if cost < best_cost:
             best_cost, best = cost, result
@@ -193,11 +195,15 @@ def _screen_bounds(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarr
 
 
 def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1,
-               mask: np.ndarray | None = None) -> dict[str, np.ndarray]:  # fmt: skip
+               mask: np.ndarray | None = None, episodes: int | None = None) -> dict[str, np.ndarray]:  # fmt: skip
     """95% intervals from the Jacobian at the optimum. The residual vector is ``blocks`` equal blocks
     (one per variable) with a noise level of their own: a motion residual a right model leaves at
     rounding, a range reading its sensor noise. Each block is weighted by its own variance, taken
-    over the entries ``mask`` marks as defined (an out-of-range reading is a 0 in the vector, not data)."""
+    over the entries ``mask`` marks as defined (an out-of-range reading is a 0 in the vector, not data).
+
+    With ``episodes`` (a deployment's record, laid out (blocks, T, episodes)), the covariance is the sandwich
+    clustered by episode: there the residuals of one episode are not independent (each measured pose enters two
+    of them, and the model carries its own velocity from step to step)."""
     j, f = np.asarray(r.jac, float), np.asarray(r.fun, float)
     mask = np.ones(len(f), bool) if mask is None or len(mask) != len(f) else np.asarray(mask, bool)
     dof = max(int(mask.sum()) - len(r.x), 1)
@@ -222,6 +228,8 @@ def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1,
         try:
             corr = jtj[np.ix_(live, live)] / np.outer(scale[live], scale[live])
             cov = np.linalg.pinv(corr) / np.outer(scale[live], scale[live]) * s2
+            if episodes:
+                cov = _clustered(cov / s2, j[:, live], f * (w if blocks > 1 and len(f) % blocks == 0 else 1.0), episodes)
             sd[live] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
         except np.linalg.LinAlgError:
             pass
@@ -232,6 +240,14 @@ def _intervals(r: optimize.OptimizeResult, names: list[str], blocks: int = 1,
         out[nm] = np.stack([r.x[i : i + k] - 1.96 * sd[i : i + k], r.x[i : i + k] + 1.96 * sd[i : i + k]], axis=1)
         i += k
     return out
+
+
+def _clustered(bread: np.ndarray, j: np.ndarray, f: np.ndarray, episodes: int) -> np.ndarray:
+    """The sandwich bread x meat x bread, the meat summed over episodes (entry i belongs to episode i mod
+    ``episodes``), with the small-sample factor G / (G - 1)."""
+    score = (j * f[:, None]).reshape(-1, episodes, j.shape[1]).sum(axis=0)  # (episodes, parameters)
+    meat = score.T @ score * episodes / max(episodes - 1, 1)
+    return bread @ meat @ bread
 
 
 def _unidentifiable(ci: dict[str, np.ndarray]) -> list[str]:

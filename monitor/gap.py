@@ -149,7 +149,6 @@ def floor_residuals(log: EpisodeLog | ObservedLog, strategies: list[Strategy], t
     draws, seen through the same pose tracker, then diagnosed as the log is (a parametric bootstrap; ``rng``
     draws them)."""
     if isinstance(log, ObservedLog):
-        rng = rng if rng is not None else np.random.default_rng(0)
         out = simulate(log.strategy, strategies, task, target, model, decision, rng, trace=True)
         sim = EpisodeLog.from_rollout(out, log.strategy, np.zeros((log.n, 0)))
         return residuals(observe(sim, log.observation, rng), model)
@@ -158,8 +157,10 @@ def floor_residuals(log: EpisodeLog | ObservedLog, strategies: list[Strategy], t
 
 
 def simulate(strategy: np.ndarray, strategies: list[Strategy], task: TaskParams, target: TargetSpeed, model: ModelParams,
-             decision: DecisionSettings | None, rng: np.random.Generator, trace: bool = False) -> Outcome:  # fmt: skip
-    """Episodes in the model with fresh draws, episode ``i`` played by ``strategies[strategy[i]]``."""
+             decision: DecisionSettings | None, rng: np.random.Generator | None, trace: bool = False) -> Outcome:  # fmt: skip
+    """Episodes in the model with fresh draws from ``rng``, episode ``i`` played by ``strategies[strategy[i]]``."""
+    if rng is None:
+        raise ValueError("fresh model episodes (a deployment's record has no draws to replay) need a generator")
     dm = DecisionMaker(strategies, decision or DecisionSettings())
     policy = dm.policy(np.asarray(strategy), task.steps, rng if dm.needs_rng else None)
     return rollout(KinematicModel(model), policy, task, target, draw_noise(rng, len(strategy), task.steps), trace)
@@ -185,7 +186,6 @@ def task_gap(log: EpisodeLog | ObservedLog, strategies: list[Strategy], task: Ta
     episodes of each strategy, and the gap gets a 95% interval from a bootstrap over the episodes of both."""
     observed = isinstance(log, ObservedLog)
     if observed:
-        rng = rng if rng is not None else np.random.default_rng(0)
         strategy = np.repeat(log.strategy, SIMULATED)
         pay = simulate(strategy, strategies, task, target, model, decision, rng).payoff
     else:

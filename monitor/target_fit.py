@@ -92,9 +92,12 @@ def fit_target(log: ObservedLog, strategies: list[Strategy], task: TaskParams, t
     x0 = min(starts, key=lambda x: float(np.sum(cost(x) ** 2)))
     r = optimize.least_squares(cost, x0, bounds=(lo, hi), diff_step=0.05, max_nfev=40)
     jac = np.asarray(r.jac) * scale[:, None]  # d statistics / d parameters
-    w = np.diag(1.0 / scale**2)
-    bread = np.linalg.pinv(jac.T @ w @ jac)
-    sd = np.sqrt(np.clip(np.diag(bread @ jac.T @ w @ cov @ w @ jac @ bread), 0.0, None))
+    sd = np.full(len(r.x), np.inf)  # a parameter the statistics do not move (a limit that never binds): unbounded
+    live = np.abs(jac / scale[:, None]).max(axis=0) > 1e-6
+    if live.any():
+        j, w = jac[:, live], np.diag(1.0 / scale**2)
+        bread = np.linalg.pinv(j.T @ w @ j)
+        sd[live] = np.sqrt(np.clip(np.diag(bread @ j.T @ w @ cov @ w @ j @ bread), 0.0, None))
     fitted = put(r.x)
     record = {"params": {f"{nm}.{SPACE[nm][j].name}": round(float(v), 4) for (nm, j), v in zip(names, r.x, strict=True)},
               "intervals": {f"{nm}.{SPACE[nm][j].name}": [round(float(v - 1.96 * s), 4), round(float(v + 1.96 * s), 4)]

@@ -62,7 +62,10 @@ def test_no_privileged_field_reaches_the_diagnosis(logged) -> None:
     cfg = dataclasses.replace(sc.diagnosis, episodes=log.n, candidates=("current", "drag"), bootstrap=0)
     strategies = default_strategies()
     a, _ = diagnose_log(sc, true_model(), log, strategies, cfg, seed=3)
-    b, _ = diagnose_log(sc, true_model(), poisoned, strategies, cfg, seed=3)
+    # and the world's own settings, which the diagnosis is given with the scenario, are garbage too
+    other = dataclasses.replace(sc.world.physics, vehicle="boat", effects=E.Effects(drag=E.Drag(0.5)))
+    blind = dataclasses.replace(sc, world=dataclasses.replace(sc.world, physics=other))
+    b, _ = diagnose_log(blind, true_model(), poisoned, strategies, cfg, seed=3)
     assert a["mode"] == b["mode"] == "observable"
     assert a == b
     priv, _ = diagnose_log(sc, true_model(), log, strategies, dataclasses.replace(cfg, privileged=True), seed=3)
@@ -119,16 +122,60 @@ def test_the_same_seed_gives_the_same_record_and_another_seed_another(logged) ->
 def test_every_other_pose_with_half_of_them_missing_still_diagnoses(logged) -> None:
     """Between measured poses the model goes on from its own prediction: a residual after a gap is of more steps."""
     _, log = logged
+    from anytime_learning.monitor.estimate import estimate
+
     sparse = observe(log, ObservationConfig(5.0, 1.0, 2, 0.5), np.random.default_rng(3))
-    assert not (sparse.seen[1:] & sparse.seen[:-1]).any()  # never two poses in a row
+    counted = estimate(sparse, true_model(CURRENT)).counted
+    assert (counted & ~sparse.seen[:-1, 0]).sum() == counted.sum() > 0  # every residual spans two steps or more
     right, wrong = residuals(sparse, true_model(CURRENT)), residuals(sparse, true_model())
     assert np.isfinite(right[:3]).sum() > 0.1 * right[:3].size
     assert gap(wrong) > 3 * gap(right)
 
 
-@pytest.mark.parametrize("key,value", [("dropout", 0.95), ("position_sd", -1.0), ("pose_every", 0), ("heading_sd", 1.0)])
+@pytest.mark.parametrize("key,value", [("dropout", 0.95), ("position_sd", -1.0), ("pose_every", 0), ("heading_sd_deg", 91.0),
+                                       ("heading_sd", 1.0)])  # fmt: skip
 def test_a_bad_pose_tracker_is_a_one_line_error(key, value) -> None:
     with pytest.raises(ConfigError) as e:
         build(ObservationConfig, {key: value}, "s.yaml", "monitor.observation")
     msg = str(e.value)
     assert "\n" not in msg and "s.yaml" in msg and f"monitor.observation.{key}" in msg
+
+
+@pytest.mark.parametrize("privileged", [False, True])
+def test_the_model_monitor_in_the_loop_gets_what_the_deployment_recorded(monkeypatch, privileged) -> None:
+    from anytime_learning.experiments.config.anytime import Segment
+    from anytime_learning.experiments.loop.anytime import run
+    from anytime_learning.monitor.model_monitor import ModelMonitor
+    from tests.conftest import on_ideal
+
+    seen: list[type] = []
+    update = ModelMonitor.update
+
+    def spy(self, episode, log, *a, **kw):
+        seen.append(type(log))
+        return update(self, episode, log, *a, **kw)
+
+    monkeypatch.setattr(ModelMonitor, "update", spy)
+    sc = on_ideal(load("table1"))
+    ac = dataclasses.replace(sc.anytime, episodes=26, schedule=(Segment(1, 26, 250.0, 33.3, None),), block_eval_episodes=50,
+                             record=False)  # fmt: skip
+    sc = dataclasses.replace(sc, anytime=ac, diagnosis=dataclasses.replace(sc.diagnosis, privileged=privileged))
+    r = run(sc, "anytime_model", 0)
+    assert len(seen) == 26 and set(seen) == {EpisodeLog if privileged else ObservedLog}
+    (cal,) = [f for f in r["model_fits"] if f["reason"] == "calibration"]  # and it calibrates from it
+    assert {"speed_lag", "turn_rate_limit"} <= set(cal["effects"])
+
+
+def test_a_record_with_no_motion_to_judge_is_a_one_line_error(tmp_path, logged) -> None:
+    from anytime_learning.world.errors import InputError
+
+    bad = tmp_path / "sparse.yaml"
+    bad.write_text("extends: normal\nmonitor:\n  observation:\n    pose_every: 25\n")
+    with pytest.raises(ConfigError, match="pose_every: 25 steps is more than an episode's 20"):
+        load(str(bad))
+    sc, log = logged
+    empty = dataclasses.replace(sc, monitor=dataclasses.replace(sc.monitor, observation=ObservationConfig(5.0, 1.0, 20, 0.9)))
+    cfg = dataclasses.replace(sc.diagnosis, episodes=log.n, candidates=("drag",), bootstrap=0)
+    with pytest.raises(InputError, match="leaves no held-out step") as e:
+        diagnose_log(empty, true_model(), log.subset(np.arange(8)), default_strategies(), cfg, seed=3)
+    assert "\n" not in str(e.value)

@@ -171,15 +171,22 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
     if bad or not kinds:
         raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: {', '.join(MATRICES)}")
     from ...monitor.observation import ObservationConfig
+    from ..config import scenario as sc  # lazy: see the module's docstring
     from ..config.schema import build, to_dict
 
     given = {k: v for k, v in (("position_sd", a.position_sd), ("heading_sd_deg", a.heading_sd_deg),
-                               ("dropout", a.dropout)) if v is not None}  # fmt: skip
+                               ("dropout", a.dropout), ("pose_every", a.pose_every)) if v is not None}  # fmt: skip
     if a.privileged and given:
-        raise ConfigError(
-            f"--privileged: the simulator's whole log has no pose tracker; drop --{next(iter(given)).replace('_', '-')}"
-        )
-    observation = None if a.privileged else build(ObservationConfig, {**to_dict(ObservationConfig()), **given}, "study-diagnosis")
+        flag = next(iter(given)).replace("_", "-")
+        raise ConfigError(f"--privileged: the simulator's whole log has no pose tracker; drop --{flag}")
+    normal = sc.load("normal")  # the matrices diagnose the normal scenario's world, through its pose tracker
+    observation = None
+    if not a.privileged:
+        observation = build(ObservationConfig, {**to_dict(normal.monitor.observation), **given},
+                            "study-diagnosis (monitor.observation)")  # fmt: skip
+        if observation.pose_every > normal.world.task.steps:
+            raise ConfigError(f"--pose-every: {observation.pose_every} is more than an episode's {normal.world.task.steps} "
+                              "steps; allowed: 1 to the episode's steps")  # fmt: skip
     out = Path(a.out)
     with claim(out, a.force):
         result = {}
@@ -367,7 +374,8 @@ def parser() -> argparse.ArgumentParser:
         "--position-sd", type=_nonneg_float, default=None, help="the pose tracker's position noise (default: monitor.observation's)"
     )
     m.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
-    m.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, below 0.9")
+    m.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, at most 0.9")
+    m.add_argument("--pose-every", type=_positive, default=None, help="a pose every this many decision steps")
     m.add_argument("--out", default="out/diagnosis-matrix")
     m.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     m.set_defaults(fn=cmd_study_diagnosis)

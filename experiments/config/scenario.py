@@ -119,6 +119,9 @@ def load(path: str | Path) -> Scenario:
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")
     check_model_monitor(scenario, path)
+    if (every := scenario.monitor.observation.pose_every) > t.steps:
+        raise ConfigError(f"{path}: monitor.observation.pose_every: {every} steps is more than an episode's "
+                          f"{t.steps}; the record would hold one pose per episode, and no motion to judge")  # fmt: skip
     lc = scenario.learning
     if lc.elitism >= lc.population:
         raise ConfigError(f"{path}: learning.elitism: {lc.elitism} must be less than learning.population "

@@ -178,6 +178,8 @@ class ExecutionSystem:
         self.model_monitor = model_monitor
         self.perf_rng = perf_rng
         self.record_rng = record_rng  # the pose tracker's noise (``monitor.observation``) in the model monitor's record
+        if model_monitor is not None and record_rng is None and not scenario.diagnosis.privileged:
+            raise ValueError("the model monitor's record of the episodes needs a generator for the pose tracker's noise")
         self.strategies: list[Strategy] = [strategy]
         self.current_id = 0
         self._dm = decision_maker(scenario, [strategy])
@@ -216,7 +218,7 @@ class ExecutionSystem:
         speeds, turns = target_samples(one)
         log = EpisodeLog.from_arrays(one, np.array([self.current_id]), b.u[i : i + 1])
         if self.model_monitor is not None and not self.scenario.diagnosis.privileged:
-            log = observe(log, self.scenario.monitor.observation, self.record_rng or np.random.default_rng(episode))
+            log = observe(log, self.scenario.monitor.observation, self.record_rng)
         obs = Observation(episode, float(one["payoff"][0]), speeds, turns, one, log)
         log, ac = self.log, self.scenario.anytime
         log.payoff.append(obs.payoff)
