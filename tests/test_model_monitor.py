@@ -74,7 +74,11 @@ def test_an_effect_that_comes_is_fitted_at_its_size_and_one_that_goes_is_dropped
 def test_an_effect_left_out_of_the_candidates_is_a_disagreement_and_the_performance_trigger_fires() -> None:
     sc = short(on_ideal(load("table1")), [seg(1, 30), seg(31, 110, actuation_delay=E.ActuationDelay(3))])
     mm = dataclasses.replace(sc.monitor.model, candidates=tuple(c for c in CANDIDATES if c != "actuation_delay"))
-    sc = dataclasses.replace(sc, monitor=dataclasses.replace(sc.monitor, model=mm))
+    # privileged: the trigger's mechanics. From a deployment's record (seed 2) the monitor's best catalogue model at
+    # episode 55 (a slow lag and a turn acceleration) closes 0.64 of the gap, so it restarts on that model, and the
+    # executed payoffs then match its predictions: the performance test has nothing to catch
+    privileged = dataclasses.replace(sc.diagnosis, privileged=True)
+    sc = dataclasses.replace(sc, monitor=dataclasses.replace(sc.monitor, model=mm), diagnosis=privileged)
     r = run(sc, "anytime_model", 2)
     assert r["disagreements"] and 31 <= r["disagreements"][0]["episode"] <= 31 + 50, r["disagreements"]
     assert any(p["episode"] > 31 for p in r["performance_checks"]), r["performance_checks"]

@@ -18,8 +18,8 @@ from .residual import WIDTH
 def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred, cmd, start):
     """In place, per episode ``i``: ``states[t, i]`` (x, y, heading, vx, vy, turn rate) each step starts with
     (velocity on the ground), ``pred[t, i]`` (x, y, heading, ground speed) the step's prediction, ``cmd[t, i]``
-    the (heading, speed) commanded, ``start[i]`` the step the velocity started at (the difference of the first two
-    measured poses; -1 if never). ``meas`` (T+1, N, 3) and ``seen`` (T+1, N) are the measured poses; ``m`` the agent's
+    the (heading, speed) commanded, ``start[i]`` the step the velocity started at (at the second measured pose that
+    has one after it, from its neighbours; -1 if never). ``meas`` (T+1, N, 3) and ``seen`` (T+1, N) are the measured poses; ``m`` the agent's
     row of :attr:`KinematicModel.tables`; (wx, wy) the water's velocity under it."""
     steps, n = act_turn.shape
     f = np.empty(4 * WIDTH)
@@ -27,20 +27,22 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
         px = py = hd = vx = vy = hp = vp = np.nan
         tr = 0.0
         start[i] = -1
+        before = -1  # the last measured pose before this step
         for t in range(steps + 1):
-            if seen[t, i]:
-                px, py, hd = meas[t, i, 0], meas[t, i, 1], meas[t, i, 2]
-            if t < steps and start[i] < 0 and seen[t, i]:
+            if t < steps and start[i] < 0 and seen[t, i] and before >= 0:
                 later = t + 1
                 while later <= steps and not seen[later, i]:
                     later += 1
-                if later <= steps:  # the mean velocity and turn rate to the next measured pose
-                    g = float(later - t)
-                    gx, gy = (meas[later, i, 0] - meas[t, i, 0]) / g, (meas[later, i, 1] - meas[t, i, 1]) / g
+                if later <= steps:  # the velocity and turn rate at this pose: centred differences of its neighbours
+                    g = float(later - before)
+                    gx, gy = (meas[later, i, 0] - meas[before, i, 0]) / g, (meas[later, i, 1] - meas[before, i, 1]) / g
                     vx, vy = gx - wx, gy - wy
-                    tr = T.wrap(meas[later, i, 2] - meas[t, i, 2]) / g
-                    hp, vp = hd, np.sqrt(gx * gx + gy * gy)
+                    tr = T.wrap(meas[later, i, 2] - meas[before, i, 2]) / g
+                    hp, vp = meas[t, i, 2], np.sqrt(gx * gx + gy * gy)
                     start[i] = t
+            if seen[t, i]:
+                px, py, hd = meas[t, i, 0], meas[t, i, 1], meas[t, i, 2]
+                before = t
             s = states[t, i]
             s[0], s[1], s[2], s[3], s[4], s[5] = px, py, hd, vx + wx, vy + wy, tr
             if t == steps:
