@@ -18,8 +18,8 @@ from ..world import effects as E
 from ..world.model import ModelParams
 from ..world.residual import TERM_CLASSES, from_coefficients
 from .estimate import residuals
-from .observation import ObservedLog
 from .gap import gap, transitions
+from .observation import ObservedLog
 from .replay import EpisodeLog
 
 
