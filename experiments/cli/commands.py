@@ -256,8 +256,9 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
             write_outputs(Path(a.out), result, log, scenario, model)
     v = result["verdict"]
     if a.json:
-        print(dumps({"verdict": v, "where": result["where"][:10], "candidates": result["candidates"],
-                          "inseparable": result["inseparable"], "wall_s": result["wall_s"]}))  # fmt: skip
+        print(dumps({"mode": result["mode"], "verdict": v, "where": result["where"][:10],
+                     "candidates": result["candidates"], "inseparable": result["inseparable"],
+                     "wall_s": result["wall_s"]}))  # fmt: skip
     else:
         top = result["where"][0]
         print(f"{result['mode']}: gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS "
