@@ -19,8 +19,8 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
     """In place, per episode ``i``: ``states[t, i]`` (x, y, heading, vx, vy, turn rate) each step starts with
     (velocity on the ground), ``pred[t, i]`` (x, y, heading, ground speed) the step's prediction, ``cmd[t, i]``
     the (heading, speed) commanded, ``start[i]`` the step the velocity started at (at the second measured pose that
-    has one after it, from its neighbours; -1 if never). ``meas`` (T+1, N, 3) and ``seen`` (T+1, N) are the measured poses; ``m`` the agent's
-    row of :attr:`KinematicModel.tables`; (wx, wy) the water's velocity under it."""
+    has one after it, from its neighbours; -1 if never). ``meas`` (T+1, N, 3) and ``seen`` (T+1, N) are the
+    measured poses; ``m`` the agent's row of :attr:`KinematicModel.tables`; (wx, wy) the water's velocity under it."""
     steps, n = act_turn.shape
     f = np.empty(4 * WIDTH)
     for i in range(n):
