@@ -64,7 +64,8 @@ def estimate(obs: ObservedLog, model: ModelParams) -> Estimate:
     cmd_h, cmd_s = np.full((t_n, 2, n), np.nan), np.full((t_n, 2, n), np.nan)
     cmd_h[:, TRACKER], cmd_s[:, TRACKER] = cmd[..., 0], cmd[..., 1]
     begun = np.where(start >= 0, start, t_n + 1)
-    counted = (np.arange(t_n)[:, None] >= begun[None, :] + BURN_IN) & seen[1:, TRACKER]
+    burn = min(BURN_IN, max(t_n - 3, 0))  # episodes of a few steps: the start's error is kept, not the whole episode lost
+    counted = (np.arange(t_n)[:, None] >= begun[None, :] + burn) & seen[1:, TRACKER]
     est = EpisodeLog(
         pos=pos, heading=heading, turn_rate=turn, vel=vel, act_turn=obs.act_turn, act_speed=obs.act_speed,
         cmd_heading=cmd_h, cmd_speed=cmd_s, detected=np.zeros((t_n, n), bool), read_range=obs.read_range,

@@ -125,11 +125,11 @@ def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, 
 
 
 def _drawable(log: EpisodeLog | ObservedLog) -> EpisodeLog | ObservedLog:
-    """The episodes a picture can start from: with a deployment's log, those whose first two poses of both agents
-    were measured (the model's estimate of the first state needs them)."""
+    """The episodes a picture can start from: with a deployment's log, those whose first three poses of both agents
+    were measured (the model's estimate of the state at the second needs its neighbours)."""
     if not isinstance(log, ObservedLog):
         return log
-    ok = log.seen[:2].all(axis=(0, 1))
+    ok = log.seen[:3].all(axis=(0, 1))
     return log.subset(np.nonzero(ok)[0]) if ok.any() else log
 
 
@@ -308,8 +308,14 @@ def final_model(r: dict, model: ModelParams) -> ModelParams:
 
 def _open_loop(log: EpisodeLog | ObservedLog, model: ModelParams) -> np.ndarray:
     """Whole episodes in the model from the initial state (the true one, or the model's estimate from a deployment's
-    poses) with the logged actions: (T+1, 2, N, 2). A deployment's log has no target commands: its target is NaN."""
-    return open_loop(states(log, model), model, np.array([0]), log.steps)
+    poses) with the logged actions: (T+1, 2, N, 2). A deployment's log has no target commands: its target is NaN, and
+    its tracker's state is first estimated at the second pose, so its path starts there (and at the first pose)."""
+    if not isinstance(log, ObservedLog):
+        return open_loop(log, model, np.array([0]), log.steps)
+    out = np.full((log.steps + 1, 2, log.n, 2), np.nan)
+    out[1:] = open_loop(states(log, model), model, np.array([1]), log.steps - 1)
+    out[0, 0] = log.pose[0, 0, :, :2]
+    return out
 
 
 def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: int = 10) -> None:
