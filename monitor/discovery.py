@@ -63,7 +63,7 @@ def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
 def misses(log: EpisodeLog | ObservedLog, model: ModelParams) -> Residuals:
     if isinstance(log, ObservedLog):  # the states are the model's estimates, the truth the measured poses
         e = estimate(log, model)
-        res, states = observed_residuals(log, model), e.log
+        res, states = observed_residuals(log, model, e), e.log
         err = np.where(np.isfinite(res[:2]).all(axis=0)[:, None, :, None] & (np.arange(2) == TRACKER)[None, :, None, None],
                        e.pred["pos"] - log.pose[1:, ..., :2], np.nan)  # fmt: skip
     else:

@@ -80,11 +80,11 @@ def residuals(log: EpisodeLog | ObservedLog, model: ModelParams) -> np.ndarray:
     return observed_residuals(log, model) if isinstance(log, ObservedLog) else state_residuals(log, model)
 
 
-def observed_residuals(obs: ObservedLog, model: ModelParams) -> np.ndarray:
+def observed_residuals(obs: ObservedLog, model: ModelParams, e: Estimate | None = None) -> np.ndarray:
     """(variables, T, N) the tracker's one-step residuals against the next measured pose, and the range reading's
     against both measured poses; NaN for the target's motion, the speeds (no deployment measures them) and every
-    transition that does not count."""
-    e = estimate(obs, model)
+    transition that does not count. ``e``: the model's estimate of ``obs``, where the caller has it already."""
+    e = estimate(obs, model) if e is None else e
     measured = dataclasses.replace(e.log, pos=obs.pose[..., :2])  # the range between the measured poses only
     res = rows(measured, e.pred, obs.pose[1:, ..., :2], obs.pose[1:, ..., 2], model)
     # the heading error weighted by the speed the tracker commanded (a record), not by the model's own estimate
