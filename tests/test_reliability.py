@@ -236,7 +236,13 @@ def _scenario(tmp_path: Path, name: str, text: str) -> Path:
 @pytest.mark.parametrize("steps", [pytest.param(1, marks=pytest.mark.slow), 3, pytest.param(7, marks=pytest.mark.slow)])
 def test_short_episodes_diagnose_and_learn(tmp_path, capsys, steps) -> None:
     f = _scenario(tmp_path, "short", f"extends: normal\nname: short\nworld:\n  task:\n    steps: {steps}\n")
-    assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "d")]) == 0
+    mode = []
+    if steps == 1:  # two poses per episode: a record holds no velocity to start the model from
+        assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "o")]) == 2
+        one_line_error(capsys, "monitor.observation", "log more episodes or poses")
+        assert not (tmp_path / "o" / "diagnosis.json").exists()
+        mode = ["--privileged"]
+    assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "d"), *mode]) == 0
     v = json.loads((tmp_path / "d" / "diagnosis.json").read_text())["verdict"]
     assert math.isfinite(v["one_step_rms_before"])
     assert main(["learn", "--scenario", str(f), "--generations", "1", "--out", str(tmp_path / "l")]) == 0
