@@ -179,3 +179,29 @@ def test_a_record_with_no_motion_to_judge_is_a_one_line_error(tmp_path, logged) 
     with pytest.raises(InputError, match="leaves no held-out step") as e:
         diagnose_log(empty, true_model(), log.subset(np.arange(8)), default_strategies(), cfg, seed=3)
     assert "\n" not in str(e.value)
+
+
+def _reference_rows(obs: ObservedLog, model: ModelParams) -> np.ndarray:
+    """The residual rows of a record in plain numpy, through the simulator log's own row function."""
+    from anytime_learning.monitor.estimate import estimate
+    from anytime_learning.monitor.replay import rows
+    from anytime_learning.world.task import TRACKER, wrap_angle
+
+    e = estimate(obs, model)
+    measured = dataclasses.replace(e.log, pos=obs.pose[..., :2])
+    res = rows(measured, e.pred, obs.pose[1:, ..., :2], obs.pose[1:, ..., 2], model)
+    res[2] = wrap_angle(e.pred["heading"][:, TRACKER] - obs.pose[1:, TRACKER, :, 2]) * np.abs(obs.act_speed)
+    res[:4][:, ~e.counted] = np.nan
+    res[3] = np.nan
+    res[4:8] = np.nan
+    return res
+
+
+@pytest.mark.parametrize("extensions", [{}, {"sensor_bias": [-120.0], "actuation_delay": [2.0], "drag": [0.2]}])
+def test_the_compiled_rows_equal_the_simulator_logs_row_function_to_the_bit(logged, extensions) -> None:
+    _, log = logged
+    obs = observe(log, ObservationConfig(5.0, 1.0, 2, 0.2), np.random.default_rng(4))
+    model = model_with(true_model(CURRENT), {k: np.array(v) for k, v in extensions.items()})
+    got, want = residuals(obs, model), _reference_rows(obs, model)
+    assert np.isfinite(got).sum() > 100
+    np.testing.assert_array_equal(got, want)  # NaN where NaN, the same bits elsewhere

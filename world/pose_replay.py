@@ -57,3 +57,25 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
             gx, gy = vx + wx, vy + wy
             p = pred[t, i]
             p[0], p[1], p[2], p[3] = px, py, hd, np.sqrt(gx * gx + gy * gy)
+
+
+@T.jit
+def pose_rows(meas_trk, meas_tgt, states, pred, act_speed, read_range, bias, counted, out):
+    """In place, ``out`` (9, T, N): the residual rows of the predictions ``replay_poses`` made, as
+    ``monitor.replay.rows`` gives them for a deployment's record (the tracker's along-track, cross-track and
+    speed-weighted heading rows, the range reading's against both measured poses; NaN where nothing is
+    measured or the step does not count). One pass, no temporaries: the estimator's residual is the fits' inner loop."""
+    steps, n = act_speed.shape
+    out[:] = np.nan
+    for t in range(steps):
+        for i in range(n):
+            if counted[t, i]:
+                ex, ey = pred[t, i, 0] - meas_trk[t + 1, i, 0], pred[t, i, 1] - meas_trk[t + 1, i, 1]
+                c, s = np.cos(states[t, i, 2]), np.sin(states[t, i, 2])
+                out[0, t, i] = ex * c + ey * s
+                out[1, t, i] = -ex * s + ey * c
+                out[2, t, i] = T.wrap_round(pred[t, i, 2] - meas_trk[t + 1, i, 2]) * np.abs(act_speed[t, i])
+            r = read_range[t, i]
+            if np.isfinite(r):
+                d = np.hypot(meas_tgt[t, i, 0] - meas_trk[t, i, 0], meas_tgt[t, i, 1] - meas_trk[t, i, 1])
+                out[8, t, i] = r - max(d + bias, 0.0) if d == d else np.nan
