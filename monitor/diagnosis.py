@@ -27,6 +27,7 @@ from math import comb
 
 import numpy as np
 from scipy import stats
+from threadpoolctl import threadpool_limits
 
 from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
@@ -65,6 +66,10 @@ from .replay import EpisodeLog, k_step, situations
 from .target_fit import fit_target
 
 FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by side (the results do not depend on it)
+# Least squares' SVDs here are small (thousands x a few), so BLAS threads gain nothing inside one fit, and beside the
+# fit threads (or a study's processes) they oversubscribe the cores: `anytime diagnose normal` took 35.6 s with
+# OpenBLAS's default threads and 16.9 s with one, on 2 cores, for the same bytes.
+ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
 
 
 @dataclass(frozen=True)
@@ -249,6 +254,7 @@ def decidability(heldout: int, candidates: int, alpha: float) -> dict:
             "episodes_needed": 2 * need, "smallest_p": 0.5**heldout, "candidates": int(candidates), "alpha": alpha}  # fmt: skip
 
 
+@ONE_BLAS_THREAD
 def check(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, strategies: list[Strategy], task: TaskParams,
           target: TargetSpeed, config: DiagnosisConfig, decision: DecisionSettings | None = None,
           rng: np.random.Generator | None = None) -> dict:  # fmt: skip
@@ -286,6 +292,7 @@ def _k_step(log: EpisodeLog | ObservedLog, model: ModelParams, k: int) -> np.nda
     return observed_k_step(log, model, k) if isinstance(log, ObservedLog) else k_step(log, model, k)
 
 
+@ONE_BLAS_THREAD
 def diagnose(
     log_fit: EpisodeLog | ObservedLog,
     log_ho: EpisodeLog | ObservedLog,
