@@ -115,6 +115,9 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     """Least-squares fit of the continuous parameters of ``names``, starting from ``fixed`` where
     it has them (a grid for a new delay; a delay already chosen stays as it is in ``fixed``)."""
     names = list(names)
+    # a deployment's record replays the tracker alone, so the target's parameters do not move its residuals: they are
+    # held (at the model's value, else absent) for the target's own fit from its track (monitor.target_fit)
+    observed = isinstance(log, ObservedLog)
     delays: list[int | None] = [None]
     screen: np.ndarray | None = None
     if "actuation_delay" in names:
@@ -130,13 +133,15 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     for d in delays:
         extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
         scales = _screen_bounds(log, base, fixed, names, extra)
-        start, lo, hi = [], [], []
+        start, lo, hi, held = [], [], [], []
         for nm in names:
             cur = fixed.get(nm)
             for j, p in enumerate(SPACE[nm]):
-                start.append(cur[j] if cur is not None else p.start * scales.get(nm, 1.0))
+                unseen = observed and p.name.startswith("target")
+                start.append(cur[j] if cur is not None else p.null if unseen else p.start * scales.get(nm, 1.0))
                 lo.append(p.lo)
                 hi.append(p.hi)
+                held.append(unseen)
 
         def unpack(x: np.ndarray, extra: dict = extra) -> dict[str, np.ndarray]:
             out, i = dict(fixed), 0
@@ -153,13 +158,19 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             result = Fit(values)
         else:
             x0 = np.clip(np.array(start, float), lo, hi)
-            r = optimize.least_squares(
-                lambda x: _vector(residuals(log, with_effects(base, unpack(x)))), x0, bounds=(lo, hi),
-                diff_step=1e-3, x_scale="jac", max_nfev=60 + 15 * len(x0),
-            )  # fmt: skip
+            free = ~np.array(held, bool)
+
+            def run(xf: np.ndarray, x0: np.ndarray = x0, free: np.ndarray = free, unpack=unpack) -> np.ndarray:
+                return _vector(residuals(log, with_effects(base, unpack(_put(x0, free, xf)))))
+
+            r = optimize.least_squares(run, x0[free], bounds=(np.array(lo)[free], np.array(hi)[free]), diff_step=1e-3,
+                                       x_scale="jac", max_nfev=60 + 15 * int(free.sum()))  # fmt: skip
+            jac = np.zeros((len(r.fun), len(x0)))  # a held parameter: no column, so an unbounded interval
+            jac[:, free] = r.jac
+            r = optimize.OptimizeResult(x=_put(x0, free, r.x), jac=jac, fun=r.fun)
             values = unpack(r.x)
-            cost = gap(residuals(log, with_effects(base, values)))
             res = residuals(log, with_effects(base, values))
+            cost = gap(res)
             ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1),
                             log.n if isinstance(log, ObservedLog) else None)  # fmt: skip
             result = Fit(values, ci, _unidentifiable(ci))
@@ -172,6 +183,12 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         ok = np.nonzero(screen <= screen[d] + tol)[0]
         best.ci["actuation_delay"] = np.array([[float(min(ok.min(), d)), float(max(ok.max(), d))]])
     return best
+
+
+def _put(x0: np.ndarray, free: np.ndarray, xf: np.ndarray) -> np.ndarray:
+    x = x0.copy()
+    x[free] = xf
+    return x
 
 
 SCREEN = 2.0 ** np.arange(-4, 4)  # multiples of an actuator bound's start, screened before the fit
