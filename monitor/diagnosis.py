@@ -126,7 +126,7 @@ def _round(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, current: 
     The fits are independent, so they run on threads: the model's compiled step releases the GIL."""
 
     def one(cand: str) -> _Candidate:
-        refit = [c for c in (*chosen, *refit_base) if c not in ("actuation_delay", cand)]
+        refit = [c for c in (*chosen, *refit_base) if c != cand]
         f = fit(log_fit, base, {k: v for k, v in current.items() if k != cand}, [cand, *refit])
         res = residuals(log_ho, with_effects(base, f.values))
         return _Candidate(cand, f, res, gap(res), episode_gaps(res))

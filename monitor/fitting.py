@@ -119,15 +119,17 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     # held (at the model's value, else absent) for the target's own fit from its track (monitor.target_fit)
     observed = isinstance(log, ObservedLog)
     delays: list[int | None] = [None]
-    screen: np.ndarray | None = None
+    screen: dict[int, float] = {}
     if "actuation_delay" in names:
         names.remove("actuation_delay")
-        if "actuation_delay" not in fixed:  # screen the grid at the starting values, then fit the two best
-            grid = range(min(int(SPACE["actuation_delay"][0].hi), log.steps - 1) + 1)  # a delay >= steps is unseen
-            start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
-            cost = [gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid]
-            delays = [int(d) for d in np.argsort(cost)[:2]]
-            screen = np.array(cost)
+        # a new delay: screen the whole grid at the starting values; one already fitted: its neighbours at the values
+        # fitted with it (an effect chosen after it may have stood in for a step of it). Then fit the two best.
+        top = min(int(SPACE["actuation_delay"][0].hi), log.steps - 1)  # a delay >= steps is unseen
+        known = fixed.get("actuation_delay")
+        grid = range(top + 1) if known is None else range(max(int(known[0]) - 1, 0), min(int(known[0]) + 1, top) + 1)
+        start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
+        screen = {d: gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid}
+        delays = sorted(screen, key=lambda d: (screen[d], d))[:2]
     best: Fit | None = None
     best_cost = np.inf
     for d in delays:
@@ -177,11 +179,11 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         if cost < best_cost:
             best_cost, best = cost, result
     assert best is not None
-    if screen is not None:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
+    if screen:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
         d = int(round(best.values["actuation_delay"][0]))
         tol = 3.84 * best_cost / max(transitions(residuals(log, with_effects(base, best.values))), 1)
-        ok = np.nonzero(screen <= screen[d] + tol)[0]
-        best.ci["actuation_delay"] = np.array([[float(min(ok.min(), d)), float(max(ok.max(), d))]])
+        ok = [k for k, c in screen.items() if c <= screen[d] + tol]
+        best.ci["actuation_delay"] = np.array([[float(min(*ok, d)), float(max(*ok, d))]])
     return best
 
 

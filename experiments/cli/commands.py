@@ -273,7 +273,7 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
 
 def cmd_bench(a: argparse.Namespace) -> int:
     from ..config import scenario as sc  # lazy: see the module's docstring
-    from ..studies.bench import bench, study_seconds  # lazy: see the module's docstring
+    from ..studies.bench import bench, diagnosis_seconds, study_seconds  # lazy: see the module's docstring
     from ..studies.detectors import detector_benchmark
 
     if a.scale:
@@ -285,6 +285,8 @@ def cmd_bench(a: argparse.Namespace) -> int:
     out = detector_benchmark(a.streams) if a.monitor else bench(sc.load(a.scenario))
     if a.study and not a.monitor:
         out["study_s"] = study_seconds(sc.load("table1"))
+    if a.diagnosis and not a.monitor:
+        out.update(diagnosis_seconds(sc.load(a.scenario)))
     if a.json:
         print(dumps(out))
     else:
@@ -403,6 +405,8 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
     b.add_argument("--streams", type=_positive, default=20)
     b.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
+    b.add_argument("--diagnosis", action="store_true", help="also time the scenario's diagnosis of the plain model "
+                   "(diagnosis_s: median of 5 after a warm-up, about a minute and a half)")  # fmt: skip
     b.add_argument("--scale", action="store_true", help="wall time and peak memory against seeds, workers, population, "
                    "episodes, rules and physics batch (about 20 minutes; each in a fresh process)")  # fmt: skip
     q = sub.add_parser("peer", help="PPO (Stable-Baselines3) against SAMUEL on the same budget, scored in both worlds")

@@ -102,6 +102,17 @@ def study_seconds(scenario: Scenario) -> float:
         return float(run_study(quick(scenario), Path(tmp) / "study", progress=False)["wall_s"])
 
 
+def diagnosis_seconds(scenario: Scenario, repeats: int = 5) -> dict[str, float | str]:
+    """Median and best wall seconds of the scenario's diagnosis of the plain model (``anytime diagnose``'s work: log
+    the physics episodes and diagnose them; the pictures and the recording left out), after a warm-up run."""
+    from ...world.model import ModelParams
+    from .diagnose import run_diagnosis
+
+    median, best = _timed(lambda: run_diagnosis(scenario, ModelParams()), repeats)
+    mode = "privileged" if scenario.diagnosis.privileged else "observable"
+    return {"diagnosis_s": median, "diagnosis_s_best": best, "diagnosis_mode": mode, "diagnosis_repeats": repeats}
+
+
 def _env_steps(sc: Scenario, repeats: int) -> float:
     """Median seconds for one episode of 1000 model envs in ``TrackingVecEnv`` with random actions."""
     from ..peer.env import N_ACTIONS, TrackingVecEnv
