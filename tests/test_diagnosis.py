@@ -228,3 +228,38 @@ def test_a_model_with_a_drift_and_a_delay_replays_its_own_episodes_exactly() -> 
                                 residual=Residual(drift, drift))  # fmt: skip
     floor = floor_residuals(log, default_strategies(), sc.world.task, sc.world.target, model)[:-1]
     assert np.nanmax(np.abs(floor)) < 1e-6, np.nanmax(np.abs(floor))
+
+
+def test_a_refit_searches_a_chosen_delay_again_among_its_neighbours() -> None:
+    """A delay chosen one step short (an effect chosen before it stood in for the step) is put right at the next
+    refit, with the chosen effects' values as they were fitted with it."""
+    from anytime_learning.agents.defaults import default_strategies
+    from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.fitting import fit
+
+    sc = physics_with(actuation_delay=E.ActuationDelay(5))
+    log = log_physics(sc, default_strategies(), 40, seed=63)
+    ideal = sc.world.physics.ideal
+    fixed = {"speed_lag": np.array([0.8, 0.5]), "turn_rate_limit": np.array([50.0, 60.0]), "actuation_delay": np.array([4.0])}
+    f = fit(log, ModelParams(), fixed, ["turn_rate_limit", "speed_lag", "actuation_delay"])
+    assert f.values["actuation_delay"][0] == 5
+    assert abs(f.values["speed_lag"][0] - ideal.tracker.speed_time_constant) < 0.01
+    assert abs(f.values["turn_rate_limit"][0] - ideal.tracker.max_turn_rate_deg) < 0.5
+
+
+def test_from_a_record_the_targets_parameters_are_held_and_unbounded() -> None:
+    """A deployment's record replays the tracker alone: the catalogue fit cannot see the target's parameters, so it
+    leaves them at the model's values (absent where the model has none) and does not bound them."""
+    from anytime_learning.agents.defaults import default_strategies
+    from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.fitting import fit
+    from anytime_learning.monitor.observation import ObservationConfig, observe
+
+    log = log_physics(physics_with(), default_strategies(), 40, seed=64)
+    obs = observe(log, ObservationConfig(), np.random.default_rng(0))
+    f = fit(obs, ModelParams(), {"speed_lag": np.array([1.0, 0.7])}, ["speed_lag", "acceleration_limit"])
+    assert f.values["speed_lag"][1] == 0.7  # the model's own, untouched
+    assert f.values["acceleration_limit"][3:].tolist() == [p.null for p in SPACE["acceleration_limit"][3:]]
+    for key in ("speed_lag.target", "acceleration_limit.target", "acceleration_limit.target_power"):
+        assert key in f.unidentifiable
+    assert "speed_lag.tracker" not in f.unidentifiable
