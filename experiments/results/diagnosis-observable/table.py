@@ -35,8 +35,10 @@ def degradation_line(sd: float, folder: Path) -> str:
         per[next(iter(r["spec"]))].append(set(r["named"]) == set(r["spec"]))
     worst = min(sum(v) / len(v) for v in per.values())
     wall = statistics.median(r["wall_s"] for r in b + c + w)
-    return (f"| {sd:g} | {sum(set(r['named']) == set(r['spec']) for r in b)}/{len(b)} ({worst:.0%}) | {sum(cov)}/{len(cov)} "
-            f"| {sum(not r['named'] for r in c)}/{len(c)} | {sum(not r['explained'] for r in w)}/{len(w)} | {wall:.1f} |")
+    return (
+        f"| {sd:g} | {sum(set(r['named']) == set(r['spec']) for r in b)}/{len(b)} ({worst:.0%}) | {sum(cov)}/{len(cov)} "
+        f"| {sum(not r['named'] for r in c)}/{len(c)} | {sum(not r['explained'] for r in w)}/{len(w)} | {wall:.1f} |"
+    )
 
 
 def main(folder: Path) -> None:
@@ -47,8 +49,10 @@ def main(folder: Path) -> None:
     levels = {float(p.name.removeprefix("degradation-sd")): p for p in folder.glob("degradation-sd*") if p.is_dir()}
     if levels:
         levels[json.loads((folder / "summary.json").read_text()).get("position_sd", 5.0)] = folder
-        print("\n| position noise (units) | named alone (worst effect) | interval holds the truth | controls with nothing "
-              "named | withheld: unexplained | median wall (s) |")
+        print(
+            "\n| position noise (units) | named alone (worst effect) | interval holds the truth | controls with nothing "
+            "named | withheld: unexplained | median wall (s) |"
+        )
         print("| --- | --- | --- | --- | --- | --- |")
         for sd in sorted(levels):
             print(degradation_line(sd, levels[sd]))
