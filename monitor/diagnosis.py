@@ -69,6 +69,7 @@ FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by si
 # Least squares' SVDs here are small (thousands x a few), so BLAS threads gain nothing inside one fit, and beside the
 # fit threads (or a study's processes) they oversubscribe the cores: `anytime diagnose normal` took 35.6 s with
 # OpenBLAS's default threads and 16.9 s with one, on 2 cores, for the same bytes.
+# The limit is the process's: two diagnoses at once belong in two processes (as the studies run them), not two threads.
 ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
 
 

@@ -126,12 +126,14 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         # fitted with it (an effect chosen after it may have stood in for a step of it). Then fit the two best.
         top = min(int(SPACE["actuation_delay"][0].hi), log.steps - 1)  # a delay >= steps is unseen
         known = fixed.get("actuation_delay")
-        grid = range(top + 1) if known is None else range(max(int(known[0]) - 1, 0), min(int(known[0]) + 1, top) + 1)
+        k = None if known is None else min(int(round(float(known[0]))), top)  # one the episodes cannot show: the top
+        grid = range(top + 1) if k is None else range(max(k - 1, 0), min(k + 1, top) + 1)
         start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
         screen = {d: gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid}
         delays = sorted(screen, key=lambda d: (screen[d], d))[:2]
     best: Fit | None = None
     best_cost = np.inf
+    refit: dict[int, float] = {}  # the fitted delays' costs, the other effects refitted with each
     for d in delays:
         extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
         scales = _screen_bounds(log, base, fixed, names, extra)
@@ -140,7 +142,9 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             cur = fixed.get(nm)
             for j, p in enumerate(SPACE[nm]):
                 unseen = observed and p.name.startswith("target")
-                start.append(cur[j] if cur is not None else p.null if unseen else p.start * scales.get(nm, 1.0))
+                given = effect_params(base, nm)  # a held parameter: the model's value where it has the effect
+                held_at = given[j] if given is not None else p.null
+                start.append(cur[j] if cur is not None else held_at if unseen else p.start * scales.get(nm, 1.0))
                 lo.append(p.lo)
                 hi.append(p.hi)
                 held.append(unseen)
@@ -176,13 +180,18 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
             ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1),
                             log.n if isinstance(log, ObservedLog) else None)  # fmt: skip
             result = Fit(values, ci, _unidentifiable(ci))
+        if d is not None:
+            refit[d] = cost
         if cost < best_cost:
             best_cost, best = cost, result
     assert best is not None
     if screen:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
         d = int(round(best.values["actuation_delay"][0]))
         tol = 3.84 * best_cost / max(transitions(residuals(log, with_effects(base, best.values))), 1)
-        ok = [k for k, c in screen.items() if c <= screen[d] + tol]
+        # a new delay: the whole grid's screen; one searched again: its refitted neighbours only (the screen there is
+        # at the values fitted with the old delay, which favours it), so the interval is at most a step either side
+        ok = [k for k, c in screen.items() if c <= screen[d] + tol] if known is None else \
+            [k for k, c in refit.items() if c <= best_cost + tol]  # fmt: skip
         best.ci["actuation_delay"] = np.array([[float(min(*ok, d)), float(max(*ok, d))]])
     return best
 

@@ -263,3 +263,16 @@ def test_from_a_record_the_targets_parameters_are_held_and_unbounded() -> None:
     for key in ("speed_lag.target", "acceleration_limit.target", "acceleration_limit.target_power"):
         assert key in f.unidentifiable
     assert "speed_lag.tracker" not in f.unidentifiable
+
+
+def test_a_known_delay_longer_than_the_episodes_show_is_searched_from_the_longest_they_do() -> None:
+    from anytime_learning.agents.defaults import default_strategies
+    from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.fitting import fit
+
+    sc = physics_with(actuation_delay=E.ActuationDelay(2))
+    sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, task=dataclasses.replace(sc.world.task, steps=3)))
+    log = log_physics(sc, default_strategies(), 24, seed=65)
+    f = fit(log, ModelParams(), {"actuation_delay": np.array([5.0])}, ["actuation_delay"])
+    assert f.values["actuation_delay"][0] == 2  # the longest a 3-step episode shows
+    assert f.ci["actuation_delay"][0][0] <= 2 <= f.ci["actuation_delay"][0][1]
