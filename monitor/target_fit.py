@@ -98,10 +98,21 @@ def fit_target(log: ObservedLog, strategies: list[Strategy], task: TaskParams, t
         j, w = jac[:, live], np.diag(1.0 / scale**2)
         bread = np.linalg.pinv(j.T @ w @ j)
         sd[live] = np.sqrt(np.clip(np.diag(bread @ j.T @ w @ cov @ w @ j @ bread), 0.0, None))
-    fitted = put(r.x)
-    record = {"params": {f"{nm}.{SPACE[nm][j].name}": round(float(v), 4) for (nm, j), v in zip(names, r.x, strict=True)},
+    # where the model cannot reproduce the track's statistics (its turns are not the target's, say), the misfit is
+    # part of the uncertainty: the intervals widen by the root of the misfit per degree of freedom (a dispersion)
+    misfit = float(np.sum(r.fun**2)) / max(len(observed) - len(r.x), 1)
+    sd *= np.sqrt(max(misfit, 1.0))
+    # a parameter the track does not pin down (an interval wider than its range) keeps the model's value: a flat
+    # or two-moded cost (12 episodes in the model monitor's window gave a lag of 10.5 [-0.1, 21.1]) is no evidence
+    given = np.array([effect_params(model, nm)[j] for nm, j in names], float)
+    pinned = np.isfinite(sd) & (2 * 1.96 * sd <= hi - lo)
+    kept = [f"{nm}.{SPACE[nm][j].name}" for (nm, j), p in zip(names, pinned, strict=True) if not p]
+    x = np.where(pinned, r.x, given)
+    fitted = put(x)
+    record = {"params": {f"{nm}.{SPACE[nm][j].name}": round(float(v), 4) for (nm, j), v in zip(names, x, strict=True)},
               "intervals": {f"{nm}.{SPACE[nm][j].name}": [round(float(v - 1.96 * s), 4), round(float(v + 1.96 * s), 4)]
-                            for (nm, j), v, s in zip(names, r.x, sd, strict=True)},
+                            for (nm, j), v, s in zip(names, x, sd, strict=True)},
               "statistics": {"observed": np.round(observed, 3).tolist(), "fitted": np.round(r.fun * scale + observed, 3).tolist()},
+              "misfit": round(misfit, 3), "kept": kept,
               "method": "simulated moments of the target's measured track"}  # fmt: skip
     return fitted, record
