@@ -7,7 +7,8 @@ several steps, so successive changes correlate). The target's lag and turn limit
 own episodes, the same strategies seen through the same pose tracker, leave the same statistics; common random
 numbers make that a smooth function of them. Intervals come from the sandwich: the statistics' bootstrap
 covariance over the logged episodes (plus the simulation's own, over ``SIMULATED`` times as many) through the
-statistics' slopes.
+statistics' slopes, widened by the misfit where the model cannot reproduce the statistics at all. A parameter whose
+interval is wider than its range keeps the model's value.
 """
 
 from __future__ import annotations
