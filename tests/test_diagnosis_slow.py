@@ -1,6 +1,7 @@
 """The diagnosis's experiment checks, from the plain model with the default settings a user gets
 (``anytime diagnose SCENARIO``), on the matrices ``anytime study-diagnosis`` runs
-(``experiments/studies/diagnosis_matrix.py``). About 15 minutes on 2 cores, so marked slow."""
+(``experiments/studies/diagnosis_matrix.py``), privileged and from a deployment's record. About 12 minutes on 2 cores, so
+marked slow."""
 
 import numpy as np
 import pytest
@@ -34,3 +35,22 @@ def test_every_effect_withheld_is_unexplained_and_discovered() -> None:
 def test_pairs_are_both_found_and_no_third() -> None:
     res = run("pairs")
     assert all(set(r["named"]) == set(r["spec"]) for r in res), [(r["spec"], r["named"]) for r in res]
+
+
+def test_from_a_deployments_record_the_matrices_meet_their_targets() -> None:
+    """Observable mode (poses with 5 units and 1 deg of noise, 5% missing): each effect named alone in >= 95% of its
+    cases, intervals holding the truth in >= 90%, <= 5% of controls naming anything, >= 90% of withheld effects
+    unexplained."""
+    from anytime_learning.monitor.observation import ObservationConfig
+
+    o = ObservationConfig(position_sd=5.0, heading_sd_deg=1.0, pose_every=1, dropout=0.05)
+    blind = run("blind", observation=o)
+    for name in {next(iter(r["spec"])) for r in blind}:
+        rows = [r for r in blind if set(r["spec"]) == {name}]
+        assert np.mean([set(r["named"]) == {name} for r in rows]) >= 0.95, [(r["spec"], r["seed"], r["named"]) for r in rows]
+    covered = [c for r in blind for c in r["covered"].values()]
+    assert np.mean(covered) >= 0.9, [(r["spec"], r["seed"], r["intervals"]) for r in blind if not all(r["covered"].values())]
+    controls = run("controls", observation=o)
+    assert np.mean([bool(r["named"]) for r in controls]) <= 0.05, [r["named"] for r in controls]
+    withheld = run("withheld", observation=o)
+    assert np.mean([not r["explained"] for r in withheld]) >= 0.9, [(r["spec"], r["explained"]) for r in withheld]
