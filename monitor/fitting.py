@@ -124,7 +124,8 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         names.remove("actuation_delay")
         # a new delay: screen the whole grid at the starting values; one already fitted: its neighbours at the values
         # fitted with it (an effect chosen after it may have stood in for a step of it). Then fit the two best.
-        top = min(int(SPACE["actuation_delay"][0].hi), log.steps - 1)  # a delay >= steps is unseen
+        # a delay of a whole episode or more: no command lands within one, so all such delays are alike (the top)
+        top = min(int(SPACE["actuation_delay"][0].hi), log.steps)
         known = fixed.get("actuation_delay")
         k = None if known is None else min(int(round(float(known[0]))), top)  # one the episodes cannot show: the top
         grid = range(top + 1) if k is None else range(max(k - 1, 0), min(k + 1, top) + 1)

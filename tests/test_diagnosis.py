@@ -265,7 +265,7 @@ def test_from_a_record_the_targets_parameters_are_held_and_unbounded() -> None:
     assert "speed_lag.tracker" not in f.unidentifiable
 
 
-def test_a_known_delay_longer_than_the_episodes_show_is_searched_from_the_longest_they_do() -> None:
+def test_a_known_delay_longer_than_the_episodes_is_searched_from_a_whole_episode() -> None:
     from anytime_learning.agents.defaults import default_strategies
     from anytime_learning.experiments.studies.diagnose import log_physics
     from anytime_learning.monitor.fitting import fit
@@ -273,6 +273,9 @@ def test_a_known_delay_longer_than_the_episodes_show_is_searched_from_the_longes
     sc = physics_with(actuation_delay=E.ActuationDelay(2))
     sc = dataclasses.replace(sc, world=dataclasses.replace(sc.world, task=dataclasses.replace(sc.world.task, steps=3)))
     log = log_physics(sc, default_strategies(), 24, seed=65)
-    f = fit(log, ModelParams(), {"actuation_delay": np.array([5.0])}, ["actuation_delay"])
-    assert f.values["actuation_delay"][0] == 2  # the longest a 3-step episode shows
+    ideal = sc.world.physics.ideal
+    fixed = {"speed_lag": np.array([ideal.tracker.speed_time_constant, 0.5]), "actuation_delay": np.array([5.0]),
+             "turn_rate_limit": np.array([ideal.tracker.max_turn_rate_deg, 60.0])}  # fmt: skip
+    f = fit(log, ModelParams(), fixed, ["speed_lag", "turn_rate_limit", "actuation_delay"])
+    assert f.values["actuation_delay"][0] == 2  # the truth, searched from 3: a delay no 3-step episode sees land
     assert f.ci["actuation_delay"][0][0] <= 2 <= f.ci["actuation_delay"][0][1]

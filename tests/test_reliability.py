@@ -239,7 +239,7 @@ def test_short_episodes_diagnose_and_learn(tmp_path, capsys, steps) -> None:
     mode = []
     if steps == 1:  # two poses per episode: a record holds no velocity to start the model from
         assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "o")]) == 2
-        one_line_error(capsys, "monitor.observation", "log more episodes or poses")
+        one_line_error(capsys, "world.task.steps", "at least 2 steps")
         assert not (tmp_path / "o" / "diagnosis.json").exists()
         mode = ["--privileged"]
     assert main(["diagnose", str(f), "--episodes", "24", "--out", str(tmp_path / "d"), *mode]) == 0
