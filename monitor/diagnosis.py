@@ -307,13 +307,13 @@ def diagnose(
 ) -> dict:
     """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``). A residual ``base`` carries is set aside:
     the catalogue is refitted, and the residual discovered again, from the logged episodes."""
+    if isinstance(log_ho, ObservedLog) and log_ho.steps < 2:
+        raise InputError(f"world.task.steps: {log_ho.steps}-step episodes give a record two poses each, and no velocity "
+                         "to start the model from; a record needs episodes of at least 2 steps (or --privileged)")  # fmt: skip
     base = dataclasses.replace(base, residual=Residual())
     res0 = residuals(log_ho, base)
     gap0 = gap(res0)
     n_ho, n_fit = transitions(res0), transitions(residuals(log_fit, base))
-    if isinstance(log_ho, ObservedLog) and log_ho.steps < 2:
-        raise InputError(f"world.task.steps: {log_ho.steps}-step episodes give a record two poses each, and no velocity "
-                         "to start the model from; a record needs episodes of at least 2 steps (or --privileged)")  # fmt: skip
     if isinstance(log_ho, ObservedLog) and not (n_ho and n_fit):
         o = log_ho.observation
         raise InputError(f"monitor.observation: a pose every {o.pose_every} steps with {o.dropout:.0%} missing leaves "

@@ -113,7 +113,7 @@ class Fit:
 
 def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names: list[str]) -> Fit:
     """Least-squares fit of the continuous parameters of ``names``, starting from ``fixed`` where
-    it has them (a grid for a new delay; a delay already chosen stays as it is in ``fixed``)."""
+    it has them (a grid for a new delay; a delay in ``fixed`` is searched again among its neighbours)."""
     names = list(names)
     # a deployment's record replays the tracker alone, so the target's parameters do not move its residuals: they are
     # held (at the model's value, else absent) for the target's own fit from its track (monitor.target_fit)
@@ -135,15 +135,15 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     best: Fit | None = None
     best_cost = np.inf
     refit: dict[int, float] = {}  # the fitted delays' costs, the other effects refitted with each
+    best_steps = 0  # the best fit's transitions (the delay interval's tolerance)
     for d in delays:
         extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
         scales = _screen_bounds(log, base, fixed, names, extra)
         start, lo, hi, held = [], [], [], []
         for nm in names:
-            cur = fixed.get(nm)
+            cur, given = fixed.get(nm), effect_params(base, nm)  # a held parameter: the model's value where it has one
             for j, p in enumerate(SPACE[nm]):
                 unseen = observed and p.name.startswith("target")
-                given = effect_params(base, nm)  # a held parameter: the model's value where it has the effect
                 held_at = given[j] if given is not None else p.null
                 start.append(cur[j] if cur is not None else held_at if unseen else p.start * scales.get(nm, 1.0))
                 lo.append(p.lo)
@@ -161,7 +161,8 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
 
         if not names:
             values = unpack(np.zeros(0))
-            cost = gap(residuals(log, with_effects(base, values)))
+            res = residuals(log, with_effects(base, values))
+            cost = gap(res)
             result = Fit(values)
         else:
             x0 = np.clip(np.array(start, float), lo, hi)
@@ -184,11 +185,11 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
         if d is not None:
             refit[d] = cost
         if cost < best_cost:
-            best_cost, best = cost, result
+            best_cost, best, best_steps = cost, result, transitions(res)
     assert best is not None
     if screen:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
         d = int(round(best.values["actuation_delay"][0]))
-        tol = 3.84 * best_cost / max(transitions(residuals(log, with_effects(base, best.values))), 1)
+        tol = 3.84 * best_cost / max(best_steps, 1)
         # a new delay: the whole grid's screen; one searched again: its refitted neighbours only (the screen there is
         # at the values fitted with the old delay, which favours it), so the interval is at most a step either side
         ok = [k for k, c in screen.items() if c <= screen[d] + tol] if known is None else \
