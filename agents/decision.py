@@ -16,6 +16,7 @@ import numpy as np
 from ..world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
 from .rules import MAX_RULES, SIZES, Strategy
 from .sensors import N_SENSORS, SENSORS, SPEEDS, STRAIGHT, TURNS_DEG
+from .settings import DecisionSettings
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
 SPEED_VALUES = np.array(SPEEDS)
@@ -109,15 +110,6 @@ def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offset
         by_action[g, turn[r] * n_speeds + speed[r]] |= bit
 
 
-@dataclass(frozen=True)
-class DecisionSettings:
-    """How conflicts between matching rules are resolved; the learner's settings (``learning:``)."""
-
-    sd_weight: float = 0.1  # strength = mean - sd_weight * sd
-    strength_conflict: bool = True  # False: the rule listed first wins
-    bid_bias: float = np.inf  # inf: the strongest rule wins; finite: actions bid strength ** bias
-
-
 class DecisionMaker:
     """The one way a strategy is played, wherever it is played: the learner, adoption, execution,
     block scoring, ``evaluate`` and ``diagnose`` all compile through here, so a strategy is scored
@@ -129,7 +121,7 @@ class DecisionMaker:
     (3, inf)
     """
 
-    def __init__(self, strategies: list[Strategy], settings: DecisionSettings = DecisionSettings()) -> None:
+    def __init__(self, strategies: list[Strategy], settings: DecisionSettings = DecisionSettings()) -> None:  # noqa: B008
         self.strategies = strategies
         self.settings = settings
         self.tables = compile_strategies(strategies, settings.sd_weight, by_strength=settings.strength_conflict)

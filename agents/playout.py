@@ -23,7 +23,7 @@ import numpy as np
 from ..world import task as T
 from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel, step_one
-from ..world.residual import WIDTH
+from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from ..world.rollout import rollout as generic_rollout
 from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act, time_value

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..agents.decision import DecisionSettings
+from ..agents.settings import DecisionSettings
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,9 @@ from ..agents.defaults import default_strategies, random_strategy
 from ..agents.playout import rollout
 from ..agents.rules import Strategy
 from ..world.ensemble import members
-from ..world.model import KinematicModel, ModelParams
-from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+from ..world.model import KinematicModel
+from ..world.params import ModelParams, TargetSpeed, TaskParams
+from ..world.task import EpisodeNoise, draw_noise
 from . import operators as op
 from .breed import breed
 from .config import LearnerConfig, Shares

@@ -21,9 +21,8 @@ import numpy as np
 from ..agents.rules import MAX_RULES, SIZES, Strategy, is_finite_number
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.errors import InputError
-from ..world.model import ModelParams
+from ..world.params import ModelParams, TargetSpeed, TaskParams
 from ..world.reading import read_capped
-from ..world.task import TargetSpeed, TaskParams
 from .config import LearnerConfig
 from .samuel import Case, Hypothesis, Learner
 

@@ -4,8 +4,40 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .fitting import CANDIDATES
-from .observation import ObservationConfig
+import numpy as np
+
+from ..world.effects import CANDIDATES
+
+
+@dataclass(frozen=True)
+class ObservationConfig:
+    """The external pose tracker of a deployment (``monitor.observation:`` in a scenario)."""
+
+    position_sd: float = field(default=5.0, metadata={"min": 0.0, "max": 1e4, "doc": "pose noise, distance units"})
+    heading_sd_deg: float = field(default=1.0, metadata={"min": 0.0, "max": 90.0})
+    pose_every: int = field(default=1, metadata={"min": 1, "max": 100, "doc": "a pose every this many decision steps"})
+    dropout: float = field(default=0.05, metadata={"min": 0.0, "max": 0.9, "doc": "chance a pose is missing"})
+
+
+@dataclass(frozen=True)
+class DiagnosisConfig:
+    """How ``anytime diagnose`` (and the model monitor) log, fit and select (``diagnosis:`` in a scenario)."""
+
+    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
+    episodes: int = field(default=400, metadata={"min": 8, "max": 100_000, "doc": "physics episodes logged"})
+    random_strategies: int = field(default=5, metadata={"min": 0, "max": 100, "doc": "beside the defaults"})
+    min_closure: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "share of what remains"})
+    alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0, "doc": "family-wise level per round"})
+    bootstrap: int = field(default=200, metadata={"min": 0, "max": 100_000})
+    k: int = field(default=5, metadata={"min": 1, "max": 100, "doc": "open-loop horizon"})
+    privileged: bool = field(default=False, metadata={"doc": "the simulator's whole log; else what a deployment records"})
+
+
+def heldout_needed(candidates: int, alpha: float) -> int:
+    """The fewest held-out episodes whose signed-rank p-value (2^-n at best) passes Holm's first step."""
+    need = int(np.ceil(np.log2(max(candidates, 1) / alpha) + 1e-12))
+    return need + (0.5**need * max(candidates, 1) >= alpha)  # at exactly alpha / candidates the test still fails
+
 
 # Physics episodes logged to calibrate the model before learning (``anytime learn --model calibrate``). On
 # normal.yaml, seeds 0-9, 20 and 30 episodes give the same verdict and the same fitted lags and limits as 100

@@ -22,19 +22,19 @@ from __future__ import annotations
 import dataclasses
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from math import comb
 
 import numpy as np
 from scipy import stats
 from threadpoolctl import threadpool_limits
 
-from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
+from ..agents.settings import DecisionSettings
 from ..world.errors import InputError
-from ..world.model import ModelParams
-from ..world.residual import Residual, from_coefficients
-from ..world.task import TargetSpeed, TaskParams
+from ..world.params import ModelParams, TargetSpeed, TaskParams
+from ..world.residual_terms import Residual, from_coefficients
+from .config import DiagnosisConfig, heldout_needed
 from .discovery import discover
 from .estimate import observed_k_step, residuals, states
 from .fitting import (
@@ -71,20 +71,6 @@ FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by si
 # OpenBLAS's default threads and 16.9 s with one, on 2 cores, for the same bytes.
 # The limit is the process's: two diagnoses at once belong in two processes (as the studies run them), not two threads.
 ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
-
-
-@dataclass(frozen=True)
-class DiagnosisConfig:
-    """How ``anytime diagnose`` (and the model monitor) log, fit and select (``diagnosis:`` in a scenario)."""
-
-    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
-    episodes: int = field(default=400, metadata={"min": 8, "max": 100_000, "doc": "physics episodes logged"})
-    random_strategies: int = field(default=5, metadata={"min": 0, "max": 100, "doc": "beside the defaults"})
-    min_closure: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "share of what remains"})
-    alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0, "doc": "family-wise level per round"})
-    bootstrap: int = field(default=200, metadata={"min": 0, "max": 100_000})
-    k: int = field(default=5, metadata={"min": 1, "max": 100, "doc": "open-loop horizon"})
-    privileged: bool = field(default=False, metadata={"doc": "the simulator's whole log; else what a deployment records"})
 
 
 def lr_p_value(lr: float, k: int, bounded: int) -> float:
@@ -233,12 +219,6 @@ def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: D
     return {"final": final, "chosen": chosen, "dropped": dropped, "values": current, "gap": cur_gap, "res": cur_res,
             "rounds": rounds, "first": first, "inseparable": inseparable, "intervals": intervals,
             "unidentifiable": unident}  # fmt: skip
-
-
-def heldout_needed(candidates: int, alpha: float) -> int:
-    """The fewest held-out episodes whose signed-rank p-value (2^-n at best) passes Holm's first step."""
-    need = int(np.ceil(np.log2(max(candidates, 1) / alpha) + 1e-12))
-    return need + (0.5**need * max(candidates, 1) >= alpha)  # at exactly alpha / candidates the test still fails
 
 
 def decidability(heldout: int, candidates: int, alpha: float) -> dict:

@@ -18,9 +18,11 @@ import numpy as np
 from scipy import stats
 
 from ..world.effects import delay_steps
-from ..world.model import KinematicModel, ModelParams
-from ..world.residual import LIBRARY as RESIDUAL_LIBRARY
-from ..world.residual import MAX_TERMS, VARIABLES, WIDTH, features_into
+from ..world.model import KinematicModel
+from ..world.params import ModelParams
+from ..world.residual import features_into
+from ..world.residual_terms import LIBRARY as RESIDUAL_LIBRARY
+from ..world.residual_terms import MAX_TERMS, VARIABLES, WIDTH
 from ..world.task import TRACKER
 from .estimate import estimate, observed_residuals, residuals
 from .gap import OBS, episode_gaps, gap, paired_p

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..world.effects import delay_steps, range_bias
-from ..world.model import KinematicModel, ModelParams
+from ..world.model import KinematicModel
+from ..world.params import ModelParams
 from ..world.pose_replay import pose_rows, replay_poses
 from ..world.task import TARGET, TRACKER, wrap_angle
 from .observation import ObservedLog

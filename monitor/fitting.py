@@ -15,8 +15,8 @@ import numpy as np
 from scipy import optimize
 
 from ..world import effects as E
-from ..world.model import ModelParams
-from ..world.residual import TERM_CLASSES, from_coefficients
+from ..world.params import ModelParams
+from ..world.residual_terms import TERM_CLASSES, from_coefficients
 from .estimate import residuals
 from .gap import gap, transitions
 from .observation import ObservedLog
@@ -49,7 +49,8 @@ SPACE: dict[str, tuple[Param, ...]] = {
     "speed_turn_limit": (Param("tracker_deg", 0.1, 200.0, 30.0, 200.0), Param("target_deg", 0.1, 200.0, 30.0, 200.0)),
     "lag_by_speed": (Param("tracker", -5.0, 20.0, 0.0, 0.0), Param("target", -5.0, 20.0, 0.0, 0.0)),
 }
-CANDIDATES = tuple(SPACE)
+CANDIDATES = E.CANDIDATES
+assert tuple(SPACE) == CANDIDATES, "a fit's space for every catalogue effect, in its order"
 
 
 def bounded_nulls(name: str) -> int:

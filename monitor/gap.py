@@ -6,11 +6,13 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from ..agents.decision import DecisionMaker, DecisionSettings
+from ..agents.decision import DecisionMaker
 from ..agents.rules import Strategy
-from ..world.model import KinematicModel, ModelParams
+from ..agents.settings import DecisionSettings
+from ..world.model import KinematicModel
+from ..world.params import ModelParams, TargetSpeed, TaskParams
 from ..world.rollout import Outcome, rollout
-from ..world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise
+from ..world.task import EpisodeNoise, draw_noise
 from .estimate import residuals
 from .observation import ObservedLog, observe
 from .replay import LEVELS, VARIABLES, EpisodeLog

@@ -21,13 +21,12 @@ from collections import deque
 import numpy as np
 from scipy import stats
 
-from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
-from ..world.model import ModelParams
-from ..world.residual import Residual, from_coefficients
-from ..world.task import TargetSpeed, TaskParams
-from .config import ModelMonitorConfig
-from .diagnosis import DiagnosisConfig, check, diagnose
+from ..agents.settings import DecisionSettings
+from ..world.params import ModelParams, TargetSpeed, TaskParams
+from ..world.residual_terms import Residual, from_coefficients
+from .config import DiagnosisConfig, ModelMonitorConfig
+from .diagnosis import check, diagnose
 from .estimate import residuals
 from .fitting import effect_summary, model_with
 from .gap import episode_gaps, floor_residuals, gap

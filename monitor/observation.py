@@ -9,22 +9,12 @@ diagnosis that is given one (:mod:`monitor.estimate` works from it alone).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..world.task import wrap_angle
-
-
-@dataclass(frozen=True)
-class ObservationConfig:
-    """The external pose tracker of a deployment (``monitor.observation:`` in a scenario)."""
-
-    position_sd: float = field(default=5.0, metadata={"min": 0.0, "max": 1e4, "doc": "pose noise, distance units"})
-    heading_sd_deg: float = field(default=1.0, metadata={"min": 0.0, "max": 90.0})
-    pose_every: int = field(default=1, metadata={"min": 1, "max": 100, "doc": "a pose every this many decision steps"})
-    dropout: float = field(default=0.05, metadata={"min": 0.0, "max": 0.9, "doc": "chance a pose is missing"})
-
+from .config import ObservationConfig
 
 # The fields of an ObservedLog, and the episode axis of each (to split and join logs).
 _EPISODE_AXIS = {"pose": 2, "act_turn": 1, "act_speed": 1, "read_range": 1, "payoff": 0, "strategy": 0}

@@ -12,9 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..world.effects import delay_steps, range_bias
-from ..world.model import KinematicModel, ModelParams
+from ..world.model import KinematicModel
+from ..world.params import ModelParams, TaskParams
 from ..world.rollout import Outcome
-from ..world.task import TARGET, TRACKER, TaskParams, wrap_angle
+from ..world.task import TARGET, TRACKER, wrap_angle
 
 AGENTS = ("tracker", "target")
 MOTION = ("along_track", "cross_track", "heading", "speed")

@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
-from ..agents.decision import DecisionSettings
 from ..agents.rules import Strategy
-from ..world.model import ModelParams
-from ..world.task import TARGET, TargetSpeed, TaskParams, wrap_angle
+from ..agents.settings import DecisionSettings
+from ..world.params import ModelParams, TargetSpeed, TaskParams
+from ..world.task import TARGET, wrap_angle
 from .fitting import SPACE, effect_params, with_effects
 from .gap import simulate
 from .observation import ObservedLog, observe

@@ -12,7 +12,8 @@ from anytime_learning.experiments.runtime.build import decision_maker
 from anytime_learning.monitor.fitting import SPACE, fit
 from anytime_learning.monitor.replay import EpisodeLog
 from anytime_learning.world import effects as E
-from anytime_learning.world.model import KinematicModel, ModelParams
+from anytime_learning.world.model import KinematicModel
+from anytime_learning.world.params import ModelParams
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TRACKER, draw_noise, wrap_angle
 from tests.conftest import Constant, replace

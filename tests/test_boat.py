@@ -9,8 +9,8 @@ from scipy.optimize import brentq, minimize_scalar
 from anytime_learning.experiments.config.scenario import ConfigError, load
 from anytime_learning.world import task as T
 from anytime_learning.world.errors import InputError
-from anytime_learning.world.obstacles import Obstacles, Rock
-from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
+from anytime_learning.world.params import Obstacles, PhysicsParams, Rock
+from anytime_learning.world.physics import PhysicsWorld
 from tests.conftest import replace
 
 FAR = 1e6  # the target sits far away, out of every obstacle's way

@@ -141,7 +141,7 @@ def test_a_residual_that_mispredicts_the_learned_strategies_is_left_out(tiny) ->
     import dataclasses
 
     from anytime_learning.monitor.replay import EpisodeLog
-    from anytime_learning.world.residual import from_coefficients
+    from anytime_learning.world.residual_terms import from_coefficients
 
     sc = load(tiny)
     cal = Calibration(sc, 8, 0)

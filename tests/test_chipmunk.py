@@ -9,7 +9,7 @@ from anytime_learning.agents.defaults import default_strategies
 from anytime_learning.experiments.runtime.build import decision_maker
 from anytime_learning.world import chipmunk as CP
 from anytime_learning.world.effects import Current, Drag, Effects, LateralSlip
-from anytime_learning.world.obstacles import Obstacles, Rock, Shore
+from anytime_learning.world.params import Obstacles, Rock, Shore
 from anytime_learning.world.physics import PhysicsWorld
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import draw_noise

@@ -17,10 +17,11 @@ from anytime_learning.experiments.config.scenario import Scenario
 from anytime_learning.learning import operators as op
 from anytime_learning.learning.config import LearnerConfig, OperatorConfig
 from anytime_learning.world import effects as E
-from anytime_learning.world.model import KinematicModel, ModelParams
-from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
+from anytime_learning.world.model import KinematicModel
+from anytime_learning.world.params import ModelParams, PhysicsParams, TargetSpeed, TaskParams
+from anytime_learning.world.physics import PhysicsWorld
 from anytime_learning.world.rollout import rollout
-from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
+from anytime_learning.world.task import draw_noise
 from tests.conftest import Constant
 
 

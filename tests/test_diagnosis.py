@@ -15,7 +15,7 @@ from anytime_learning.experiments.studies.diagnose import run_diagnosis
 from anytime_learning.monitor.diagnosis import holm, lr_p_value
 from anytime_learning.monitor.fitting import CANDIDATES, SPACE, _intervals, _unidentifiable
 from anytime_learning.world import effects as E
-from anytime_learning.world.model import ModelParams
+from anytime_learning.world.params import ModelParams
 
 EPISODES = 300
 BUILT_IN = {"speed_lag", "turn_rate_limit"}
@@ -161,7 +161,8 @@ def test_diagnose_command_writes_its_outputs_and_strict_json(tmp_path, capsys) -
 
 
 def test_two_candidates_the_data_cannot_tell_apart_are_reported_with_what_would_separate_them() -> None:
-    from anytime_learning.monitor.diagnosis import DiagnosisConfig, _Candidate, _inseparable
+    from anytime_learning.monitor.config import DiagnosisConfig
+    from anytime_learning.monitor.diagnosis import _Candidate, _inseparable
     from anytime_learning.monitor.fitting import Fit
     from anytime_learning.monitor.replay import LEVELS, VARIABLES
 
@@ -219,7 +220,7 @@ def test_a_model_with_a_drift_and_a_delay_replays_its_own_episodes_exactly() -> 
     from anytime_learning.agents.defaults import default_strategies
     from anytime_learning.experiments.studies.diagnose import log_physics
     from anytime_learning.monitor.gap import floor_residuals
-    from anytime_learning.world.residual import AgentResidual, PositionTerms, Residual
+    from anytime_learning.world.residual_terms import AgentResidual, PositionTerms, Residual
 
     sc = physics_with(actuation_delay=E.ActuationDelay(2))
     log = log_physics(sc, default_strategies(), 12, seed=62)
@@ -252,8 +253,9 @@ def test_from_a_record_the_targets_parameters_are_held_and_unbounded() -> None:
     leaves them at the model's values (absent where the model has none) and does not bound them."""
     from anytime_learning.agents.defaults import default_strategies
     from anytime_learning.experiments.studies.diagnose import log_physics
+    from anytime_learning.monitor.config import ObservationConfig
     from anytime_learning.monitor.fitting import fit
-    from anytime_learning.monitor.observation import ObservationConfig, observe
+    from anytime_learning.monitor.observation import observe
 
     log = log_physics(physics_with(), default_strategies(), 40, seed=64)
     obs = observe(log, ObservationConfig(), np.random.default_rng(0))

@@ -41,7 +41,7 @@ def test_from_a_deployments_record_the_matrices_meet_their_targets() -> None:
     """Observable mode (poses with 5 units and 1 deg of noise, 5% missing): each effect named alone in >= 95% of its
     cases, intervals holding the truth in >= 90%, <= 5% of controls naming anything, >= 90% of withheld effects
     unexplained."""
-    from anytime_learning.monitor.observation import ObservationConfig
+    from anytime_learning.monitor.config import ObservationConfig
 
     o = ObservationConfig(position_sd=5.0, heading_sd_deg=1.0, pose_every=1, dropout=0.05)
     blind = run("blind", observation=o)

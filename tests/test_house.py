@@ -93,7 +93,7 @@ def test_every_place_that_plays_a_strategy_uses_the_learners_settings(monkeypatc
     from anytime_learning.experiments.studies.diagnose import run_diagnosis
     from anytime_learning.experiments.studies.learn import learn
     from anytime_learning.experiments.studies.lesion import quick
-    from anytime_learning.world.model import ModelParams
+    from anytime_learning.world.params import ModelParams
 
     seen: list[decision.DecisionSettings] = []
     real = decision.DecisionMaker.__init__
@@ -193,3 +193,35 @@ def test_a_regular_install_puts_only_anytime_learning_on_the_path(tmp_path) -> N
         assert f"anytime_learning/{want}" in names, want
     assert not any("/tests/" in n or n.startswith("tests/") for n in names)
     assert sum(n.endswith(".py") for n in names) > 40
+
+
+# The parameter modules: what reading a scenario needs. Each is loaded in a fresh interpreter.
+CONFIG_MODULES = (
+    "world.params", "world.residual_terms", "world.effects", "agents.settings", "learning.config", "monitor.config",
+    "experiments.config.schema", "experiments.config.anytime", "experiments.config.conditions",
+    "experiments.config.scenario",
+)  # fmt: skip
+HEAVY = ("numba", "pymunk", "sklearn", "scipy", "rerun", "torch", "gymnasium", "matplotlib")
+
+
+def test_configuration_modules_import_nothing_heavy() -> None:
+    code = (
+        "import sys, importlib\n"
+        f"importlib.import_module('anytime_learning.' + sys.argv[1])\n"
+        f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\n"
+    )
+    for mod in CONFIG_MODULES:
+        r = subprocess.run([sys.executable, "-c", code, mod], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.strip() == "", f"{mod} loads {r.stdout.strip()}"
+
+
+def test_a_scenario_loads_without_a_kernel_or_an_engine() -> None:
+    code = (
+        "import sys\nfrom anytime_learning.experiments.config.scenario import load\n"
+        "load('table1'); load('obstacles')\n"
+        "print(','.join(m for m in ('numba', 'scipy') if m in sys.modules))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == ""  # obstacles.yaml probes its rocks in Pymunk; nothing compiles or fits

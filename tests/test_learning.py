@@ -11,7 +11,7 @@ from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.runtime.build import new_learner
 from anytime_learning.learning import state
 from anytime_learning.learning.config import Shares
-from anytime_learning.world.task import TargetSpeed
+from anytime_learning.world.params import TargetSpeed
 
 FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
 
@@ -119,7 +119,7 @@ def test_a_short_run_scores_what_the_reference_code_scored(ideal, model: str, ex
     from anytime_learning.experiments.runtime import evaluate as ev
     from anytime_learning.experiments.studies.learn import advance
     from anytime_learning.world.effects import Extensions, SpeedLag, TurnRateLimit
-    from anytime_learning.world.model import ModelParams
+    from anytime_learning.world.params import ModelParams
 
     sc = ideal
     if model == "calibrated":

@@ -113,7 +113,7 @@ def test_restarts_follow_the_schedule_changes(table1) -> None:
 
 def test_episodes_played_ahead_are_those_played_one_at_a_time(table1) -> None:
     """A batch played ahead and cut short by an adoption gives each episode as one-at-a-time play does."""
-    from anytime_learning.world.task import TargetSpeed
+    from anytime_learning.world.params import TargetSpeed
 
     env = TargetSpeed(300.0, 40.0)
     seen = {}

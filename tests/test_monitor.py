@@ -66,8 +66,9 @@ def observed(normal, mean: float, sd: float, seed: int, episodes: int) -> tuple[
     """Speed and turn samples a still tracker sees in the physics world (no detection)."""
     from anytime_learning.experiments.runtime.build import make_world
     from anytime_learning.monitor.observe import target_samples
+    from anytime_learning.world.params import TargetSpeed
     from anytime_learning.world.rollout import rollout
-    from anytime_learning.world.task import TargetSpeed, draw_noise
+    from anytime_learning.world.task import draw_noise
     from tests.conftest import Constant, replace
 
     task = replace(normal.world.task, detection_p0=0.0)

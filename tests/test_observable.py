@@ -10,14 +10,14 @@ from anytime_learning.agents.defaults import default_strategies
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.config.schema import ConfigError, build
 from anytime_learning.experiments.studies.diagnose import as_recorded, diagnose_log, diagnosis_strategies, log_physics
-from anytime_learning.monitor.diagnosis import DiagnosisConfig
+from anytime_learning.monitor.config import DiagnosisConfig, ObservationConfig
 from anytime_learning.monitor.estimate import residuals
 from anytime_learning.monitor.fitting import model_with
 from anytime_learning.monitor.gap import floor_residuals, gap, rms
-from anytime_learning.monitor.observation import ObservationConfig, ObservedLog, observe, privileged_fields
+from anytime_learning.monitor.observation import ObservedLog, observe, privileged_fields
 from anytime_learning.monitor.replay import EpisodeLog
 from anytime_learning.world import effects as E
-from anytime_learning.world.model import ModelParams
+from anytime_learning.world.params import ModelParams
 
 CURRENT = (-22.0, 31.0)  # in no table and no other test
 

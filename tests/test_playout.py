@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from anytime_learning.agents import playout
-from anytime_learning.agents.decision import DecisionMaker, DecisionSettings
+from anytime_learning.agents.decision import DecisionMaker
 from anytime_learning.agents.defaults import default_strategies, random_strategy
+from anytime_learning.agents.settings import DecisionSettings
 from anytime_learning.world.effects import (
     AccelerationLimit,
     ActuationDelay,
@@ -20,11 +21,12 @@ from anytime_learning.world.effects import (
     TurnAcceleration,
     TurnRateLimit,
 )
-from anytime_learning.world.model import KinematicModel, ModelParams
-from anytime_learning.world.physics import PhysicsParams, PhysicsWorld
-from anytime_learning.world.residual import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
+from anytime_learning.world.model import KinematicModel
+from anytime_learning.world.params import ModelParams, PhysicsParams, TargetSpeed, TaskParams
+from anytime_learning.world.physics import PhysicsWorld
+from anytime_learning.world.residual_terms import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
 from anytime_learning.world.rollout import rollout
-from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
+from anytime_learning.world.task import draw_noise
 
 CALIBRATED = Extensions(speed_lag=SpeedLag(1.0, 0.5), turn_rate_limit=TurnRateLimit(45.0, 60.0))
 MODELS = {

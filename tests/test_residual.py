@@ -7,8 +7,9 @@ import pytest
 from anytime_learning.experiments.cli.commands import main
 from anytime_learning.experiments.config.schema import ConfigError, build, parse_yaml
 from anytime_learning.world import effects as E
-from anytime_learning.world.model import KinematicModel, ModelParams
-from anytime_learning.world.residual import AgentResidual, PositionTerms, Residual, SpeedTerms, from_coefficients
+from anytime_learning.world.model import KinematicModel
+from anytime_learning.world.params import ModelParams
+from anytime_learning.world.residual_terms import AgentResidual, PositionTerms, Residual, SpeedTerms, from_coefficients
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import TRACKER, draw_noise
 from tests.conftest import Constant, replace

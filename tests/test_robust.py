@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from anytime_learning.agents import playout
-from anytime_learning.agents.decision import DecisionMaker, DecisionSettings
+from anytime_learning.agents.decision import DecisionMaker
+from anytime_learning.agents.settings import DecisionSettings
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.config.schema import ConfigError
 from anytime_learning.learning.config import LearnerConfig, RobustConfig
@@ -21,10 +22,11 @@ from anytime_learning.world.effects import (
     TurnRateLimit,
 )
 from anytime_learning.world.ensemble import members, perturb
-from anytime_learning.world.model import M_ACCEL, KinematicModel, ModelParams
-from anytime_learning.world.residual import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
+from anytime_learning.world.model import M_ACCEL, KinematicModel
+from anytime_learning.world.params import ModelParams, TargetSpeed, TaskParams
+from anytime_learning.world.residual_terms import AgentResidual, HeadingTerms, PositionTerms, Residual, SpeedTerms
 from anytime_learning.world.rollout import rollout
-from anytime_learning.world.task import TargetSpeed, TaskParams, draw_noise
+from anytime_learning.world.task import draw_noise
 from tests.test_playout import population
 
 BOATLIKE = ModelParams(Extensions(

@@ -5,7 +5,7 @@ import pytest
 
 from anytime_learning.agents.defaults import default_strategies, random_strategy
 from anytime_learning.experiments.runtime.evaluate import evaluate
-from anytime_learning.world.ideal import BodyParams, IdealPair
+from anytime_learning.world.params import BodyParams, IdealPair
 from tests.conftest import replace
 
 WORLDS = ["physics", "model"]

@@ -13,40 +13,10 @@ them is set, and none is a form of the kinematic model's catalogue.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
+from .params import BoatPair
 from .task import jit
-
-
-@dataclass(frozen=True)
-class BoatParams:
-    """One boat. Time is in decision steps, distance in task units, so a force is mass x distance / step^2."""
-
-    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6, "doc": "angular inertia"})
-    max_thrust: float = field(default=400.0, metadata={"min": 1e-3, "max": 1e9, "doc": "force limit"})
-    max_power: float = field(default=2.2e5, metadata={"min": 1e-3, "max": 1e12, "doc": "thrust x forward speed <= this"})
-    reverse: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "share of thrust and power astern"})
-    surge_linear: float = field(default=0.2, metadata={"min": 0.0, "max": 1e4, "doc": "drag force per unit speed"})
-    surge_quadratic: float = field(default=6.0e-4, metadata={"min": 0.0, "max": 1e2, "doc": "per unit speed squared"})
-    sway_linear: float = field(default=6.0, metadata={"min": 0.0, "max": 1e5, "doc": "the keel's grip"})
-    sway_quadratic: float = field(default=0.02, metadata={"min": 0.0, "max": 1e3})
-    yaw_linear: float = field(default=4.0, metadata={"min": 0.0, "max": 1e5, "doc": "torque per rad/step"})
-    yaw_quadratic: float = field(default=2.0, metadata={"min": 0.0, "max": 1e5})
-    rudder_gain: float = field(default=0.042, metadata={"min": 0.0, "max": 1e4, "doc": "torque per unit forward speed per rad"})
-    max_rudder_deg: float = field(default=35.0, metadata={"min": 0.0, "max": 90.0})
-    speed_gain: float = field(default=1.2, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
-    heading_gain: float = field(default=30.0, metadata={"min": 0.0, "max": 1e4, "doc": "autopilot: per step^2"})
-    rate_gain: float = field(default=7.0, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
-
-
-@dataclass(frozen=True)
-class BoatPair:
-    tracker: BoatParams = BoatParams()
-    target: BoatParams = BoatParams(max_thrust=1600.0, max_power=6.0e5, surge_quadratic=4.0e-4, rudder_gain=0.03, speed_gain=2.5)
-
 
 # Columns of the per-agent parameter table the kernels read.
 (B_MASS, B_MOMENT, B_THRUST, B_POWER, B_REVERSE, B_SURGE1, B_SURGE2, B_SWAY1, B_SWAY2, B_YAW1, B_YAW2, B_RUDDER,

@@ -169,6 +169,7 @@ CATALOGUE: dict[str, type] = {
     "speed_turn_limit": SpeedTurnLimit,
     "lag_by_speed": LagBySpeed,
 }
+CANDIDATES = tuple(CATALOGUE)  # what a diagnosis may name, in the fits' order
 ACTUATOR = ("acceleration_limit", "turn_acceleration", "speed_turn_limit", "lag_by_speed")  # model only: what the
 # boat's thrust, power, inertia and rudder look like kinematically
 

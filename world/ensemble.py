@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from .effects import ACTUATOR
-from .model import ModelParams
-from .residual import VARIABLES, Residual
+from .params import ModelParams
+from .residual_terms import VARIABLES, Residual
 
 PERTURBED = ("speed_lag", "turn_rate_limit", "drag", "lateral_slip", *ACTUATOR)  # the dynamics; not a current,
 # a delay or a sensor's bias, which a fit pins down (they are the same in every member)

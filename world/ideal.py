@@ -6,30 +6,10 @@ catalogue closes by construction, kept as the reference the boat's gap is measur
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
+from .params import IdealPair
 from .task import jit
-
-
-@dataclass(frozen=True)
-class BodyParams:
-    """One agent's body and actuators. Time is in decision steps, distance in task units."""
-
-    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "max": 1e9, "doc": "force; accel = thrust / mass"})
-    max_torque: float = field(default=60.0, metadata={"min": 0.0, "max": 1e9, "doc": "rad/step^2 times moment"})
-    speed_time_constant: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
-    max_turn_rate_deg: float = field(default=45.0, metadata={"min": 1.0, "max": 3600.0})
-
-
-@dataclass(frozen=True)
-class IdealPair:
-    tracker: BodyParams = BodyParams()
-    target: BodyParams = BodyParams(max_thrust=1400.0, speed_time_constant=0.5, max_turn_rate_deg=60.0)
-
 
 # Columns of the per-agent parameter table the kernels read.
 I_MASS, I_MOMENT, I_THRUST, I_TORQUE, I_RATE, I_ALPHA, I_LAG = range(7)

@@ -9,21 +9,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import task as T
-from .effects import ACTUATOR, Extensions, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias, slip_keep
-from .residual import WIDTH, Residual, correct_one, features_one
-
-
-@dataclass(frozen=True)
-class ModelParams:
-    extensions: Extensions = Extensions()
-    substeps: int = field(default=8, metadata={"min": 1, "max": 50, "doc": "used only with extensions"})
-    residual: Residual = Residual()
-
+from .effects import ACTUATOR, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias, slip_keep
+from .params import ModelParams
+from .residual import correct_one, features_one
+from .residual_terms import WIDTH
 
 # Columns of the per-agent parameter row that :func:`move_one` reads (one row per agent, :meth:`KinematicModel.table`).
 (M_PLAIN, M_K, M_LAG_KEEP, M_MAX_TURN, M_TURN_C, M_TURN_S, M_DRAG, M_SLIP, M_CX, M_CY, M_ACTUATED, M_TAU, M_TAU_SLOPE,
@@ -38,7 +31,7 @@ class KinematicModel:
 
     actuators = None  # commands are met by kinematics, not by thrust and rudder
 
-    def __init__(self, params: ModelParams = ModelParams()) -> None:
+    def __init__(self, params: ModelParams = ModelParams()) -> None:  # noqa: B008 (frozen, from world.params)
         self.params = params
         ext = params.extensions
         # the residual's constant on the range reading reads as a sensor bias (the sensing is the task's)

@@ -10,63 +10,16 @@ first clear spot on a spiral around the origin; where none is clear the world sa
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import pymunk
 
 from .errors import InputError
+from .params import Obstacles
 
 ROCK, AGENT = 0b01, 0b10
 _SEES_ROCKS = pymunk.ShapeFilter(mask=ROCK)
-MAX_OBSTACLES = 1000
 _TRIES = 400  # spiral points tried per episode
 _SPACING = 150.0  # distance units between spiral points
-
-
-@dataclass(frozen=True)
-class Rock:
-    x: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
-    y: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
-    radius: float = field(default=200.0, metadata={"min": 1.0, "max": 1e5})
-
-
-@dataclass(frozen=True)
-class Shore:
-    """A straight shore: a segment from ``start`` to ``end`` with a half-thickness ``radius``."""
-
-    start: tuple[float, float] = field(default=(-3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
-    end: tuple[float, float] = field(default=(3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
-    radius: float = field(default=150.0, metadata={"min": 1.0, "max": 1e5})
-
-
-@dataclass(frozen=True)
-class Obstacles:
-    rocks: tuple[Rock, ...] = ()
-    shores: tuple[Shore, ...] = ()
-    agent_radius: float = field(default=20.0, metadata={"min": 1.0, "max": 1000.0, "doc": "each agent's collision circle"})
-    friction: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0, "doc": "0 slides freely along a rock"})
-
-    def __post_init__(self) -> None:
-        if len(self.rocks) + len(self.shores) > MAX_OBSTACLES:
-            raise ValueError(f"at most {MAX_OBSTACLES} rocks and shores, got {len(self.rocks) + len(self.shores)}")
-
-    @property
-    def any(self) -> bool:
-        return bool(self.rocks or self.shores)
-
-    def check_speed(self, fastest: float, substeps: int) -> str | None:
-        """Why an agent at ``fastest`` per step could pass through an obstacle in one sub-step, or ``None``.
-
-        Chipmunk has no continuous collision: a body must not move a whole obstacle's depth in a sub-step."""
-        travel = fastest / substeps
-        for kind, items in (("rocks", self.rocks), ("shores", self.shores)):
-            for i, o in enumerate(items):
-                if o.radius + self.agent_radius <= travel:
-                    return (f"{kind}[{i}].radius: {o.radius:g} plus agent_radius {self.agent_radius:g} is within one "
-                            f"sub-step's travel ({travel:g} at {fastest:g} per step); allowed: more than "
-                            f"{travel - self.agent_radius:g}, or more substeps")  # fmt: skip
-        return None
 
 
 MAX_TRAVEL = 200 * 2000.0  # farther than an agent gets in an episode: the longest one (200 steps) at 2000 per step

@@ -15,7 +15,6 @@ sub-step, with the same results (a test holds the two equal, obstacles and conta
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
@@ -26,22 +25,12 @@ from . import chipmunk as CP
 from . import ideal as I
 from . import obstacles as O
 from . import task as T
-from .effects import Effects, drag_keep, slip_keep
+from .effects import drag_keep, slip_keep
 from .flow import field_args, flow_at, flow_into
+from .params import PhysicsParams
 
-VEHICLES = ("boat", "ideal")
 _READ = pb.BodyFields.ANGLE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGULAR_VELOCITY
 _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
-
-
-@dataclass(frozen=True)
-class PhysicsParams:
-    vehicle: str = field(default="boat", metadata={"choices": VEHICLES})
-    substeps: int = field(default=8, metadata={"min": 1, "max": 100})
-    boat: B.BoatPair = B.BoatPair()
-    ideal: I.IdealPair = I.IdealPair()
-    effects: Effects = Effects()
-    obstacles: O.Obstacles = O.Obstacles()
 
 
 def physics_path() -> str:
@@ -52,7 +41,7 @@ def physics_path() -> str:
 class PhysicsWorld:
     """Steps a batch of episodes in one space; state arrays are (agent, episode, ...)."""
 
-    def __init__(self, params: PhysicsParams = PhysicsParams(), direct: bool = True) -> None:
+    def __init__(self, params: PhysicsParams = PhysicsParams(), direct: bool = True) -> None:  # noqa: B008 (frozen)
         """``direct=False`` keeps every sub-step on ``pymunk.batch`` (the reference the direct path is held to)."""
         self.params = params
         self._want_direct = direct

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import task as T
 from .model import step_one
-from .residual import WIDTH
+from .residual_terms import WIDTH
 
 
 @T.jit

@@ -8,7 +8,7 @@ any strategy and in any batch size: common random numbers by construction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numba
@@ -16,46 +16,9 @@ import numpy as np
 from scipy.special import ndtri
 
 from . import kernel_cache
+from .params import TargetSpeed, TaskParams
 
 TRACKER, TARGET = 0, 1
-
-
-@dataclass(frozen=True)
-class TargetSpeed:
-    """The monitored parameters: the target's speed is drawn from N(mean, sd), clipped at 0."""
-
-    mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
-    sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    """Noise of the tracker's raw readings, before the agent makes them coarse."""
-
-    range_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
-    speed_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
-    angle_sd_deg: float = field(default=3.0, metadata={"min": 0.0, "max": 90.0})
-    sector_error_p: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
-
-
-@dataclass(frozen=True)
-class TaskParams:
-    """Constants of the task (DESIGN.md section 3); the scenario YAML says why each value."""
-
-    steps: int = field(default=20, metadata={"min": 1, "max": 200})
-    tracking_distance: float = field(default=1500.0, metadata={"min": 1.0, "max": 1e5})
-    sensor_range: float = field(default=3000.0, metadata={"min": 1.0, "max": 1e5})
-    placement_min: float = field(default=500.0, metadata={"min": 0.0, "max": 1e5})
-    placement_max: float = field(default=1500.0, metadata={"min": 0.0, "max": 1e5})
-    detection_radius: float = field(default=1000.0, metadata={"min": 1.0, "max": 1e5})
-    detection_p0: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
-    detection_floor: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "share of p a still tracker keeps"})
-    tracker_max_speed: float = field(default=600.0, metadata={"min": 1.0, "max": 1e4})
-    flee_speed: float = field(default=900.0, metadata={"min": 0.0, "max": 1e4})
-    target_change_p: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
-    target_max_turn_deg: float = field(default=90.0, metadata={"min": 0.0, "max": 180.0})
-    full_payoff_fraction: float = field(default=0.75, metadata={"min": 0.0, "max": 1.0})
-    sensors: SensorNoise = SensorNoise()
 
 
 # Column layout of one episode's row of uniforms.

@@ -170,7 +170,7 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
     bad = [k for k in kinds if k not in MATRICES]
     if bad or not kinds:
         raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: {', '.join(MATRICES)}")
-    from ...monitor.observation import ObservationConfig
+    from ...monitor.config import ObservationConfig
     from ..config import scenario as sc  # lazy: see the module's docstring
     from ..config.schema import build, to_dict
 
@@ -461,7 +461,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
     for flag, v in (("--budget-s", a.budget_s), ("--eval-every-s", a.eval_every_s)):
         if not math.isfinite(v) or not 0 < v <= 86_400:
             raise ConfigError(f"{flag} {v}: out of range; allowed: more than 0 to 86,400 seconds")
-    from ...world.task import TargetSpeed
+    from ...world.params import TargetSpeed
     from ..peer.ppo import PeerConfig
     from ..peer.race import race
     from ..peer.report import write

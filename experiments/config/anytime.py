@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from ...world.effects import Effects
-from ...world.task import TaskParams
+from ...world.params import TaskParams
 from .conditions import CONDITIONS
 
 __all__ = ["CONDITIONS", "AnytimeConfig", "Segment"]

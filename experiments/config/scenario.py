@@ -16,12 +16,8 @@ from typing import Any
 import yaml
 
 from ...learning.config import LearnerConfig
-from ...monitor.config import MonitorConfig
-from ...monitor.diagnosis import DiagnosisConfig, heldout_needed
-from ...world.model import ModelParams
-from ...world.obstacles import room
-from ...world.physics import PhysicsParams
-from ...world.task import TargetSpeed, TaskParams
+from ...monitor.config import DiagnosisConfig, MonitorConfig, heldout_needed
+from ...world.params import ModelParams, Obstacles, PhysicsParams, TargetSpeed, TaskParams
 from .anytime import AnytimeConfig
 from .schema import ConfigError, build, read_yaml, short, to_dict
 
@@ -104,6 +100,13 @@ def shipped() -> list[str]:
     return sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
 
 
+def _room(obstacles: Obstacles, near: float, far: float) -> str | None:
+    """``world.obstacles.room``, imported only for a scenario with obstacles: it probes a Pymunk space."""
+    from ...world.obstacles import room
+
+    return room(obstacles, near, far)
+
+
 def load(path: str | Path) -> Scenario:
     path = resolve(path)
     scenario = build(Scenario, read(path), str(path))
@@ -114,7 +117,7 @@ def load(path: str | Path) -> Scenario:
     fastest = max(t.flee_speed, t.tracker_max_speed) * 1.5  # the boats' top speeds, with margin for a current
     if ph.obstacles.any and (why := ph.obstacles.check_speed(fastest, ph.substeps)):
         raise ConfigError(f"{path}: world.physics.obstacles.{why}")
-    if why := room(ph.obstacles, t.placement_min, t.placement_max):
+    if ph.obstacles.any and (why := _room(ph.obstacles, t.placement_min, t.placement_max)):
         raise ConfigError(f"{path}: world.physics.obstacles: {why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
         raise ConfigError(f"{path}: anytime.schedule: {why}")

@@ -18,8 +18,9 @@ from pathlib import Path
 from ...agents.defaults import default_strategies
 from ...agents.rules import to_dict
 from ...monitor.model_monitor import ModelMonitor
+from ...world.params import TargetSpeed
 from ...world.physics import PhysicsWorld
-from ...world.task import TargetSpeed, draw_noise
+from ...world.task import draw_noise
 from ..config.anytime import CONDITIONS
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev

@@ -25,10 +25,10 @@ from ...monitor.observation import ObservedLog, observe
 from ...monitor.observe import target_samples
 from ...monitor.replay import EpisodeLog
 from ...world.effects import Effects
-from ...world.model import ModelParams
+from ...world.params import ModelParams, TargetSpeed, TaskParams
 from ...world.physics import PhysicsWorld
 from ...world.rollout import episodes_of, rollout
-from ...world.task import EpisodeNoise, TargetSpeed, TaskParams, draw_noise, noise_width
+from ...world.task import EpisodeNoise, draw_noise, noise_width
 from ..config.scenario import Scenario
 from ..runtime.build import decision_maker
 

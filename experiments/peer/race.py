@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ...learning.samuel import Learner
-from ...world.task import TargetSpeed
+from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner

@@ -16,7 +16,7 @@ import rerun.blueprint as rrb
 from ...agents.rules import Strategy, to_dict
 from ...agents.sensors import SENSORS
 from ...world.errors import InputError
-from ...world.obstacles import Obstacles
+from ...world.params import Obstacles
 from ...world.rollout import Trace
 from .files import write_bytes_atomic
 

@@ -105,7 +105,7 @@ def study_seconds(scenario: Scenario) -> float:
 def diagnosis_seconds(scenario: Scenario, repeats: int = 5) -> dict[str, float | str]:
     """Median and best wall seconds of the scenario's diagnosis of the plain model (``anytime diagnose``'s work: log
     the physics episodes and diagnose them; the pictures and the recording left out), after a warm-up run."""
-    from ...world.model import ModelParams
+    from ...world.params import ModelParams
     from .diagnose import run_diagnosis
 
     median, best = _timed(lambda: run_diagnosis(scenario, ModelParams()), repeats)

@@ -22,8 +22,8 @@ from ...monitor.config import CalibrationConfig
 from ...monitor.gap import replay
 from ...monitor.replay import EpisodeLog
 from ...world.errors import InputError
-from ...world.model import ModelParams
-from ...world.residual import Residual
+from ...world.params import ModelParams
+from ...world.residual_terms import Residual
 from ..config.scenario import Scenario
 from ..config.schema import read_json
 from ..runtime.files import write_json_atomic

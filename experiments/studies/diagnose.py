@@ -15,15 +15,16 @@ from matplotlib.figure import Figure
 
 from ...agents.defaults import default_strategies, random_strategy
 from ...agents.rules import Strategy
-from ...monitor.diagnosis import DiagnosisConfig, diagnose
+from ...monitor.config import DiagnosisConfig
+from ...monitor.diagnosis import diagnose
 from ...monitor.estimate import residuals, states
 from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
 from ...monitor.observation import ObservedLog, observe
 from ...monitor.replay import EpisodeLog, open_loop
-from ...world.model import ModelParams
+from ...world.params import ModelParams
 from ...world.physics import PhysicsWorld
-from ...world.residual import from_coefficients
+from ...world.residual_terms import from_coefficients
 from ...world.rollout import rollout
 from ...world.task import draw_noise
 from ..config.scenario import Scenario

@@ -14,10 +14,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from ...monitor.config import ObservationConfig
 from ...monitor.fitting import CANDIDATES
-from ...monitor.observation import ObservationConfig
 from ...world import effects as E
-from ...world.model import ModelParams
+from ...world.params import ModelParams
 from ..config.scenario import load
 from .diagnose import run_diagnosis
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ...agents.defaults import default_strategies
-from ...world.task import TargetSpeed
+from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.files import write_json_atomic

@@ -1,0 +1,113 @@
+"""The residual extension's terms (``world.model.residual``): which terms a variable may have, and their
+coefficients, apart from the kernels that apply them (``world.residual``). Light: no numba."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+MAX_TERMS = 3  # per variable: a formula a person can read and check against a mechanism
+_C = {"min": -1000.0, "max": 1000.0, "doc": "a constant, distance per step"}
+_GAIN = {"min": -2.0, "max": 2.0}
+_SPEED2 = {"min": -0.01, "max": 0.01}
+_TURN = {"min": -10.0, "max": 10.0}
+
+
+@dataclass(frozen=True)
+class PositionTerms:
+    """What one step moves the body (x or y, world frame) beyond the model: ``vel`` the axis's ground velocity
+    (drag), ``vel_v`` that times the speed, ``lat`` the sideways velocity's share of the axis (slip), ``cmd`` and
+    ``cmd_prev`` the commanded velocity on the axis now and a step before (a delay)."""
+
+    const: float = field(default=0.0, metadata=_C)
+    vel: float = field(default=0.0, metadata=_GAIN)
+    vel_v: float = field(default=0.0, metadata=_SPEED2)
+    lat: float = field(default=0.0, metadata=_GAIN)
+    cmd: float = field(default=0.0, metadata=_GAIN)
+    cmd_prev: float = field(default=0.0, metadata=_GAIN)
+
+
+@dataclass(frozen=True)
+class HeadingTerms:
+    """The heading's change beyond the model, in distance units (times the speed): the commanded turn now
+    (``v_turn``) and a step before (``v_turn_prev``), and a turn that grows with its own size."""
+
+    const: float = field(default=0.0, metadata=_C)
+    v: float = field(default=0.0, metadata=_GAIN)
+    v_turn: float = field(default=0.0, metadata=_TURN)
+    v_turn_prev: float = field(default=0.0, metadata=_TURN)
+    v_turn_abs_turn: float = field(default=0.0, metadata=_TURN)
+
+
+@dataclass(frozen=True)
+class SpeedTerms:
+    """The speed's change beyond the model: in proportion to it (drag), to its square, to the commanded speed
+    now and a step before."""
+
+    const: float = field(default=0.0, metadata=_C)
+    v: float = field(default=0.0, metadata=_GAIN)
+    v_v: float = field(default=0.0, metadata=_SPEED2)
+    v_cmd: float = field(default=0.0, metadata=_GAIN)
+    v_cmd_prev: float = field(default=0.0, metadata=_GAIN)
+
+
+VARIABLES = ("dx", "dy", "heading", "speed")
+TERM_CLASSES = {"dx": PositionTerms, "dy": PositionTerms, "heading": HeadingTerms, "speed": SpeedTerms}
+LIBRARY = {kind: tuple(f.name for f in fields(cls)) for kind, cls in TERM_CLASSES.items()}
+WIDTH = 6  # columns per variable in the weight and feature rows (the widest library)
+
+
+@dataclass(frozen=True)
+class AgentResidual:
+    dx: PositionTerms | None = None
+    dy: PositionTerms | None = None
+    heading: HeadingTerms | None = None
+    speed: SpeedTerms | None = None
+
+    def __post_init__(self) -> None:
+        for kind in VARIABLES:
+            terms = getattr(self, kind)
+            if terms is not None and (n := sum(getattr(terms, t) != 0.0 for t in LIBRARY[kind])) > MAX_TERMS:
+                raise ValueError(f"{kind}: {n} terms; at most {MAX_TERMS} per variable")
+
+
+@dataclass(frozen=True)
+class Residual:
+    """``world.model.residual``: per agent and variable, the terms added at every step (none by default)."""
+
+    tracker: AgentResidual = AgentResidual()
+    target: AgentResidual = AgentResidual()
+    range_reading: float = field(default=0.0, metadata={"min": -1500.0, "max": 1500.0, "doc": "on the tracker's reading"})
+
+    @property
+    def any(self) -> bool:
+        return bool(self.weights().any())
+
+    def drift(self) -> np.ndarray:
+        """(2, 2) each agent's constant world-frame position terms (dx, dy): a drift, which the model adds to the
+        body's ground velocity as it adds a current."""
+        w = self.weights()
+        return np.stack([w[:, 0], w[:, WIDTH]], axis=-1)
+
+    def weights(self) -> np.ndarray:
+        """(2, 4 x WIDTH) per agent, variable-major: the coefficients :func:`features_one` is weighed by."""
+        out = np.zeros((2, len(VARIABLES) * WIDTH))
+        for a, agent in enumerate((self.tracker, self.target)):
+            for k, kind in enumerate(VARIABLES):
+                terms = getattr(agent, kind)
+                if terms is not None:
+                    for j, t in enumerate(LIBRARY[kind]):
+                        out[a, k * WIDTH + j] = getattr(terms, t)
+        return out
+
+
+def from_coefficients(found: dict[str, dict[str, float]]) -> Residual:
+    """A residual from discovered formulas: ``{"tracker.dx": {"const": -11.2, "lat": 0.45}, ...}``."""
+    agents: dict[str, dict] = {"tracker": {}, "target": {}}
+    for variable, coef in found.items():
+        agent, kind = variable.split(".")
+        if kind in TERM_CLASSES and agent in agents:
+            agents[agent][kind] = TERM_CLASSES[kind](**coef)
+    reading = found.get("tracker.range_reading", {}).get("const", 0.0)
+    return Residual(AgentResidual(**agents["tracker"]), AgentResidual(**agents["target"]), float(reading))
