@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
+from ..world.task import Readings, jit
 from .rules import MAX_RULES, SIZES, Strategy
-from .sensors import N_SENSORS, SENSORS, SPEEDS, STRAIGHT, TURNS_DEG
+from .sensors import BINS, N_SENSORS, SPEEDS, STRAIGHT, TURNS_DEG, coarse_one, time_value
 from .settings import DecisionSettings
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
@@ -23,7 +23,6 @@ SPEED_VALUES = np.array(SPEEDS)
 N_ACTIONS = len(TURNS_DEG) * len(SPEEDS)
 OFFSETS = np.concatenate([[0], np.cumsum(SIZES)[:-1]]).astype(np.int64)
 _BITS = np.left_shift(np.uint64(1), np.arange(MAX_RULES, dtype=np.uint64))
-_STEP = np.array([SENSORS[4].step, SENSORS[5].step])
 MATCH_NONE, MATCH_PARTIAL, MATCH_DEFAULT, MATCH_FULL = -1, 0, 1, 2
 
 
@@ -167,8 +166,8 @@ class RulePolicy:
         self.fired = np.full((n, self.steps), -1, np.int64)
         self.kind = np.full((n, self.steps), -1, np.int8)  # how the fired rule matched: see MATCH_*
         self.sensed: list[np.ndarray] = []
-        self._turn = np.empty(n)
-        self._speed = np.empty(n)
+        self.turn_out = np.empty(n)
+        self.speed_out = np.empty(n)
         self._values = np.empty((N_SENSORS, n), np.int64)
 
     def act(self, readings: Readings) -> tuple[np.ndarray, np.ndarray]:
@@ -176,21 +175,15 @@ class RulePolicy:
         n = len(self.group)
         u = np.empty(0) if np.isinf(self.bid_bias) else self.rng.random(n)
         t_value = time_value(readings.t, self.steps)
-        _act(
+        decide(
             tb.masks, OFFSETS, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
             tb.by_action, self.group, readings.values, readings.t, t_value, self.last_turn,
-            self.bid_bias, u, TURN_RAD, SPEED_VALUES, _STEP, self._turn, self._speed, self.fired,
+            self.bid_bias, u, TURN_RAD, SPEED_VALUES, BINS, self.turn_out, self.speed_out, self.fired,
             self.kind, self._values,
         )  # fmt: skip
         if self.record:
             self.sensed.append(self._values.copy())
-        return self._turn.copy(), self._speed.copy()
-
-
-def time_value(t: int, steps: int) -> int:
-    """The coarse time sensor's value at step ``t`` of an episode of ``steps`` steps."""
-    size = SENSORS[0].size
-    return t * size // max(steps, size)
+        return self.turn_out.copy(), self.speed_out.copy()
 
 
 @jit
@@ -204,23 +197,15 @@ def _lowest_bit(x):
 
 
 @jit
-def _sector(a):
-    return (int(np.floor(a / (np.pi / 4.0) + 0.5)) % 8 + 8) % 8
-
-
-@jit
-def _act(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,
-         readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, step, out_turn,
+def decide(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,
+         readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, bins, out_turn,
          out_speed, fired, kind, values):  # fmt: skip
     zero = np.uint64(0)
     for i in range(group.shape[0]):
         g = group[i]
         v0 = t_value
         v1 = last_turn[i]
-        v2 = _sector(readings[R_BEARING, i])
-        v3 = _sector(readings[R_HEADING, i])
-        v4 = int(min(readings[R_SPEED, i] / step[0], 20.0))
-        v5 = int(min(readings[R_RANGE, i] / step[1], 12.0))
+        v2, v3, v4, v5 = coarse_one(readings, i, bins)
         values[0, i], values[1, i], values[2, i] = v0, v1, v2
         values[3, i], values[4, i], values[5, i] = v3, v4, v5
         vs = (v0, v1, v2, v3, v4, v5)

@@ -3,7 +3,7 @@
 :func:`rollout` is a drop-in for ``world.rollout.rollout``. Given a :class:`RulePolicy` and a
 :class:`KinematicModel` (without actuation delay, and without a trace), it runs every step of every
 episode inside one compiled loop, built from the same per-step kernels as the generic loop (sensing,
-:func:`agents.decision._act`, the target's command, ``move_one``, detection), so the results are
+:func:`agents.decision.decide`, the target's command, ``move_one``, detection), so the results are
 the same to the bit (``tests/test_playout.py`` holds them equal). Two things make it cheaper:
 
 - no Python between steps;
@@ -26,8 +26,8 @@ from ..world.model import KinematicModel, step_one
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from ..world.rollout import rollout as generic_rollout
-from .decision import _STEP, OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, _act, time_value
-from .sensors import N_SENSORS
+from .decision import OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, decide
+from .sensors import BINS, N_SENSORS, time_value
 
 MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
 
@@ -61,15 +61,15 @@ def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpe
     detected_at = np.full(n, -1, dtype=np.int64)
     c, model, member = T.constants(task), mover.tables, mover.member
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
-    state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover._vrel, mover.prev, cmd_h, cmd_s)
+    state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover.vrel, mover.prev, cmd_h, cmd_s)
     one = (T.TARGET, first)  # each episode's target, where its first run starts
     paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
-                          mover.turn_rate[one], mover._vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
+                          mover.turn_rate[one], mover.vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
                           model[member[first], T.TARGET])  # fmt: skip
     args = (
         paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
         range_bias(mover.effects), model, member, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
-        tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy._turn, policy._speed,
+        tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy.turn_out, policy.speed_out,
         policy.fired, policy.kind, sensed, tracked, np.zeros(n, dtype=bool), detected_at,
     )  # fmt: skip
     chunks = min(threads, max(1, n // MIN_CHUNK))
@@ -96,8 +96,7 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, pr
         vx, vy, ch, cs = vrel[j, 0], vrel[j, 1], cmd_h[j], cmd_s[j]
         pt, ps = prev[j, 0], prev[j, 1]
         for t in range(steps):
-            ch, cs, _ = T.target_one(c, mean, sd, False, 0.0, 0.0, ch, cs, z[t, T._CHANGE, r], z[t, T._TURN, r],
-                                     z[t, T._SPEED, r])  # fmt: skip
+            ch, cs, _ = T.target_at(c, mean, sd, False, 0.0, 0.0, ch, cs, z, t, r)
             px, py, hd, tr, vx, vy, v, pt, ps = step_one(px, py, hd, tr, vx, vy, pt, ps, ch, cs, m[j], f)
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
@@ -128,17 +127,17 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
 
     for t in range(steps):
         T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
-        _act(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group[e], readings, t,
-             t_values[t], last_turn[e], bid_bias, u[t, e] if draws else u[t], TURN_RAD, SPEED_VALUES, _STEP,
+        decide(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group[e], readings, t,
+             t_values[t], last_turn[e], bid_bias, u[t, e] if draws else u[t], TURN_RAD, SPEED_VALUES, BINS,
              out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e])  # fmt: skip
         for i in range(lo, hi):
             r = rows[i]
             cmd_h[me, i] = T.wrap_round(heading[me, i] + out_turn[i])
             cmd_s[me, i] = out_speed[i]
             if detected[i]:  # flight, from where both stand before the move: this episode's own target
-                cmd_h[it, i], cmd_s[it, i], _ = T.target_one(
+                cmd_h[it, i], cmd_s[it, i], _ = T.target_at(
                     c, mean, sd, True, pos[it, i, 0] - pos[me, i, 0], pos[it, i, 1] - pos[me, i, 1], cmd_h[it, i],
-                    cmd_s[it, i], z[t, T._CHANGE, r], z[t, T._TURN, r], z[t, T._SPEED, r],
+                    cmd_s[it, i], z, t, r,
                 )  # fmt: skip
                 move(it, i)
             else:  # the shared path

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world.task import Readings
+from ..world.task import R_BEARING, R_HEADING, R_RANGE, R_SPEED, Readings, jit
 
 TURNS_DEG = (-90.0, -45.0, -20.0, 0.0, 20.0, 45.0, 90.0)
 SPEEDS = (0.0, 150.0, 300.0, 450.0, 600.0)
@@ -75,19 +75,40 @@ SENSOR_INDEX = {s.name: k for k, s in enumerate(SENSORS)}
 N_SENSORS = len(SENSORS)
 
 
-def sector(angle: np.ndarray) -> np.ndarray:
+# The speed's and the range's scales: (step, top bin) each, for :func:`coarse_one`.
+BINS = np.array([[SENSORS[4].step, SENSORS[4].size - 1], [SENSORS[5].step, SENSORS[5].size - 1]], dtype=float)
+
+
+@jit
+def sector_one(a: float) -> int:
     """Eight 45-degree sectors centred on 0 (ahead), counter-clockwise."""
-    return (np.floor(angle / (np.pi / 4.0) + 0.5).astype(np.int64)) % 8
+    return (int(np.floor(a / (np.pi / 4.0) + 0.5)) % 8 + 8) % 8
+
+
+@jit
+def coarse_one(readings: np.ndarray, i: int, bins: np.ndarray) -> tuple[int, int, int, int]:
+    """Episode ``i``'s bearing, heading, speed and range values on the rules' scales, from the raw ``readings``
+    (``world.task.R_*`` rows): the one binning every loop uses. Out of range (inf) reads as the top bin."""
+    speed = int(min(readings[R_SPEED, i] / bins[0, 0], bins[0, 1]))
+    distance = int(min(readings[R_RANGE, i] / bins[1, 0], bins[1, 1]))
+    return sector_one(readings[R_BEARING, i]), sector_one(readings[R_HEADING, i]), speed, distance
+
+
+@jit
+def _coarse_all(readings, t_value, last_turn, bins, out):
+    for i in range(out.shape[1]):
+        out[0, i], out[1, i] = t_value, last_turn[i]
+        out[2, i], out[3, i], out[4, i], out[5, i] = coarse_one(readings, i, bins)
+
+
+def time_value(t: int, steps: int) -> int:
+    """The coarse time sensor's value at step ``t`` of an episode of ``steps`` steps."""
+    size = SENSORS[0].size
+    return t * size // max(steps, size)
 
 
 def discretise(readings: Readings, last_turn: np.ndarray, steps: int) -> np.ndarray:
     """The (6, N) integer sensor values the rules see."""
-    n = readings.range.shape[0]
-    out = np.empty((N_SENSORS, n), dtype=np.int64)
-    out[0] = readings.t * SENSORS[0].size // max(steps, SENSORS[0].size)
-    out[1] = last_turn
-    out[2] = sector(readings.bearing)
-    out[3] = sector(readings.heading)
-    out[4] = np.minimum(readings.speed / 50.0, SENSORS[4].size - 1)
-    out[5] = np.minimum(readings.range / 250.0, SENSORS[5].size - 1)  # inf -> out of range
+    out = np.empty((N_SENSORS, readings.values.shape[1]), dtype=np.int64)
+    _coarse_all(readings.values, time_value(readings.t, steps), np.asarray(last_turn, np.int64), BINS, out)
     return out

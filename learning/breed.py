@@ -13,7 +13,7 @@ import numpy as np
 from ..agents.rules import AGE, HI, LO, MEAN, SIZES, SPEED, TURN, VAR, Strategy, strength_of
 from ..agents.sensors import N_SENSORS, SPEEDS, TURNS_DEG
 from ..world.task import jit
-from .operators import CYCLIC, _creep_rows, _cross_rows, _duplicates, _mutate_rows, _strongest
+from .operators import CYCLIC, creep_rows, cross_rows, duplicate_rules, mutate_rows, strongest_rules
 
 
 def breed(pop: list[Strategy], labels: list[np.ndarray], parents: np.ndarray, n_children: int,
@@ -68,7 +68,7 @@ def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cro
         first, second = ra, rb  # copies
         if rng.random() < p_cross:
             crossed += 1
-            r1, r2 = _cross_rows(rng, labels[ra], labels[rb])
+            r1, r2 = cross_rows(rng, labels[ra], labels[rb])
             pair = np.concatenate((ra, rb))
             first, second = pair[r1], pair[r2]
         at = _copy_rows(ints, floats, default, first, kid_i, kid_f, kid_d, at)
@@ -85,14 +85,14 @@ def _breed(rng, ints, floats, default, start, labels, parents, n_children, p_cro
     for c in range(n_out):  # then each child in turn: MUTATION, CREEP, dedupe, the cap
         rows = np.arange(kid_at[c], kid_at[c + 1])
         block = kid_i[kid_at[c] : kid_at[c + 1]]
-        _mutate_rows(rng, block, p_mut, sizes, cyclic, n_turns, n_speeds)
-        _creep_rows(rng, block, p_creep, sizes, cyclic)
+        mutate_rows(rng, block, p_mut, sizes, cyclic, n_turns, n_speeds)
+        creep_rows(rng, block, p_creep, sizes, cyclic)
         s = strength_of(kid_f[rows, MEAN], kid_f[rows, VAR], sd_weight)
-        drop = _duplicates(block[:, LO : LO + N_SENSORS], block[:, HI : HI + N_SENSORS], block[:, TURN], block[:, SPEED], s)
+        drop = duplicate_rules(block[:, LO : LO + N_SENSORS], block[:, HI : HI + N_SENSORS], block[:, TURN], block[:, SPEED], s)
         keep = rows[~drop]
         if keep.shape[0] > max_rules:
             young = kid_i[keep, AGE] < 1
-            keep = keep[_strongest(s[~drop], young, max_rules)]
+            keep = keep[strongest_rules(s[~drop], young, max_rules)]
         dropped += rows.shape[0] - keep.shape[0]
         w = _copy_rows(kid_i, kid_f, kid_d, keep, out_i, out_f, out_d, w)
         bounds[c + 1] = w

@@ -261,11 +261,11 @@ def cap(st: Strategy, max_rules: int, sd_weight: float) -> Strategy:
     """Keep the strongest ``max_rules`` rules (rules in incubation first)."""
     if len(st) <= max_rules:
         return st
-    return st.take(_strongest(st.strength(sd_weight), st.age < 1, max_rules))
+    return st.take(strongest_rules(st.strength(sd_weight), st.age < 1, max_rules))
 
 
 @jit
-def _strongest(s, young, m):
+def strongest_rules(s, young, m):
     """The ``m`` rules to keep, in their order: young ones first, then by strength, ties by position."""
     order = np.argsort(-s, kind="mergesort")
     ranked = np.empty(order.shape[0], np.int64)
@@ -280,12 +280,12 @@ def _strongest(s, young, m):
 
 def dedupe(st: Strategy, sd_weight: float) -> Strategy:
     """Identical rules (same conditions and action) kept once, the strongest (the first of equals)."""
-    drop = _duplicates(st.lo, st.hi, st.turn, st.speed, st.strength(sd_weight))
+    drop = duplicate_rules(st.lo, st.hi, st.turn, st.speed, st.strength(sd_weight))
     return st.take(np.nonzero(~drop)[0]) if drop.any() else st
 
 
 @jit
-def _duplicates(lo, hi, turn, speed, s):
+def duplicate_rules(lo, hi, turn, speed, s):
     """Rules that equal a stronger rule, or an equally strong one listed earlier."""
     r = lo.shape[0]
     drop = np.zeros(r, np.bool_)
@@ -348,14 +348,14 @@ def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
               rng: np.random.Generator) -> tuple[Strategy, Strategy]:  # fmt: skip
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
     both = Strategy.concat([a, b])
-    r1, r2 = _cross_rows(rng, np.asarray(la, np.int64), np.asarray(lb, np.int64))
+    r1, r2 = cross_rows(rng, np.asarray(la, np.int64), np.asarray(lb, np.int64))
     c1, c2 = both.take(r1), both.take(r2)
     c1.name, c2.name = a.name, b.name
     return c1, c2
 
 
 @jit
-def _cross_rows(rng, la, lb):
+def cross_rows(rng, la, lb):
     """The rows of each child of parents with cluster labels ``la`` and ``lb``, as indices into the
     parents' rules laid end to end (a's, then b's); an empty child is its parent again."""
     first = np.concatenate((_split(rng, la), _split(rng, lb)))
@@ -383,14 +383,14 @@ def _split(rng, labels):
 def mutate(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """MUTATION: each rule with probability ``p`` gets one condition or its action set at random."""
     ints = st.arrays()[0].copy()
-    hits = _mutate_rows(rng, ints, p, SIZES, CYCLIC, len(TURNS_DEG), len(SPEEDS))
+    hits = mutate_rows(rng, ints, p, SIZES, CYCLIC, len(TURNS_DEG), len(SPEEDS))
     return _changed(st, ints) if hits else st
 
 
 def creep(st: Strategy, rng: np.random.Generator, p: float) -> Strategy:
     """CREEP: each rule with probability ``p`` moves one end of one condition by one sensor step."""
     ints = st.arrays()[0].copy()
-    hits = _creep_rows(rng, ints, p, SIZES, CYCLIC)
+    hits = creep_rows(rng, ints, p, SIZES, CYCLIC)
     return _changed(st, ints) if hits else st
 
 
@@ -417,7 +417,7 @@ def _random_interval(rng, size, cyclic):
 
 
 @jit
-def _mutate_rows(rng, ints, p, sizes, cyclic, n_turns, n_speeds):
+def mutate_rows(rng, ints, p, sizes, cyclic, n_turns, n_speeds):
     """MUTATION on rule rows (``Strategy.arrays`` layout), in place; returns the number of rules hit."""
     hit = _hits(rng, ints.shape[0], p)
     for j in range(ints.shape[0]):
@@ -434,7 +434,7 @@ def _mutate_rows(rng, ints, p, sizes, cyclic, n_turns, n_speeds):
 
 
 @jit
-def _creep_rows(rng, ints, p, sizes, cyclic):
+def creep_rows(rng, ints, p, sizes, cyclic):
     """CREEP on rule rows, in place; returns the number of rules hit."""
     hit = _hits(rng, ints.shape[0], p)
     for j in range(ints.shape[0]):

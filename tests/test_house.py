@@ -225,3 +225,44 @@ def test_a_scenario_loads_without_a_kernel_or_an_engine() -> None:
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == ""  # obstacles.yaml probes its rocks in Pymunk; nothing compiles or fits
+
+
+# Private names of other libraries that the project reads on purpose, each with its reason.
+FOREIGN_PRIVATE = {
+    "body._body": "pymunk's cffi handle of a cpBody: the compiled sub-steps write into Chipmunk's bodies (world/chipmunk.py)",
+    "b._body": "the same handle, for the offsets checked against Pymunk's public API at start-up",
+    "self.space._space": "pymunk's cffi handle of the cpSpace that cpSpaceStep is called on",
+    "caching.CacheImpl._locator_classes": "numba's hook for a cache locator: the package-wide stamp (world/kernel_cache.py)",
+    "os._exit": "the standard library's exit without clean-up, for a worker after a fatal signal",
+}
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def _own_names(tree: ast.AST) -> set[str]:
+    """Every name a module defines or binds: its own private names are its business."""
+    out: set[str] = set()
+    for n in ast.walk(tree):
+        if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            out.add(n.name)
+        elif isinstance(n, ast.Name | ast.Attribute) and isinstance(n.ctx, ast.Store):
+            out.add(n.id if isinstance(n, ast.Name) else n.attr)
+        elif isinstance(n, ast.arg):
+            out.add(n.arg)
+    return out
+
+
+def test_no_module_reads_another_modules_private_names() -> None:
+    found = []
+    for p in _sources():
+        tree = ast.parse(p.read_text())
+        mine = _own_names(tree)
+        for n in ast.walk(tree):
+            if isinstance(n, ast.ImportFrom):
+                found += [f"{p}:{n.lineno} from {n.module} import {a.name}" for a in n.names if _private(a.name)]
+            elif isinstance(n, ast.Attribute) and _private(n.attr) and n.attr not in mine:
+                if ast.unparse(n) not in FOREIGN_PRIVATE:
+                    found.append(f"{p}:{n.lineno} {ast.unparse(n)}")
+    assert not found, "\n".join(found)

@@ -73,7 +73,7 @@ class KinematicModel:
         self.speed = placement.speed.copy()
         self.turn_rate = np.zeros_like(self.heading)
         d = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=-1)
-        self._vrel = d * self.speed[..., None]
+        self.vrel = d * self.speed[..., None]
         ground = np.hypot(self.vel[..., 0], self.vel[..., 1])
         self.prev = np.stack([self.heading, ground], axis=-1)  # the last (heading, speed) commanded: none yet
 
@@ -86,7 +86,7 @@ class KinematicModel:
     @property
     def vel(self) -> np.ndarray:
         """Ground velocity (water-relative velocity plus the current)."""
-        return self._vrel + self._current
+        return self.vrel + self._current
 
     def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray, turn_rate: np.ndarray | None = None,
                   prev: np.ndarray | None = None) -> None:  # fmt: skip
@@ -96,8 +96,8 @@ class KinematicModel:
         self.heading = np.array(heading, dtype=float)
         self._assign(self.heading.shape[-1], None)
         self.turn_rate = np.zeros_like(self.heading) if turn_rate is None else np.array(turn_rate, dtype=float)
-        self._vrel = np.array(vel, dtype=float) - self._current
-        self.speed = np.hypot(self._vrel[..., 0], self._vrel[..., 1])
+        self.vrel = np.array(vel, dtype=float) - self._current
+        self.speed = np.hypot(self.vrel[..., 0], self.vrel[..., 1])
         ground = np.hypot(np.asarray(vel)[..., 0], np.asarray(vel)[..., 1])
         self.prev = np.stack([self.heading, ground], axis=-1) if prev is None else np.array(prev, dtype=float)
 
@@ -114,7 +114,7 @@ class KinematicModel:
     def move(self, cmd_heading: np.ndarray, cmd_speed: np.ndarray) -> None:
         if len(self.member) != self.pos.shape[1]:  # the kernel does not check its indices
             raise RuntimeError("the model moves episodes it was not reset or set for")
-        _move(self.pos, self.heading, self.turn_rate, self.speed, self._vrel, self.prev, cmd_heading, cmd_speed,
+        _move(self.pos, self.heading, self.turn_rate, self.speed, self.vrel, self.prev, cmd_heading, cmd_speed,
               self._tables, self.member)  # fmt: skip
 
 

@@ -208,10 +208,17 @@ def target_command(c, mean, sd, z, rows, t, cmd_h, cmd_s, detected, pos, drawn):
     episodes that drew a new speed."""
     for i in range(cmd_h.shape[1]):
         r = rows[i]
-        cmd_h[TARGET, i], cmd_s[TARGET, i], drawn[i] = target_one(
+        cmd_h[TARGET, i], cmd_s[TARGET, i], drawn[i] = target_at(
             c, mean, sd, detected[i], pos[TARGET, i, 0] - pos[TRACKER, i, 0], pos[TARGET, i, 1] - pos[TRACKER, i, 1],
-            cmd_h[TARGET, i], cmd_s[TARGET, i], z[t, _CHANGE, r], z[t, _TURN, r], z[t, _SPEED, r],
+            cmd_h[TARGET, i], cmd_s[TARGET, i], z, t, r,
         )  # fmt: skip
+
+
+@jit
+def target_at(c: np.ndarray, mean: float, sd: float, detected: bool, dx: float, dy: float, cmd_h: float, cmd_s: float,
+              z: np.ndarray, t: int, r: int) -> tuple[float, float, bool]:  # fmt: skip
+    """:func:`target_one` on episode row ``r``'s draws of step ``t``: the one way any loop reads them."""
+    return target_one(c, mean, sd, detected, dx, dy, cmd_h, cmd_s, z[t, _CHANGE, r], z[t, _TURN, r], z[t, _SPEED, r])
 
 
 @jit
