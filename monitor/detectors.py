@@ -25,8 +25,58 @@ once, with clean parameters.
 from __future__ import annotations
 
 from collections import deque
+from typing import Protocol, Self, runtime_checkable
 
 import numpy as np
+
+NAN = float("nan")
+
+
+@runtime_checkable
+class Detector(Protocol):
+    """What the paper's monitor asks of a change detector on one stream of samples (the target's speeds or
+    turns): every detector takes one sample per ``update`` and returns itself, keeps its constructor's
+    arguments as attributes and rebuilds its state from them in ``_reset``, and says after each update
+    whether it reported a change, with the law it now holds. Evidence it does not have reads as nan."""
+
+    initial_mean: float
+    initial_sd: float
+
+    def update(self, x: float) -> Self: ...
+
+    def _reset(self) -> None: ...
+
+    @property
+    def change_detected(self) -> bool:
+        """The last update reported a change: the model's law is now :attr:`mean`, :attr:`sd`."""
+        ...
+
+    @property
+    def refined(self) -> bool:
+        """The last update refined the law inside an epoch: an update of the model, not a restart."""
+        ...
+
+    @property
+    def changes(self) -> int: ...
+
+    @property
+    def mean(self) -> float: ...
+
+    @property
+    def sd(self) -> float: ...
+
+    @property
+    def statistic(self) -> float:
+        """A sequential test's last statistic (nan for a windowed test)."""
+        ...
+
+    @property
+    def p_mean(self) -> float:
+        """A windowed test's last p-value on the mean (nan for a sequential one)."""
+        ...
+
+    @property
+    def p_var(self) -> float: ...
 
 
 class GLRGaussian:
@@ -167,6 +217,15 @@ class GLRGaussian:
     def statistic(self) -> float:
         """The last maximal log-likelihood ratio."""
         return self._stat
+
+    @property
+    def p_mean(self) -> float:
+        """A sequential test has no window's p-value."""
+        return NAN
+
+    @property
+    def p_var(self) -> float:
+        return NAN
 
     @property
     def n(self) -> int:

@@ -106,6 +106,16 @@ class GaussianMonitor:
         return self._detected
 
     @property
+    def refined(self) -> bool:
+        """A windowed test changes the law only with a change."""
+        return False
+
+    @property
+    def statistic(self) -> float:
+        """A windowed test has no sequential statistic: its evidence is :attr:`p_mean` and :attr:`p_var`."""
+        return float("nan")
+
+    @property
     def changes(self) -> int:
         return self._changes
 

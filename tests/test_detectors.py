@@ -57,3 +57,53 @@ def test_the_benchmark_reports_every_detector() -> None:
     assert {"paper", "glr", "ADWIN", "PageHinkley", "KSWIN"} <= set(rows)
     assert rows["glr"]["missed"] == "0/8" and rows["glr"]["restarts_per_change"] == 1.0
     assert rows["glr"]["median_delay"] <= rows["ADWIN"]["median_delay"]
+
+
+# Generic checks over every detector the paper's monitor can use, in the manner of river's estimator checks.
+from anytime_learning.monitor.config import MonitorConfig  # noqa: E402
+from anytime_learning.monitor.detectors import Detector  # noqa: E402
+from anytime_learning.monitor.speed import DETECTORS  # noqa: E402
+
+
+def _stream(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.concatenate([rng.normal(250.0, 33.3, 300), rng.normal(450.0, 10.0, 300)])
+
+
+def _trajectory(d: Detector, xs: np.ndarray) -> list[tuple]:
+    out = []
+    for x in xs:
+        assert d.update(x) is d
+        out.append((d.change_detected, d.refined, d.changes, d.mean, d.sd, d.statistic, d.p_mean, d.p_var))
+    return out
+
+
+def test_the_registry_is_the_configs_choice() -> None:
+    import dataclasses
+
+    (f,) = [f for f in dataclasses.fields(MonitorConfig) if f.name == "detector"]
+    assert set(DETECTORS) == set(f.metadata["choices"])
+
+
+@pytest.mark.parametrize("name", sorted(DETECTORS))
+def test_every_detector_keeps_the_contract(name: str) -> None:
+    make = lambda: DETECTORS[name](MonitorConfig(), 250.0, 33.3)
+    d = make()
+    assert isinstance(d, Detector)
+    assert (d.initial_mean, d.initial_sd) == (250.0, 33.3)  # the constructor's arguments, verbatim
+    xs = _stream(11)
+    first = _trajectory(d, xs)
+    same = lambda a, b: np.array_equal(np.array(a, dtype=float), np.array(b, dtype=float), equal_nan=True)
+    assert same(first, _trajectory(make(), xs))  # the same stream, the same answers
+    d._reset()
+    assert same(first, _trajectory(d, xs))  # _reset rebuilds the whole state from the stored arguments
+    reports = [i for i, r in enumerate(first) if r[0]]
+    assert len(reports) == first[-1][2] >= 1  # a change is reported on as many updates as it counts
+    assert 300 <= reports[0] < 400, reports  # the shift at sample 300, found within 100 samples
+    assert abs(first[-1][3] - 450.0) < 10.0 and first[-1][4] < 20.0  # and the law it holds is the new one
+    evidence = np.array([r[5:] for r in first[50:]], dtype=float)
+    assert np.isfinite(evidence).any(axis=1).all() or name == "paper"  # a sequential test always has its statistic
+    assert np.isfinite(evidence[:, 1:]).any() or name == "glr"  # a windowed test has p-values
+    for prop in ("change_detected", "changes", "mean", "sd", "statistic", "p_mean", "refined"):
+        with pytest.raises(AttributeError):
+            setattr(d, prop, 0)

@@ -8,7 +8,6 @@ the learner's model.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -16,16 +15,14 @@ from scipy import stats
 
 from ...agents.rules import Strategy
 from ...learning.samuel import Hypothesis, Learner
-from ...monitor.config import MonitorConfig
-from ...monitor.detectors import GLRGaussian
-from ...monitor.drift import GaussianMonitor
 from ...monitor.fitting import effect_summary
 from ...monitor.model_monitor import ModelMonitor
-from ...monitor.observation import ObservedLog, observe
+from ...monitor.observation import observe
 from ...monitor.observe import target_samples
 from ...monitor.replay import EpisodeLog
+from ...monitor.speed import Observation, RestartNotice, SpeedMonitor
 from ...world.effects import Effects
-from ...world.params import ModelParams, TargetSpeed, TaskParams
+from ...world.params import TargetSpeed, TaskParams
 from ...world.physics import PhysicsWorld
 from ...world.rollout import episodes_of, rollout
 from ...world.task import EpisodeNoise, draw_noise, noise_width
@@ -42,29 +39,6 @@ class _Ahead:
     u: np.ndarray
     arrays: dict[str, np.ndarray]
     next: int = 0
-
-
-@dataclass(frozen=True)
-class Observation:
-    """What one executed episode showed the execution system."""
-
-    episode: int
-    payoff: float
-    speeds: np.ndarray  # target speed samples
-    turns: np.ndarray  # target turn samples (deg)
-    trace: dict[str, np.ndarray]  # Trace.arrays() of the episode, and its "payoff" (1,)
-    log: EpisodeLog | ObservedLog  # the same episode as the diagnosis reads it: what the deployment recorded
-
-
-@dataclass(frozen=True)
-class RestartNotice:
-    """What the monitors send the learner: the model's new parameters (None: unchanged)."""
-
-    episode: int
-    target: TargetSpeed
-    task: TaskParams | None = None
-    model: ModelParams | None = None
-    reason: str = "speed"
 
 
 @dataclass
@@ -89,54 +63,6 @@ class RunLog:
     generation: list[int] = field(default_factory=list)  # the learner's generations done, per episode
     physics_effects: list[dict] = field(default_factory=list)  # the world's settings, per episode (observer only)
     traces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (episode, positions (T+1, agent, xy))
-
-
-class SpeedMonitor:
-    """The paper's monitor: tests the target's speed (and, optionally, its turns [RG94]) against the
-    model's parameters and, on a change, proposes the observed ones."""
-
-    def __init__(self, config: MonitorConfig, target: TargetSpeed, task: TaskParams) -> None:
-        self.config = config
-        if config.detector == "glr":
-            self.speed = GLRGaussian(target.mean, target.sd, threshold=config.glr_threshold)
-        else:
-            self.speed = GaussianMonitor(target.mean, target.sd, config.window, config.alpha, config.test_every)
-        self.refinement: TargetSpeed | None = None  # set when an update refined the law without a change
-        self._turn_noise = turn_noise_sd(task)
-        self.turn = GaussianMonitor(0.0, math.hypot(task.target_max_turn_deg / math.sqrt(3.0), self._turn_noise),
-                                    config.window, config.alpha, config.test_every)  # fmt: skip
-
-    def update(self, obs: Observation, task: TaskParams) -> RestartNotice | None:
-        changed = False
-        self.refinement = None
-        refined = False
-        if self.config.speed:
-            for x in obs.speeds:
-                changed |= self.speed.update(x).change_detected
-                refined |= bool(getattr(self.speed, "refined", False))
-        if refined and not changed:
-            self.refinement = TargetSpeed(self.speed.mean, max(self.speed.sd, 0.0))
-        if self.config.turn:
-            for x in obs.turns:
-                changed |= self.turn.update(x).change_detected
-        if not changed:
-            return None
-        new_task = None
-        if self.config.turn:  # a turn uniform in +- m has sd m / sqrt(3), seen through the sensing noise
-            sd = math.sqrt(max(self.turn.sd**2 - self._turn_noise**2, 0.0))
-            new_task = replace(task, target_max_turn_deg=min(180.0, sd * math.sqrt(3.0)))
-        return RestartNotice(obs.episode, TargetSpeed(self.speed.mean, max(self.speed.sd, 0.0)), new_task)
-
-
-def turn_noise_sd(task: TaskParams) -> float:
-    """The sd (deg) that sensing adds to a turn sample: the difference of two relative-heading readings,
-    each with Gaussian noise and, with probability ``sector_error_p``, a 45-degree sector error.
-
-    >>> round(turn_noise_sd(TaskParams()), 2)  # 3 deg noise, 5% sector errors
-    14.85
-    """
-    s = task.sensors
-    return math.sqrt(2.0 * (s.angle_sd_deg**2 + s.sector_error_p * 45.0**2))
 
 
 def physics_settings(scenario: Scenario, effects: Effects) -> dict:
@@ -310,11 +236,11 @@ class ExecutionSystem:
     def note_model(self) -> None:
         """Log the monitor's statistics and the model's parameters after this episode."""
         speed = self.monitor.speed if self.monitor is not None else None
-        self.log.p_mean.append(getattr(speed, "p_mean", float("nan")) if speed else float("nan"))
-        self.log.p_var.append(getattr(speed, "p_var", float("nan")) if speed else float("nan"))
+        self.log.p_mean.append(speed.p_mean if speed else float("nan"))
+        self.log.p_var.append(speed.p_var if speed else float("nan"))
         self.log.model.append((self.learner.target.mean, self.learner.target.sd))
         self.log.model_effects.append(effect_summary(self.learner.model))
-        self.log.statistic.append(float(getattr(speed, "statistic", float("nan"))) if speed else float("nan"))
+        self.log.statistic.append(float(speed.statistic) if speed else float("nan"))
 
     def consider(self, hypothesis: Hypothesis, episode: int) -> bool:
         """The adoption rule: the hypothesis replaces the current strategy if it scores higher on the
