@@ -20,8 +20,23 @@ from .config import ObservationConfig
 _EPISODE_AXIS = {"pose": 2, "act_turn": 1, "act_speed": 1, "read_range": 1, "payoff": 0, "strategy": 0}
 
 
+class Episodes:
+    """Logs of episodes side by side, time-major: both a simulator's log and a deployment's record have
+    the tracker's commands as ``act_turn`` (T, N)."""
+
+    act_turn: np.ndarray
+
+    @property
+    def steps(self) -> int:
+        return self.act_turn.shape[0]
+
+    @property
+    def n(self) -> int:
+        return self.act_turn.shape[1]
+
+
 @dataclass(frozen=True)
-class ObservedLog:
+class ObservedLog(Episodes):
     """Observable episodes, time-major. ``pose`` is NaN where the tracker measured nothing."""
 
     pose: np.ndarray  # (T+1, 2, N, 3): x, y, heading of both agents, as measured
@@ -31,14 +46,6 @@ class ObservedLog:
     payoff: np.ndarray  # (N,)
     strategy: np.ndarray  # (N,) which of the deployment's strategies played
     observation: ObservationConfig = ObservationConfig()  # the measurement's specification, as its maker states it
-
-    @property
-    def steps(self) -> int:
-        return self.act_turn.shape[0]
-
-    @property
-    def n(self) -> int:
-        return self.act_turn.shape[1]
 
     @property
     def seen(self) -> np.ndarray:

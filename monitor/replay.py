@@ -16,6 +16,7 @@ from ..world.model import KinematicModel
 from ..world.params import ModelParams, TaskParams
 from ..world.rollout import Outcome
 from ..world.task import TARGET, TRACKER, wrap_angle
+from .observation import Episodes
 
 AGENTS = ("tracker", "target")
 MOTION = ("along_track", "cross_track", "heading", "speed")
@@ -23,7 +24,7 @@ VARIABLES = tuple(f"{a}.{v}" for a in AGENTS for v in MOTION) + ("tracker.range_
 
 
 @dataclass(frozen=True)
-class EpisodeLog:
+class EpisodeLog(Episodes):
     """Logged episodes; time-major arrays as in ``Trace.arrays()`` plus per-episode labels."""
 
     pos: np.ndarray  # (T+1, 2, N, 2)
@@ -53,14 +54,6 @@ class EpisodeLog:
             act_speed=a["act_speed"], cmd_heading=a["cmd_heading"], cmd_speed=a["cmd_speed"], detected=a["detected"],
             read_range=a["read_range"], payoff=a["payoff"], strategy=np.asarray(strategy), noise_u=noise_u,
         )  # fmt: skip
-
-    @property
-    def steps(self) -> int:
-        return self.act_turn.shape[0]
-
-    @property
-    def n(self) -> int:
-        return self.act_turn.shape[1]
 
     @classmethod
     def concat(cls, logs: list[EpisodeLog]) -> EpisodeLog:
