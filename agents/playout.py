@@ -132,7 +132,7 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
              out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e])  # fmt: skip
         for i in range(lo, hi):
             r = rows[i]
-            cmd_h[me, i] = T.wrap_round(heading[me, i] + out_turn[i])
+            cmd_h[me, i] = T.tracker_heading(heading[me, i], out_turn[i])
             cmd_s[me, i] = out_speed[i]
             if detected[i]:  # flight, from where both stand before the move: this episode's own target
                 cmd_h[it, i], cmd_s[it, i], _ = T.target_at(

@@ -15,7 +15,7 @@ from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel
 from ..world.params import ModelParams, TaskParams
 from ..world.rollout import Outcome
-from ..world.task import TARGET, TRACKER, wrap_angle
+from ..world.task import TARGET, TRACKER, tracker_headings, wrap_angle
 from .observation import Episodes
 
 AGENTS = ("tracker", "target")
@@ -85,7 +85,7 @@ def applied_commands(log: EpisodeLog, delay: int, current: np.ndarray) -> tuple[
         spd = np.concatenate([speed_now[:d], spd[: log.steps - d]])
     h = log.cmd_heading.copy()
     s = log.cmd_speed.copy()
-    h[:, TRACKER] = wrap_angle(log.heading[:-1, TRACKER] + turn)
+    h[:, TRACKER] = tracker_headings(log.heading[:-1, TRACKER], turn)
     s[:, TRACKER] = spd
     return h, s
 
@@ -171,7 +171,7 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
         idx = starts + j
         h = np.swapaxes(h_all[idx], 0, 1).reshape(2, m)
         turn = h[TRACKER] - np.swapaxes(log.heading[idx], 0, 1).reshape(2, m)[TRACKER]
-        h[TRACKER] = wrap_angle(world.heading[TRACKER] + turn)
+        h[TRACKER] = tracker_headings(world.heading[TRACKER], turn)
         world.move(h, np.swapaxes(s_all[idx], 0, 1).reshape(2, m))
         out.append(world.pos.copy())
     return np.stack(out)
@@ -190,7 +190,7 @@ def k_step(log: EpisodeLog, model: ModelParams, k: int) -> np.ndarray:
 def situations(log: EpisodeLog, task: TaskParams) -> dict[str, np.ndarray]:
     """Per (agent, T, N): the level of each situation factor, as small integer codes."""
     h_cmd = log.cmd_heading.copy()
-    h_cmd[:, TRACKER] = wrap_angle(log.heading[:-1, TRACKER] + log.act_turn)
+    h_cmd[:, TRACKER] = tracker_headings(log.heading[:-1, TRACKER], log.act_turn)
     turn = np.abs(np.rad2deg(wrap_angle(h_cmd - log.heading[:-1])))  # (T, 2, N)
     v0 = np.hypot(log.vel[:-1, ..., 0], log.vel[:-1, ..., 1])
     s_cmd = log.cmd_speed.copy()

@@ -51,7 +51,7 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
                 turn, spd = act_turn[t - delay, i], act_speed[t - delay, i]
             else:  # until the first command lands, the tracker holds its speed through the water
                 turn, spd = 0.0, np.sqrt(vx * vx + vy * vy)
-            ch = T.wrap(hd + turn)
+            ch = T.tracker_heading(hd, turn)
             cmd[t, i, 0], cmd[t, i, 1] = ch, spd
             px, py, hd, tr, vx, vy, _, hp, vp = step_one(px, py, hd, tr, vx, vy, hp, vp, ch, spd, m, f)
             gx, gy = vx + wx, vy + wy

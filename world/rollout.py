@@ -164,7 +164,7 @@ class Episodes:
             else:
                 turn, spd = np.zeros(self.n), mover.speed[T.TRACKER].copy()
         cmd_h, cmd_s = self.cmd_h, self.cmd_s
-        cmd_h[T.TRACKER] = T.wrap_angle(mover.heading[T.TRACKER] + turn)
+        cmd_h[T.TRACKER] = T.tracker_headings(mover.heading[T.TRACKER], turn)
         cmd_s[T.TRACKER] = spd
         T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos,
                          self._drawn)  # fmt: skip

@@ -125,6 +125,27 @@ def wrap_round(a: float) -> float:
 
 
 @jit
+def tracker_heading(heading: float, turn: float) -> float:
+    """The heading the tracker's relative turn commands: the one copy of that equation, for the episode loop,
+    the compiled playout and the replay of logged episodes alike."""
+    return wrap_round(heading + turn)
+
+
+def tracker_headings(heading: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """:func:`tracker_heading` over arrays of one shape."""
+    h, u = np.broadcast_arrays(np.asarray(heading, dtype=float), np.asarray(turn, dtype=float))
+    out = np.empty(h.shape)
+    _headings_into(np.ascontiguousarray(h).reshape(-1), np.ascontiguousarray(u).reshape(-1), out.reshape(-1))
+    return out
+
+
+@jit
+def _headings_into(h, u, out):
+    for i in range(h.shape[0]):
+        out[i] = tracker_heading(h[i], u[i])
+
+
+@jit
 def wrap(a: float) -> float:
     """Scalar wrap to [-pi, pi]; angles here are rarely more than a turn off, so loop."""
     if abs(a) > 64.0:
