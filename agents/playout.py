@@ -1,9 +1,9 @@
 """Rule strategies played on the kinematic model in one compiled call: the learner's hot loop.
 
-:func:`rollout` is a drop-in for ``world.rollout.rollout``. Given a :class:`RulePolicy` and a
-:class:`KinematicModel` (without actuation delay, and without a trace), it runs every step of every
+A backend of ``world.rollout.rollout``: a :class:`agents.decision.RulePolicy` on a :class:`KinematicModel`
+(without actuation delay, and without a trace) plays through :func:`play`, which runs every step of every
 episode inside one compiled loop, built from the same per-step kernels as the generic loop (sensing,
-:func:`agents.decision.decide`, the target's command, ``move_one``, detection), so the results are
+:func:`agents.tables.decide`, the target's command, ``move_one``, detection), so the results are
 the same to the bit (``tests/test_playout.py`` holds them equal). Two things make it cheaper:
 
 - no Python between steps;
@@ -25,26 +25,26 @@ from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel, step_one
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
-from ..world.rollout import rollout as generic_rollout
-from .decision import OFFSETS, SPEED_VALUES, TURN_RAD, RulePolicy, decide
 from .sensors import BINS, N_SENSORS, time_value
+from .tables import OFFSETS, SPEED_VALUES, TURN_RAD, decide
 
 MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
 
 
-def compiled(mover: Mover, policy: Policy, trace: bool = False) -> bool:
-    """Can this pair run in the compiled loop?"""
-    return (isinstance(mover, KinematicModel) and isinstance(policy, RulePolicy) and not trace
-            and delay_steps(mover.effects) == 0)  # fmt: skip
+def compiled(mover: Mover) -> bool:
+    """Can a rule policy play on this mover in the compiled loop?"""
+    return isinstance(mover, KinematicModel) and delay_steps(mover.effects) == 0
 
 
-def rollout(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
-            trace: bool = False, threads: int = 1) -> Outcome:  # fmt: skip
-    """``world.rollout.rollout``, in one compiled call where :func:`compiled` allows; with ``threads`` > 1,
-    chunks of episodes step on that many threads (the results do not depend on it)."""
-    if not compiled(mover, policy, trace):
-        return generic_rollout(mover, policy, task, speed, noise, trace)
-    assert isinstance(mover, KinematicModel) and isinstance(policy, RulePolicy)
+def play(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
+         threads: int = 1) -> Outcome | None:  # fmt: skip
+    """A rule policy's (``agents.decision.RulePolicy``, which calls this) episodes in one compiled call, or
+    ``None`` where :func:`compiled` says no (the caller then steps the
+    generic loop); with ``threads`` > 1, chunks of episodes step on that many threads (the results do not depend
+    on it)."""
+    if not compiled(mover):
+        return None
+    assert isinstance(mover, KinematicModel)
     n, steps = noise.n, task.steps
     if noise.steps.shape[0] < steps:
         raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")

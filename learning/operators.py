@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..agents.decision import MATCH_PARTIAL
 from ..agents.rules import HI, LO, SIZES, SPEED, TURN, Strategy
 from ..agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
+from ..agents.tables import MATCH_PARTIAL
 from ..world.task import jit
 from .config import LearnerConfig
 

@@ -13,11 +13,11 @@ import numpy as np
 
 from ..agents.decision import DecisionMaker
 from ..agents.defaults import default_strategies, random_strategy
-from ..agents.playout import rollout
 from ..agents.rules import Strategy
 from ..world.ensemble import members
 from ..world.model import KinematicModel
 from ..world.params import ModelParams, TargetSpeed, TaskParams
+from ..world.rollout import rollout
 from ..world.task import EpisodeNoise, draw_noise
 from . import operators as op
 from .breed import breed

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from anytime_learning.experiments.config.scenario import Scenario, load
+from anytime_learning.world.rollout import Policy
 
 
 @pytest.fixture(scope="session")
@@ -13,7 +14,7 @@ def normal() -> Scenario:
     return load("normal")
 
 
-class Constant:
+class Constant(Policy):
     """A policy that always commands the same turn and speed (tests poke the worlds with it)."""
 
     def __init__(self, turn: float = 0.0, speed: float = 300.0) -> None:

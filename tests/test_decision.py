@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from anytime_learning.agents.decision import RulePolicy, compile_strategies
+from anytime_learning.agents.decision import RulePolicy
 from anytime_learning.agents.defaults import random_strategy
 from anytime_learning.agents.rules import SIZES, Strategy
+from anytime_learning.agents.tables import compile_strategies
 from anytime_learning.world.task import Readings
 
 

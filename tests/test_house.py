@@ -79,11 +79,12 @@ def _module(path: Path) -> str:
 
 
 def test_strategies_are_compiled_in_one_place_only() -> None:
+    """Only the decision maker compiles strategies (``agents.tables`` defines how) and builds rule policies."""
     for p in _sources():
         if p.name == "decision.py" and p.parent.name == "agents":
             continue
-        text = p.read_text()
-        assert "compile_strategies(" not in text and "RulePolicy(" not in text, p
+        calls = {ast.unparse(n.func) for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.Call)}
+        assert not calls & {"compile_strategies", "RulePolicy"}, p
 
 
 def test_every_place_that_plays_a_strategy_uses_the_learners_settings(monkeypatch, tmp_path) -> None:

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from anytime_learning.agents.decision import MATCH_FULL, MATCH_PARTIAL
 from anytime_learning.agents.rules import SIZES, Strategy
+from anytime_learning.agents.tables import MATCH_FULL, MATCH_PARTIAL
 from anytime_learning.learning import operators as op
 from anytime_learning.learning.selection import rank_weights, sus
 from anytime_learning.learning.strength import profit_share

@@ -28,6 +28,12 @@ from anytime_learning.world.residual_terms import AgentResidual, HeadingTerms, P
 from anytime_learning.world.rollout import rollout
 from anytime_learning.world.task import draw_noise
 
+
+def generic(*args, **kw):
+    """The generic loop, step by step, even where the policy has a compiled one: the reference."""
+    return rollout(*args, generic=True, **kw)
+
+
 CALIBRATED = Extensions(speed_lag=SpeedLag(1.0, 0.5), turn_rate_limit=TurnRateLimit(45.0, 60.0))
 MODELS = {
     "plain": Extensions(),
@@ -78,7 +84,7 @@ def both(ext: Extensions, bid_bias: float, noise, task: TaskParams, speed: Targe
     dm = DecisionMaker(pop, DecisionSettings(bid_bias=bid_bias))
     group = np.repeat(np.arange(len(pop)), noise.n // len(pop))
     out = []
-    for run in (rollout, playout.rollout):
+    for run in (generic, rollout):
         model = KinematicModel(ext if isinstance(ext, ModelParams) else ModelParams(extensions=ext))
         rng = np.random.default_rng(5) if np.isfinite(bid_bias) else None
         policy = dm.policy(group, task.steps, rng, record=True)
@@ -132,7 +138,7 @@ def test_threads_change_nothing_but_the_time(threads: int) -> None:
     for n in (1, threads):
         model = KinematicModel(ModelParams(extensions=CALIBRATED))
         policy = dm.policy(group, task.steps, np.random.default_rng(8), record=True)
-        runs.append((playout.rollout(model, policy, task, speed, noise, threads=n), policy, model))
+        runs.append((rollout(model, policy, task, speed, noise, threads=n), policy, model))
     (a, pa, ma), (b, pb, mb) = runs
     for x, y in ((a.payoff, b.payoff), (a.detected_at, b.detected_at), (pa.fired, pb.fired), (pa.kind, pb.kind),
                  (np.stack(pa.sensed), np.stack(pb.sensed)), (ma.pos, mb.pos), (ma.vel, mb.vel)):  # fmt: skip
@@ -142,13 +148,13 @@ def test_threads_change_nothing_but_the_time(threads: int) -> None:
 def test_what_the_compiled_loop_cannot_run_goes_to_the_generic_one() -> None:
     policy = DecisionMaker(default_strategies()).policy(np.zeros(5, np.int64), 20)
     model = KinematicModel(ModelParams(extensions=CALIBRATED))
-    assert playout.compiled(model, policy)
-    assert not playout.compiled(model, policy, trace=True)
-    assert not playout.compiled(KinematicModel(ModelParams(extensions=Extensions(actuation_delay=ActuationDelay(2)))), policy)
-    assert not playout.compiled(PhysicsWorld(PhysicsParams()), policy)
+    assert playout.compiled(model)
+    assert policy.playout(model, TaskParams(), TargetSpeed(), draw_noise(np.random.default_rng(0), 5, 20), 1) is not None
+    assert not playout.compiled(KinematicModel(ModelParams(extensions=Extensions(actuation_delay=ActuationDelay(2)))))
+    assert not playout.compiled(PhysicsWorld(PhysicsParams()))
     task, speed = TaskParams(), TargetSpeed()
     noise = draw_noise(np.random.default_rng(0), 5, task.steps)
     delayed = Extensions(actuation_delay=ActuationDelay(2), speed_lag=SpeedLag(1.0, 0.5))
-    a = rollout(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
-    b = playout.rollout(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
+    a = generic(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
+    b = rollout(KinematicModel(ModelParams(extensions=delayed)), policy, task, speed, noise).payoff
     np.testing.assert_array_equal(a, b)

@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from anytime_learning.agents import playout
 from anytime_learning.agents.decision import DecisionMaker
 from anytime_learning.agents.settings import DecisionSettings
 from anytime_learning.experiments.config.scenario import load
@@ -86,7 +85,7 @@ def play(model: KinematicModel, loop, noise, pop, task, speed):
     return loop(model, policy, task, speed, noise), policy
 
 
-@pytest.mark.parametrize("loop", [rollout, playout.rollout], ids=["generic", "compiled"])
+@pytest.mark.parametrize("loop", [lambda *a: rollout(*a, generic=True), rollout], ids=["generic", "compiled"])
 def test_an_episode_moves_as_the_member_its_row_names(loop) -> None:
     """The ensemble's payoff on episode row r is member r % k's payoff alone, in both loops; every strategy
     that plays row r meets the same member."""
@@ -112,8 +111,8 @@ def test_one_member_is_the_model_to_the_bit() -> None:
     task, speed = TaskParams(), TargetSpeed()
     pop = population(rng, 4)
     noise = draw_noise(np.random.default_rng(14), 30, task.steps).repeat(len(pop))
-    a, pa = play(KinematicModel(BOATLIKE), playout.rollout, noise, pop, task, speed)
-    b, pb = play(KinematicModel.over([BOATLIKE]), playout.rollout, noise, pop, task, speed)
+    a, pa = play(KinematicModel(BOATLIKE), rollout, noise, pop, task, speed)
+    b, pb = play(KinematicModel.over([BOATLIKE]), rollout, noise, pop, task, speed)
     np.testing.assert_array_equal(a.payoff, b.payoff)
     np.testing.assert_array_equal(pa.fired, pb.fired)
 

@@ -15,12 +15,22 @@ from . import task as T
 from .effects import Effects, delay_steps, range_bias
 
 
-class Policy(Protocol):
-    def reset(self, n: int) -> None: ...
+class Policy:
+    """What plays the tracker: ``reset(n)`` before a batch of episodes, ``act(readings)`` at every step; the world
+    sees no more of it. A policy with a compiled way through the whole loop on some movers returns its outcome
+    from :meth:`playout` (``agents.decision.RulePolicy`` on the kinematic model); :func:`rollout` then uses it."""
+
+    def reset(self, n: int) -> None:
+        raise NotImplementedError
 
     def act(self, readings: T.Readings) -> tuple[np.ndarray, np.ndarray]:
         """Return the commanded turn (radians, relative) and speed for every episode."""
-        ...
+        raise NotImplementedError
+
+    def playout(self, mover: Mover, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
+                threads: int) -> Outcome | None:  # fmt: skip
+        """The whole batch played in one go, the same to the bit as the generic loop, or ``None``: no such way."""
+        return None
 
 
 class Mover(Protocol):
@@ -212,8 +222,14 @@ def rollout(
     speed: T.TargetSpeed,
     noise: T.EpisodeNoise,
     trace: bool = False,
+    threads: int = 1,
+    generic: bool = False,
 ) -> Outcome:
-    """Run a batch of episodes in lock-step and score them."""
+    """Run a batch of episodes in lock-step and score them: through the policy's own compiled loop where it has
+    one for this mover (not with a ``trace``; ``threads`` there), else step by step. ``generic`` steps even then:
+    the reference the compiled loops are held to."""
+    if not (trace or generic) and (out := policy.playout(mover, task, speed, noise, threads)) is not None:
+        return out
     ep = Episodes(mover, task, speed, noise, trace)
     policy.reset(ep.n)
     while not ep.done:

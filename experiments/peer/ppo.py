@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ...world.rollout import rollout
+from ...world.rollout import Policy, rollout
 from ...world.task import Readings
 from ..config.scenario import Scenario
 from ..runtime.build import make_world
@@ -37,7 +37,7 @@ class PeerConfig:
     torch_threads: int = 1
 
 
-class GreedyPolicy:
+class GreedyPolicy(Policy):
     """A trained PPO model as a ``world.rollout.Policy``: coarse sensors in, its most likely action out."""
 
     def __init__(self, model: Any, steps: int) -> None:

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...agents.playout import rollout
 from ...agents.rules import Strategy
-from ...world.rollout import Mover
+from ...world.rollout import Mover, rollout
 from ...world.task import EpisodeNoise, draw_noise, noise_bytes
 from ..config.scenario import Scenario
 from .build import decision_maker, make_world

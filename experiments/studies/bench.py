@@ -10,10 +10,10 @@ from collections.abc import Callable
 import numpy as np
 
 from ...agents.defaults import random_strategy
-from ...agents.playout import rollout
 from ...learning.samuel import Learner
 from ...world.model import KinematicModel
 from ...world.physics import PhysicsWorld
+from ...world.rollout import rollout
 from ...world.task import draw_noise
 from ..config.scenario import Scenario, load
 from ..runtime.build import decision_maker
