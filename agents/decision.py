@@ -9,9 +9,9 @@ from ..world.rollout import Outcome, Policy
 from ..world.task import EpisodeNoise, Readings, TargetSpeed, TaskParams
 from . import playout
 from .rules import Strategy
-from .sensors import BINS, N_SENSORS, STRAIGHT, time_value
+from .sensors import N_SENSORS, STRAIGHT, time_value
 from .settings import DecisionSettings
-from .tables import OFFSETS, SPEED_VALUES, TURN_RAD, RuleTables, compile_strategies, decide
+from .tables import SCALES, Choice, RuleTables, compile_strategies, decide
 
 
 class DecisionMaker:
@@ -80,12 +80,8 @@ class RulePolicy(Policy):
         n = len(self.group)
         u = np.empty(0) if np.isinf(self.bid_bias) else self.rng.random(n)
         t_value = time_value(readings.t, self.steps)
-        decide(
-            tb.masks, OFFSETS, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
-            tb.by_action, self.group, readings.values, readings.t, t_value, self.last_turn,
-            self.bid_bias, u, TURN_RAD, SPEED_VALUES, BINS, self.turn_out, self.speed_out, self.fired,
-            self.kind, self._values,
-        )  # fmt: skip
+        out = Choice(self.turn_out, self.speed_out, self.fired, self.kind, self._values)
+        decide(tb, SCALES, self.group, readings.values, readings.t, t_value, self.last_turn, self.bid_bias, u, out)
         if self.record:
             self.sensed.append(self._values.copy())
         return self.turn_out.copy(), self.speed_out.copy()

@@ -17,7 +17,9 @@ Anything else (the physics world, a delay queue, a trace, another policy) goes t
 
 from __future__ import annotations
 
-import numba
+from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
+
 import numpy as np
 
 from ..world import task as T
@@ -25,8 +27,38 @@ from ..world.effects import delay_steps, range_bias
 from ..world.model import KinematicModel, step_one
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
-from .sensors import BINS, N_SENSORS, time_value
-from .tables import OFFSETS, SPEED_VALUES, TURN_RAD, decide
+from .sensors import N_SENSORS, time_value
+from .tables import SCALES, Choice, decide
+
+
+class Draws(NamedTuple):
+    """The episodes' uniforms (steps, columns, rows), each episode's row, and its slot among the shared paths."""
+
+    z: np.ndarray
+    rows: np.ndarray
+    slot: np.ndarray
+
+
+class State(NamedTuple):
+    """Both agents' state (agent, episode, ...) as the model holds it, and the commands they walk on."""
+
+    pos: np.ndarray
+    heading: np.ndarray
+    turn_rate: np.ndarray
+    speed: np.ndarray
+    vrel: np.ndarray
+    prev: np.ndarray
+    cmd_h: np.ndarray
+    cmd_s: np.ndarray
+
+
+class Score(NamedTuple):
+    """Per episode and step, whether the target was tracked; per episode, whether and when it detected the tracker."""
+
+    tracked: np.ndarray
+    detected: np.ndarray
+    detected_at: np.ndarray
+
 
 MIN_CHUNK = 100  # episodes a thread gets at least: fewer are not worth waking it for
 
@@ -67,14 +99,16 @@ def play(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed,
                           mover.turn_rate[one], mover.vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
                           model[member[first], T.TARGET])  # fmt: skip
     args = (
-        paths, c, speed.mean, speed.sd, noise.steps, rows, slot.astype(np.int64), steps, *state,
-        range_bias(mover.effects), model, member, tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength,
-        tb.by_action, policy.group, t_values, policy.last_turn, policy.bid_bias, u, policy.turn_out, policy.speed_out,
-        policy.fired, policy.kind, sensed, tracked, np.zeros(n, dtype=bool), detected_at,
+        paths, c, speed.mean, speed.sd, Draws(noise.steps, rows, slot.astype(np.int64)), steps, State(*state),
+        range_bias(mover.effects), model, member, tb, policy.group, t_values, policy.last_turn, policy.bid_bias, u,
+        Choice(policy.turn_out, policy.speed_out, policy.fired, policy.kind, sensed),
+        Score(tracked, np.zeros(n, dtype=bool), detected_at),
     )  # fmt: skip
     chunks = min(threads, max(1, n // MIN_CHUNK))
-    if chunks > 1:
-        _steps_parallel(np.linspace(0, n, chunks + 1).astype(np.int64), *args)
+    bounds = np.linspace(0, n, chunks + 1).astype(np.int64)
+    if chunks > 1:  # the kernel holds no GIL: chunks of episodes step side by side on Python's threads
+        with ThreadPoolExecutor(chunks) as pool:
+            list(pool.map(lambda j: _steps(bounds[j], bounds[j + 1], *args), range(chunks)))
     else:
         _steps(0, n, *args)
     if policy.record:
@@ -105,16 +139,19 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, pr
 
 
 @T.jit
-def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, bias,
-           m, member, masks, valid, default, turn_tab, speed_tab,
-           order, strength, by_action, group, t_values, last_turn, bid_bias, u, out_turn, out_speed, fired, kind, sensed,
-           tracked, detected, detected_at):  # fmt: skip
+def _steps(lo, hi, paths, c, mean, sd, draws, steps, state, bias, m, member, tb, group, t_values, last_turn, bid_bias, u,
+           out, score):  # fmt: skip
     """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``);
-    episode ``i`` moves with the model's member ``m[member[i]]``."""
+    episode ``i`` moves with the model's member ``m[member[i]]``. ``out`` is the decision's :class:`Choice`, with the
+    coarse values of every step (steps, 6, N) in place of one step's."""
+    z, rows, slot = draws.z, draws.rows, draws.slot
+    pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s = state
+    out_turn, out_speed, fired, kind, sensed = out.turn, out.speed, out.fired, out.kind, out.values
+    tracked, detected, detected_at = score.tracked, score.detected, score.detected_at
     readings = np.empty((4, hi - lo))
     me, it = T.TRACKER, T.TARGET
     e = slice(lo, hi)
-    draws = u.shape[1] > 0  # a finite bid bias: one draw per episode and step
+    drawn = u.shape[1] > 0  # a finite bid bias: one draw per episode and step
 
     f = np.empty(4 * WIDTH)
 
@@ -127,9 +164,8 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
 
     for t in range(steps):
         T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
-        decide(masks, OFFSETS, valid, default, turn_tab, speed_tab, order, strength, by_action, group[e], readings, t,
-             t_values[t], last_turn[e], bid_bias, u[t, e] if draws else u[t], TURN_RAD, SPEED_VALUES, BINS,
-             out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e])  # fmt: skip
+        decide(tb, SCALES, group[e], readings, t, t_values[t], last_turn[e], bid_bias, u[t, e] if drawn else u[t],
+               Choice(out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e]))  # fmt: skip
         for i in range(lo, hi):
             r = rows[i]
             cmd_h[me, i] = T.tracker_heading(heading[me, i], out_turn[i])
@@ -147,10 +183,3 @@ def _steps(lo, hi, paths, c, mean, sd, z, rows, slot, steps, pos, heading, turn_
                 prev[it, i, 0], prev[it, i, 1] = o[9], o[10]
             move(me, i)
         T.detect_and_track(c, z, rows[e], t, pos[:, e], speed[me, e], detected[e], detected_at[e], tracked[e])
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _steps_parallel(bounds, *args):
-    """The work of :func:`_steps`, in chunks of episodes on numba's threads."""
-    for j in numba.prange(bounds.shape[0] - 1):
-        _steps(bounds[j], bounds[j + 1], *args)

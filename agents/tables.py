@@ -11,13 +11,13 @@ the policy's step (``agents.decision``) and the compiled playout (``agents.playo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..world.task import jit
 from .rules import MAX_RULES, SIZES, Strategy
-from .sensors import SPEEDS, STRAIGHT, TURNS_DEG, coarse_one
+from .sensors import BINS, SPEEDS, STRAIGHT, TURNS_DEG, coarse_one
 
 TURN_RAD = np.deg2rad(np.array(TURNS_DEG))
 SPEED_VALUES = np.array(SPEEDS)
@@ -27,9 +27,9 @@ _BITS = np.left_shift(np.uint64(1), np.arange(MAX_RULES, dtype=np.uint64))
 MATCH_NONE, MATCH_PARTIAL, MATCH_DEFAULT, MATCH_FULL = -1, 0, 1, 2
 
 
-@dataclass(frozen=True)
-class RuleTables:
-    """Compiled strategies. Per strategy ``g``: bit position ``p`` holds rule ``order[g, p]``."""
+class RuleTables(NamedTuple):
+    """Compiled strategies. Per strategy ``g``: bit position ``p`` holds rule ``order[g, p]``. A named tuple, so
+    the kernels take it as one record."""
 
     masks: np.ndarray  # (G, sum of sensor sizes) uint64
     valid: np.ndarray  # (G,) uint64: bits of existing rules
@@ -43,6 +43,30 @@ class RuleTables:
     @property
     def groups(self) -> int:
         return self.valid.shape[0]
+
+
+class Scales(NamedTuple):
+    """The sensors' and the actions' scales the decision reads: each sensor's first column in the masks, the
+    turns (rad) and speeds of the actions, the speed's and the range's bins (``agents.sensors.BINS``)."""
+
+    offsets: np.ndarray
+    turn_rad: np.ndarray
+    speed_values: np.ndarray
+    bins: np.ndarray
+
+
+SCALES = Scales(OFFSETS, TURN_RAD, SPEED_VALUES, BINS)
+
+
+class Choice(NamedTuple):
+    """What the decision writes, per episode: the action (turn in rad, speed), the rule that fired and how it
+    matched at each step (``MATCH_*``), and the coarse sensor values it saw (6, N)."""
+
+    turn: np.ndarray
+    speed: np.ndarray
+    fired: np.ndarray
+    kind: np.ndarray
+    values: np.ndarray
 
 
 def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_strength: bool = True) -> RuleTables:
@@ -121,9 +145,13 @@ def _lowest_bit(x):
 
 
 @jit
-def decide(masks, offsets, valid, default, turn_tab, speed_tab, order, strength, by_action, group,
-         readings, t, t_value, last_turn, bid_bias, u, turn_rad, speed_values, bins, out_turn,
-         out_speed, fired, kind, values):  # fmt: skip
+def decide(tb, scales, group, readings, t, t_value, last_turn, bid_bias, u, out):
+    """Each episode's action at step ``t``: episode ``i`` plays strategy ``group[i]`` of the tables ``tb``
+    (:class:`RuleTables`) on its raw ``readings``, on the :class:`Scales`; into ``out`` (:class:`Choice`)."""
+    masks, valid, default, turn_tab, speed_tab, order, strength, by_action = (
+        tb.masks, tb.valid, tb.default, tb.turn, tb.speed, tb.order, tb.strength, tb.by_action)  # fmt: skip
+    offsets, turn_rad, speed_values, bins = scales.offsets, scales.turn_rad, scales.speed_values, scales.bins
+    out_turn, out_speed, fired, kind, values = out.turn, out.speed, out.fired, out.kind, out.values
     zero = np.uint64(0)
     for i in range(group.shape[0]):
         g = group[i]

@@ -14,7 +14,7 @@ from anytime_learning.world import task as T
 
 
 def test_the_package_kernels_use_the_package_stamp() -> None:
-    for kernel in (playout._steps, playout._steps_parallel, T.read_sensors):
+    for kernel in (playout._steps, T.read_sensors):
         loc = kernel._cache._impl.locator
         assert isinstance(loc, kernel_cache._PackageStamp), type(loc)
         assert loc.get_source_stamp() == kernel_cache.source_stamp()

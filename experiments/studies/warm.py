@@ -41,8 +41,8 @@ def tiny(scenario: Scenario, threads: int = 1) -> Scenario:
 
 
 def compile_before_workers(scenario: Scenario, progress: bool = True, threads: int = 1) -> float:
-    """:func:`compile_kernels` in a fresh process of its own, which dies with this one: the caller's process never
-    starts numba's threads, which its forked workers could not use (numba's thread pool does not survive a fork).
+    """:func:`compile_kernels` in a fresh process of its own, which dies with this one: the caller's process, whose
+    workers are forked from it, stays as it was (no compiled code, no threads started; a fork copies neither well).
     It is only a head start: if it fails, the runs compile what they need, and the study goes on."""
     ctx = multiprocessing.get_context("spawn")
     t0 = time.perf_counter()
