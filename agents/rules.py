@@ -206,32 +206,8 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
         extra = [k for k in rule if k not in ("if", "then", "strength", "sd", "default")]
         if extra:
             raise fail(f"{key}.{str(extra[0])[:40]}", "unknown key; allowed: if, then, strength, sd, default")
-        cond = rule.get("if") or {}
-        if not isinstance(cond, dict):
-            raise fail(f"{key}.if", "expected a mapping of sensor: [low, high]")
-        for name, iv in cond.items():
-            if name not in SENSOR_INDEX:
-                raise fail(f"{key}.if.{str(name)[:40]}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
-            k = SENSOR_INDEX[name]
-            if not (isinstance(iv, list) and len(iv) == 2 and all(is_finite_number(x) for x in iv)):
-                raise fail(f"{key}.if.{name}", "expected [low, high], two finite numbers in world units")
-            if SENSORS[k].cyclic and abs(iv[1] - iv[0]) >= 360:  # the whole circle, e.g. [0, 360]
-                continue
-            try:
-                a, b = SENSORS[k].index(iv[0]), SENSORS[k].index(iv[1])
-            except ValueError as e:
-                raise fail(f"{key}.if.{name}", str(e)) from None
-            if a > b and not SENSORS[k].cyclic:
-                raise fail(f"{key}.if.{name}", "low > high is allowed only on cyclic sensors (bearing, heading)")
-            lo[j, k], hi[j, k] = a, b
-        then = rule.get("then")
-        if not isinstance(then, dict) or set(then) != {"turn", "speed"}:
-            raise fail(f"{key}.then", "expected {turn: deg, speed: units}")
-        if not is_finite_number(then["turn"]) or then["turn"] not in TURNS_DEG:
-            raise fail(f"{key}.then.turn", f"allowed: {[_num(t) for t in TURNS_DEG]}")
-        if not is_finite_number(then["speed"]) or then["speed"] not in SPEEDS:
-            raise fail(f"{key}.then.speed", f"allowed: {[_num(s) for s in SPEEDS]}")
-        turn[j], speed[j] = TURNS_DEG.index(then["turn"]), SPEEDS.index(then["speed"])
+        _condition(rule.get("if") or {}, key, lo[j], hi[j], fail)
+        turn[j], speed[j] = _action(rule.get("then"), key, fail)
         for k_, lim in (("strength", (-1.0, 2.0)), ("sd", (0.0, 2.0))):
             x = rule.get(k_, mean[j] if k_ == "strength" else 0.0)
             if not is_finite_number(x) or not lim[0] <= x <= lim[1]:
@@ -246,6 +222,38 @@ def from_dict(data: Any, source: str = "<strategy>") -> Strategy:
     if not isinstance(name, (str, int, float)) or isinstance(name, bool) or len(str(name)) > 200:
         raise fail("name", "expected a short string (at most 200 characters)")
     return Strategy(lo, hi, turn, speed, mean, var, default, None, str(name))
+
+
+def _condition(cond: Any, key: str, lo: np.ndarray, hi: np.ndarray, fail: Any) -> None:
+    """A rule's ``if``, checked, into its row of condition bounds ``lo``, ``hi`` (a sensor it leaves out: any value)."""
+    if not isinstance(cond, dict):
+        raise fail(f"{key}.if", "expected a mapping of sensor: [low, high]")
+    for name, iv in cond.items():
+        if name not in SENSOR_INDEX:
+            raise fail(f"{key}.if.{str(name)[:40]}", f"unknown sensor; allowed: {', '.join(SENSOR_INDEX)}")
+        k = SENSOR_INDEX[name]
+        if not (isinstance(iv, list) and len(iv) == 2 and all(is_finite_number(x) for x in iv)):
+            raise fail(f"{key}.if.{name}", "expected [low, high], two finite numbers in world units")
+        if SENSORS[k].cyclic and abs(iv[1] - iv[0]) >= 360:  # the whole circle, e.g. [0, 360]
+            continue
+        try:
+            a, b = SENSORS[k].index(iv[0]), SENSORS[k].index(iv[1])
+        except ValueError as e:
+            raise fail(f"{key}.if.{name}", str(e)) from None
+        if a > b and not SENSORS[k].cyclic:
+            raise fail(f"{key}.if.{name}", "low > high is allowed only on cyclic sensors (bearing, heading)")
+        lo[k], hi[k] = a, b
+
+
+def _action(then: Any, key: str, fail: Any) -> tuple[int, int]:
+    """A rule's ``then``, checked: the indices of its turn and speed in the action set."""
+    if not isinstance(then, dict) or set(then) != {"turn", "speed"}:
+        raise fail(f"{key}.then", "expected {turn: deg, speed: units}")
+    if not is_finite_number(then["turn"]) or then["turn"] not in TURNS_DEG:
+        raise fail(f"{key}.then.turn", f"allowed: {[_num(t) for t in TURNS_DEG]}")
+    if not is_finite_number(then["speed"]) or then["speed"] not in SPEEDS:
+        raise fail(f"{key}.then.speed", f"allowed: {[_num(s) for s in SPEEDS]}")
+    return TURNS_DEG.index(then["turn"]), SPEEDS.index(then["speed"])
 
 
 def is_whole_number(x: object) -> bool:

@@ -133,56 +133,17 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
     def fail(key: str, msg: str) -> StateError:
         return StateError(f"{path}: {key}: {msg}")
 
-    cap = _cap(config)
-    data = read_capped(path, cap, "learner state", StateError)
-    try:
-        _check_members(data, cap, fail)
-        with np.load(io.BytesIO(data), allow_pickle=False) as f:
-            z = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as e:
-        if isinstance(e, StateError):
-            raise
-        raise StateError(f"{path}: not a learner state ({type(e).__name__}); remove it or start a new --out") from None
-    try:
-        meta = json.loads(str(z["meta"]))
-    except (KeyError, ValueError):
-        raise fail("meta", "missing or not JSON") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        found = str(meta.get("format") if isinstance(meta, dict) else meta)[:20]
-        raise fail("meta.format", f"{found}; this version reads {FORMAT}")
-    if meta.get("tag") != tag:
-        raise fail("meta.tag", "made for another scenario, seed or configuration; use a new --out (or remove the state)")
-    gen, epoch = meta.get("generation"), meta.get("epoch")
-    if not (isinstance(gen, int) and 0 <= gen <= 10_000_000 and isinstance(epoch, int) and 0 <= epoch <= gen + 1):
-        raise fail("meta.generation", "expected whole numbers 0 <= epoch <= generation <= 10,000,000")
-    tgt = meta.get("target")
-    if not (isinstance(tgt, list) and len(tgt) == 2 and all(is_finite_number(x) and 0 <= x <= 2000 for x in tgt)):
-        raise fail("meta.target", "expected [mean, sd], finite and in [0, 2000]")
-    turn = meta.get("target_max_turn_deg")
-    if not (is_finite_number(turn) and 0 <= turn <= 180):
-        raise fail("meta.target_max_turn_deg", "expected a number in [0, 180]")
+    z = _read(path, config, fail)
+    meta = _meta(z, tag, fail)
+    gen, epoch, tgt, turn = meta["generation"], meta["epoch"], meta["target"], meta["target_max_turn_deg"]
     rng = np.random.Generator(np.random.PCG64())
     try:
         rng.bit_generator.state = meta["rng"]
     except (KeyError, TypeError, ValueError):
         raise fail("meta.rng", "not the state of a PCG64 generator") from None
-    population = _unpack("pop_", z, fail)
-    if len(population) != config.population:
-        raise fail("pop_counts", f"{len(population)} strategies; the configuration has population {config.population}")
-    hyp = _unpack("hyp_", z, fail) if len(z.get("hyp_counts", [])) else []
-    h_meta = meta.get("hypothesis")
-    if bool(hyp) != bool(h_meta) or (h_meta and not _scored(h_meta)):
-        raise fail("meta.hypothesis", "does not match the stored hypothesis")
-    best = _unpack("best_", z, fail) if len(z.get("best_counts", [])) else []
-    b_meta = meta.get("best")
-    if bool(best) != bool(b_meta) or (b_meta and not _scored(b_meta)):
-        raise fail("meta.best", "does not match the stored best hypothesis")
-    cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
-    keys = _numbers(z, "case_keys", np.zeros((0, 3)), fail)
-    scores = _numbers(z, "case_scores", np.zeros(0), fail)
-    shapes_ok = keys.shape == (len(cases), 3) and scores.shape == (len(cases),)
-    if not shapes_ok or not np.isfinite(keys).all() or not np.isfinite(scores).all():
-        raise fail("case_keys", "the case memory's keys and scores do not match its strategies")
+    population, hyp, best = _hypotheses(z, meta, config, fail)
+    h_meta, b_meta = meta.get("hypothesis"), meta.get("best")
+    cases, keys, scores = _cases(z, fail)
     fitness = _numbers(z, "fitness", None, fail)
     if fitness is not None and (fitness.shape != (len(population),) or not np.isfinite(fitness).all()):
         raise fail("fitness", "expected one finite fitness per strategy")
@@ -207,6 +168,72 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         baseline=base,
         best=Hypothesis(best[0], float(b_meta["score"]), int(b_meta["generation"])) if best else None,
     )
+
+
+def _read(path: Path, config: LearnerConfig, fail: Any) -> dict[str, np.ndarray]:
+    """The state file's arrays, its members and their declared sizes checked before numpy reads them."""
+    cap = _cap(config)
+    data = read_capped(path, cap, "learner state", StateError)
+    try:
+        _check_members(data, cap, fail)
+        with np.load(io.BytesIO(data), allow_pickle=False) as f:
+            z = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile) as e:
+        if isinstance(e, StateError):
+            raise
+        raise StateError(f"{path}: not a learner state ({type(e).__name__}); remove it or start a new --out") from None
+    return z
+
+
+def _meta(z: dict[str, np.ndarray], tag: str, fail: Any) -> dict:
+    """The state's header, checked: its format and tag, the generation and epoch, the target's speed and turn."""
+    try:
+        meta = json.loads(str(z["meta"]))
+    except (KeyError, ValueError):
+        raise fail("meta", "missing or not JSON") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        found = str(meta.get("format") if isinstance(meta, dict) else meta)[:20]
+        raise fail("meta.format", f"{found}; this version reads {FORMAT}")
+    if meta.get("tag") != tag:
+        raise fail("meta.tag", "made for another scenario, seed or configuration; use a new --out (or remove the state)")
+    gen, epoch = meta.get("generation"), meta.get("epoch")
+    if not (isinstance(gen, int) and 0 <= gen <= 10_000_000 and isinstance(epoch, int) and 0 <= epoch <= gen + 1):
+        raise fail("meta.generation", "expected whole numbers 0 <= epoch <= generation <= 10,000,000")
+    tgt = meta.get("target")
+    if not (isinstance(tgt, list) and len(tgt) == 2 and all(is_finite_number(x) and 0 <= x <= 2000 for x in tgt)):
+        raise fail("meta.target", "expected [mean, sd], finite and in [0, 2000]")
+    turn = meta.get("target_max_turn_deg")
+    if not (is_finite_number(turn) and 0 <= turn <= 180):
+        raise fail("meta.target_max_turn_deg", "expected a number in [0, 180]")
+    return meta
+
+
+def _hypotheses(z: dict[str, np.ndarray], meta: dict, config: LearnerConfig,
+                fail: Any) -> tuple[list[Strategy], list[Strategy], list[Strategy]]:  # fmt: skip
+    """The population, and the hypothesis and the best one (each a list of none or one), checked against the header."""
+    population = _unpack("pop_", z, fail)
+    if len(population) != config.population:
+        raise fail("pop_counts", f"{len(population)} strategies; the configuration has population {config.population}")
+    hyp = _unpack("hyp_", z, fail) if len(z.get("hyp_counts", [])) else []
+    h_meta = meta.get("hypothesis")
+    if bool(hyp) != bool(h_meta) or (h_meta and not _scored(h_meta)):
+        raise fail("meta.hypothesis", "does not match the stored hypothesis")
+    best = _unpack("best_", z, fail) if len(z.get("best_counts", [])) else []
+    b_meta = meta.get("best")
+    if bool(best) != bool(b_meta) or (b_meta and not _scored(b_meta)):
+        raise fail("meta.best", "does not match the stored best hypothesis")
+    return population, hyp, best
+
+
+def _cases(z: dict[str, np.ndarray], fail: Any) -> tuple[list[Strategy], np.ndarray, np.ndarray]:
+    """The case memory: its strategies, and their keys and scores, checked to match them."""
+    cases = _unpack("case_", z, fail) if len(z.get("case_counts", [])) else []
+    keys = _numbers(z, "case_keys", np.zeros((0, 3)), fail)
+    scores = _numbers(z, "case_scores", np.zeros(0), fail)
+    shapes_ok = keys.shape == (len(cases), 3) and scores.shape == (len(cases),)
+    if not shapes_ok or not np.isfinite(keys).all() or not np.isfinite(scores).all():
+        raise fail("case_keys", "the case memory's keys and scores do not match its strategies")
+    return cases, keys, scores
 
 
 MEMBERS = frozenset(

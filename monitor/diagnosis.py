@@ -273,6 +273,99 @@ def _k_step(log: EpisodeLog | ObservedLog, model: ModelParams, k: int) -> np.nda
     return observed_k_step(log, model, k) if isinstance(log, ObservedLog) else k_step(log, model, k)
 
 
+def _check_steps(log_ho: EpisodeLog | ObservedLog) -> None:
+    """Refuse a deployment's record of episodes too short to start the model from."""
+    if isinstance(log_ho, ObservedLog) and log_ho.steps < 2:
+        raise InputError(f"world.task.steps: {log_ho.steps}-step episodes give a record two poses each, and no velocity "
+                         "to start the model from; a record needs episodes of at least 2 steps (or --privileged)")  # fmt: skip
+
+
+def _check_transitions(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog, n_ho: int, n_fit: int) -> None:
+    """Refuse a deployment's record that leaves either half no step the model can judge."""
+    if isinstance(log_ho, ObservedLog) and not (n_ho and n_fit):
+        o = log_ho.observation
+        raise InputError(f"monitor.observation: a pose every {o.pose_every} steps with {o.dropout:.0%} missing leaves "
+                         f"{'no held-out' if not n_ho else 'no fitting'} step whose motion the model can judge in "
+                         f"{log_fit.n + log_ho.n} episodes of {log_ho.steps} steps; log more episodes or poses")  # fmt: skip
+
+
+def _selection(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog, strategies: list[Strategy],
+               task: TaskParams, target: TargetSpeed, base: ModelParams, config: DiagnosisConfig, rng: np.random.Generator,
+               decision: DecisionSettings | None, sit: dict) -> tuple[dict, ModelParams, dict]:  # fmt: skip
+    """The catalogue's forward selection above the floor of ``base``, then (from a deployment's record) the
+    target's dynamics fitted to its track: the selection, the model it ends with and the target's record."""
+    names = [s.name for s in strategies]
+    floor0 = gap(floor_residuals(log_ho, strategies, task, target, base, decision, rng))
+    sel = select(log_fit, log_ho, base, config, sit, names, rng, floor0)
+    final = sel["final"]
+    target_fit = {}
+    if isinstance(log_fit, ObservedLog):  # the target's dynamics: its motion is not replayed, its track is matched
+        final, target_fit = fit_target(log_fit, strategies, task, target, final, decision, rng)
+        sel = _with_target(sel, final, target_fit)
+    return sel, final, target_fit
+
+
+def _discovered_residual(log_fit: EpisodeLog | ObservedLog, final: ModelParams, discovered: list[dict]) -> dict[str, dict]:
+    """The discovered terms as the model's residual extension, refitted through its step."""
+    # what the model misses, added back: to its motion as found; to its range reading, the reading's residual is
+    # reading minus the model's, so the model's reading gains minus what it misses
+    found = {d["variable"]: ({t: -c for t, c in d["coefficients"].items()} if d["variable"].endswith("range_reading")
+                             else d["coefficients"]) for d in discovered}  # fmt: skip
+    return fit_residual(log_fit, final, found)
+
+
+def _verdict(sel: dict, config: DiagnosisConfig, heldout: int, gap0: float, n_ho: int, remaining: dict, discovered: list[dict],
+             kstep: tuple[np.ndarray, np.ndarray], tasks: tuple[dict, dict]) -> dict:  # fmt: skip
+    """The verdict on the catalogue: the effects chosen, their values and intervals, whether the tests can decide,
+    and how far the gap closes (``kstep``: the k-step errors before and after; ``tasks``: the task gaps)."""
+    chosen = sel["chosen"]
+    kb, ka = kstep
+    tg0, tg1 = tasks
+    rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
+    pairs = [d["pair"] for d in sel["inseparable"]]
+    power = decidability(heldout, len(config.candidates), config.alpha)
+    closure = 1.0 - sel["gap"] / gap0 if gap0 > 0 else 0.0
+    worse = sel["gap"] > gap0 * (1 + 1e-9)  # a model worse than the one given explains nothing
+    return {
+        "effects": chosen,
+        "params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items() if nm in chosen},
+        "model_params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items()},
+        "intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in chosen},
+        "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in sel["values"]},
+        "unidentifiable": sel["unidentifiable"],
+        "dropped": sel["dropped"],
+        "decidable": power["decidable"],
+        "power": power,
+        "explained": bool(chosen or sel["dropped"]) and not remaining["significant"] and not worse and power["decidable"],
+        "significant_gap": bool(chosen or sel["dropped"]) or remaining["significant"],
+        "remaining_gap": remaining,
+        "inseparable": pairs,
+        "discovered": discovered,
+        "closure": closure,
+        "one_step_rms_before": rms0,
+        "one_step_rms_after": float(np.sqrt(sel["gap"] / max(n_ho, 1))),
+        "kstep_before": _mean(kb),
+        "kstep_after": _mean(ka),
+        "kstep_closure": 1.0 - _mean(ka) / _mean(kb) if _mean(kb) > 0 else 0.0,
+        "task_gap_before": tg0["gap"],
+        "task_gap_after": tg1["gap"],
+        "rank_correlation_before": tg0["rank_correlation"],
+        "rank_correlation_after": tg1["rank_correlation"],
+    }
+
+
+def _residual_verdict(found: dict, gap_r: float, sel_gap: float, floor_gap: float, n_ho: int, tg1: dict,
+                      tg2: dict | None) -> dict:  # fmt: skip
+    """The verdict on the discovered residual: its terms, and how far it closes the gap the catalogue leaves."""
+    return {
+        "residual": found,  # the discovered terms as the model's residual extension (world.residual)
+        "one_step_rms_residual": float(np.sqrt(gap_r / max(n_ho, 1))),
+        # of what the catalogue's model leaves above its floor, the share the residual closes on held-out episodes
+        "residual_closure": (sel_gap - gap_r) / (sel_gap - floor_gap) if found and sel_gap > floor_gap else 0.0,
+        "task_gap_residual": tg1["gap"] if tg2 is None else tg2["gap"],
+    }
+
+
 @ONE_BLAS_THREAD
 def diagnose(
     log_fit: EpisodeLog | ObservedLog,
@@ -287,36 +380,19 @@ def diagnose(
 ) -> dict:
     """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``). A residual ``base`` carries is set aside:
     the catalogue is refitted, and the residual discovered again, from the logged episodes."""
-    if isinstance(log_ho, ObservedLog) and log_ho.steps < 2:
-        raise InputError(f"world.task.steps: {log_ho.steps}-step episodes give a record two poses each, and no velocity "
-                         "to start the model from; a record needs episodes of at least 2 steps (or --privileged)")  # fmt: skip
+    _check_steps(log_ho)
     base = dataclasses.replace(base, residual=Residual())
     res0 = residuals(log_ho, base)
     gap0 = gap(res0)
     n_ho, n_fit = transitions(res0), transitions(residuals(log_fit, base))
-    if isinstance(log_ho, ObservedLog) and not (n_ho and n_fit):
-        o = log_ho.observation
-        raise InputError(f"monitor.observation: a pose every {o.pose_every} steps with {o.dropout:.0%} missing leaves "
-                         f"{'no held-out' if not n_ho else 'no fitting'} step whose motion the model can judge in "
-                         f"{log_fit.n + log_ho.n} episodes of {log_ho.steps} steps; log more episodes or poses")  # fmt: skip
+    _check_transitions(log_fit, log_ho, n_ho, n_fit)
     sit = situations(states(log_ho, base), task)
-    names = [s.name for s in strategies]
-    floor0 = gap(floor_residuals(log_ho, strategies, task, target, base, decision, rng))
-    sel = select(log_fit, log_ho, base, config, sit, names, rng, floor0)
-    final, chosen = sel["final"], sel["chosen"]
-    target_fit = {}
-    if isinstance(log_fit, ObservedLog):  # the target's dynamics: its motion is not replayed, its track is matched
-        final, target_fit = fit_target(log_fit, strategies, task, target, final, decision, rng)
-        sel = _with_target(sel, final, target_fit)
+    sel, final, target_fit = _selection(log_fit, log_ho, strategies, task, target, base, config, rng, decision, sit)
     floor = floor_residuals(log_ho, strategies, task, target, final, decision, rng)
     disc = discover(log_fit, log_ho, final, floor, config.min_closure, config.alpha)
     remaining = disc["remaining_gap"]
     discovered = disc["discovered"] if remaining["significant"] else []  # beyond the catalogue only when it is needed
-    # what the model misses, added back: to its motion as found; to its range reading, the reading's residual is
-    # reading minus the model's, so the model's reading gains minus what it misses
-    found = {d["variable"]: ({t: -c for t, c in d["coefficients"].items()} if d["variable"].endswith("range_reading")
-                             else d["coefficients"]) for d in discovered}  # fmt: skip
-    found = fit_residual(log_fit, final, found)
+    found = _discovered_residual(log_fit, final, discovered)
     with_residual = dataclasses.replace(final, residual=from_coefficients(found))
     gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]
     floor_gap = gap(floor)
@@ -324,11 +400,6 @@ def diagnose(
     kb, ka = _k_step(log_ho, base, config.k), _k_step(log_ho, final, config.k)
     tg0 = task_gap(log_ho, strategies, task, target, base, decision, rng)
     tg1 = task_gap(log_ho, strategies, task, target, final, decision, rng)
-    rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
-    pairs = [d["pair"] for d in sel["inseparable"]]
-    power = decidability(log_ho.n, len(config.candidates), config.alpha)
-    closure = 1.0 - sel["gap"] / gap0 if gap0 > 0 else 0.0
-    worse = sel["gap"] > gap0 * (1 + 1e-9)  # a model worse than the one given explains nothing
     return {
         "where": where(res0, sit, rng, config.bootstrap),
         "where_by_variable": by_variable(res0),
@@ -337,35 +408,8 @@ def diagnose(
         "selection": sel["rounds"],
         "inseparable": sel["inseparable"],
         "verdict": {
-            "effects": chosen,
-            "params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items() if nm in chosen},
-            "model_params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items()},
-            "intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in chosen},
-            "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in sel["values"]},
-            "unidentifiable": sel["unidentifiable"],
-            "dropped": sel["dropped"],
-            "decidable": power["decidable"],
-            "power": power,
-            "explained": bool(chosen or sel["dropped"]) and not remaining["significant"] and not worse and power["decidable"],
-            "significant_gap": bool(chosen or sel["dropped"]) or remaining["significant"],
-            "remaining_gap": remaining,
-            "inseparable": pairs,
-            "discovered": discovered,
-            "closure": closure,
-            "one_step_rms_before": rms0,
-            "one_step_rms_after": float(np.sqrt(sel["gap"] / max(n_ho, 1))),
-            "kstep_before": _mean(kb),
-            "kstep_after": _mean(ka),
-            "kstep_closure": 1.0 - _mean(ka) / _mean(kb) if _mean(kb) > 0 else 0.0,
-            "task_gap_before": tg0["gap"],
-            "task_gap_after": tg1["gap"],
-            "rank_correlation_before": tg0["rank_correlation"],
-            "rank_correlation_after": tg1["rank_correlation"],
-            "residual": found,  # the discovered terms as the model's residual extension (world.residual)
-            "one_step_rms_residual": float(np.sqrt(gap_r / max(n_ho, 1))),
-            # of what the catalogue's model leaves above its floor, the share the residual closes on held-out episodes
-            "residual_closure": (sel["gap"] - gap_r) / (sel["gap"] - floor_gap) if found and sel["gap"] > floor_gap else 0.0,
-            "task_gap_residual": tg1["gap"] if tg2 is None else tg2["gap"],
+            **_verdict(sel, config, log_ho.n, gap0, n_ho, remaining, discovered, (kb, ka), (tg0, tg1)),
+            **_residual_verdict(found, gap_r, sel["gap"], floor_gap, n_ho, tg1, tg2),
         },
         "task": {"before": tg0, "after": tg1},
         "mode": "observable" if isinstance(log_ho, ObservedLog) else "privileged",

@@ -130,33 +130,48 @@ def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog
     gap0 = gap(ho_r.res)
     entries, preds = [], {}
     for target in TARGETS:
-        kind = target.split(".")[1]
-        yf, yh = fit_r.miss[target], ho_r.miss[target]
-        xf, xh = fit_r.library[kind][:, agent_of[target]], ho_r.library[kind][:, agent_of[target]]
-        okf, okh = np.isfinite(yf), np.isfinite(yh)
-        if okf.sum() < 2 * xf.shape[-1] or okh.sum() < 2:
-            continue
-        chosen = _select(xf[okf], yf[okf], yf.shape[1])
-        if not chosen:
-            continue
-        beta, *_ = np.linalg.lstsq(xf[okf][:, chosen], yf[okf], rcond=None)
-        pred = np.where(okh, xh[:, :, chosen] @ beta, 0.0)
-        sse0 = float(np.sum(yh[okh] ** 2))
-        sse1 = float(np.sum((yh[okh] - pred[okh]) ** 2))
-        n = yh.shape[1]  # BIC counts episodes: the steps of one episode are not independent
-        delta_bic = n * np.log(max(sse0, 1e-300) / max(sse1, 1e-300)) - len(chosen) * np.log(n)
-        closure = 1.0 - gap(_corrected(ho_r, {target: pred})) / gap0 if gap0 > 0 else 0.0
-        own = 1.0 - sse1 / sse0 if sse0 > 0 else 0.0  # of this variable's own held-out miss
-        coef = {LIBRARY[kind][c]: float(b) for c, b in zip(chosen, beta, strict=True)}
-        # positive evidence, or (on few episodes, where BIC's per-term price in episodes is high) any evidence for a
-        # formula that closes a material share of its variable's own held-out miss
-        if (delta_bic > 2 or (delta_bic > 0 and own >= min_closure)) and closure >= TRACE:
-            preds[target] = pred
-            entries.append({"variable": target, "formula": formula(target, coef), "coefficients": coef,
-                            "heldout_closure": float(closure), "variable_closure": float(own),
-                            "support": _support(delta_bic, closure, own, min_closure),
-                            "delta_bic": float(delta_bic)})  # fmt: skip
+        found = _formula_of(target, agent_of[target], fit_r, ho_r, gap0, min_closure)
+        if found is not None:
+            entries.append(found[0])
+            preds[target] = found[1]
     entries.sort(key=lambda e: -e["heldout_closure"])
+    return {"discovered": entries, "remaining_gap": _remaining_gap(log_ho, ho_r, floor, preds, gap0, min_closure, alpha)}
+
+
+def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0: float,
+                min_closure: float) -> tuple[dict, np.ndarray] | None:  # fmt: skip
+    """The formula found for one target on the fitting episodes and its held-out prediction (None: nothing to report)."""
+    kind = target.split(".")[1]
+    yf, yh = fit_r.miss[target], ho_r.miss[target]
+    xf, xh = fit_r.library[kind][:, agent], ho_r.library[kind][:, agent]
+    okf, okh = np.isfinite(yf), np.isfinite(yh)
+    if okf.sum() < 2 * xf.shape[-1] or okh.sum() < 2:
+        return None
+    chosen = _select(xf[okf], yf[okf], yf.shape[1])
+    if not chosen:
+        return None
+    beta, *_ = np.linalg.lstsq(xf[okf][:, chosen], yf[okf], rcond=None)
+    pred = np.where(okh, xh[:, :, chosen] @ beta, 0.0)
+    sse0 = float(np.sum(yh[okh] ** 2))
+    sse1 = float(np.sum((yh[okh] - pred[okh]) ** 2))
+    n = yh.shape[1]  # BIC counts episodes: the steps of one episode are not independent
+    delta_bic = n * np.log(max(sse0, 1e-300) / max(sse1, 1e-300)) - len(chosen) * np.log(n)
+    closure = 1.0 - gap(_corrected(ho_r, {target: pred})) / gap0 if gap0 > 0 else 0.0
+    own = 1.0 - sse1 / sse0 if sse0 > 0 else 0.0  # of this variable's own held-out miss
+    coef = {LIBRARY[kind][c]: float(b) for c, b in zip(chosen, beta, strict=True)}
+    # positive evidence, or (on few episodes, where BIC's per-term price in episodes is high) any evidence for a
+    # formula that closes a material share of its variable's own held-out miss
+    if (delta_bic > 2 or (delta_bic > 0 and own >= min_closure)) and closure >= TRACE:
+        return ({"variable": target, "formula": formula(target, coef), "coefficients": coef,
+                 "heldout_closure": float(closure), "variable_closure": float(own),
+                 "support": _support(delta_bic, closure, own, min_closure),
+                 "delta_bic": float(delta_bic)}, pred)  # fmt: skip
+    return None
+
+
+def _remaining_gap(log_ho: EpisodeLog | ObservedLog, ho_r: Residuals, floor: np.ndarray, preds: dict[str, np.ndarray],
+                   gap0: float, min_closure: float, alpha: float) -> dict:  # fmt: skip
+    """The tests of the gap the found formulas leave: does it exceed the floor, do they predict it."""
     after = _corrected(ho_r, preds)
     total = 1.0 - gap(after) / gap0 if gap0 > 0 else 0.0
     eps = episode_gaps(ho_r.res)
@@ -171,18 +186,15 @@ def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog
     exceeds = p_excess < alpha / 2 and excess >= min_closure
     predictable = p_pred < alpha / 2 and total >= min_closure
     return {
-        "discovered": entries,
-        "remaining_gap": {
-            "one_step_rms": float(np.sqrt(gap0 / max(n_tr, 1))),
-            "floor": float(np.sqrt(gap(floor) / max(int(np.isfinite(floor[:OBS]).sum()), 1))),
-            "p_value": min(1.0, 2.0 * min(p_excess, p_pred)),  # either test, Bonferroni over the two
-            "excess_share": excess,
-            "excess_p_value": p_excess,
-            "predictable_share": float(total),
-            "predictable_p_value": p_pred,
-            "unpredictable_rms": float(np.sqrt(gap(after) / max(n_tr, 1))),
-            "significant": bool(exceeds or predictable),
-        },
+        "one_step_rms": float(np.sqrt(gap0 / max(n_tr, 1))),
+        "floor": float(np.sqrt(gap(floor) / max(int(np.isfinite(floor[:OBS]).sum()), 1))),
+        "p_value": min(1.0, 2.0 * min(p_excess, p_pred)),  # either test, Bonferroni over the two
+        "excess_share": excess,
+        "excess_p_value": p_excess,
+        "predictable_share": float(total),
+        "predictable_p_value": p_pred,
+        "unpredictable_rms": float(np.sqrt(gap(after) / max(n_tr, 1))),
+        "significant": bool(exceeds or predictable),
     }
 
 

@@ -123,80 +123,103 @@ def fit(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names:
     screen: dict[int, float] = {}
     if "actuation_delay" in names:
         names.remove("actuation_delay")
-        # a new delay: screen the whole grid at the starting values; one already fitted: its neighbours at the values
-        # fitted with it (an effect chosen after it may have stood in for a step of it). Then fit the two best.
-        # a delay of a whole episode or more: no command lands within one, so all such delays are alike (the top)
-        top = min(int(SPACE["actuation_delay"][0].hi), log.steps)
-        known = fixed.get("actuation_delay")
-        k = None if known is None else min(int(round(float(known[0]))), top)  # one the episodes cannot show: the top
-        grid = range(top + 1) if k is None else range(max(k - 1, 0), min(k + 1, top) + 1)
-        start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
-        screen = {d: gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid}
+        screen = _screen_delays(log, base, fixed, names)
         delays = sorted(screen, key=lambda d: (screen[d], d))[:2]
     best: Fit | None = None
     best_cost = np.inf
     refit: dict[int, float] = {}  # the fitted delays' costs, the other effects refitted with each
     best_steps = 0  # the best fit's transitions (the delay interval's tolerance)
     for d in delays:
-        extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
-        scales = _screen_bounds(log, base, fixed, names, extra)
-        start, lo, hi, held = [], [], [], []
-        for nm in names:
-            cur, given = fixed.get(nm), effect_params(base, nm)  # a held parameter: the model's value where it has one
-            for j, p in enumerate(SPACE[nm]):
-                unseen = observed and p.name.startswith("target")
-                held_at = given[j] if given is not None else p.null
-                start.append(cur[j] if cur is not None else held_at if unseen else p.start * scales.get(nm, 1.0))
-                lo.append(p.lo)
-                hi.append(p.hi)
-                held.append(unseen)
-
-        def unpack(x: np.ndarray, extra: dict = extra) -> dict[str, np.ndarray]:
-            out, i = dict(fixed), 0
-            out.update(extra)
-            for nm in names:
-                k = len(SPACE[nm])
-                out[nm] = x[i : i + k]
-                i += k
-            return out
-
-        if not names:
-            values = unpack(np.zeros(0))
-            res = residuals(log, with_effects(base, values))
-            cost = gap(res)
-            result = Fit(values)
-        else:
-            x0 = np.clip(np.array(start, float), lo, hi)
-            free = ~np.array(held, bool)
-
-            def run(xf: np.ndarray, x0: np.ndarray = x0, free: np.ndarray = free, unpack=unpack) -> np.ndarray:
-                return _vector(residuals(log, with_effects(base, unpack(_put(x0, free, xf)))))
-
-            r = optimize.least_squares(run, x0[free], bounds=(np.array(lo)[free], np.array(hi)[free]), diff_step=1e-3,
-                                       x_scale="jac", max_nfev=60 + 15 * int(free.sum()))  # fmt: skip
-            jac = np.zeros((len(r.fun), len(x0)))  # a held parameter: no column, so an unbounded interval
-            jac[:, free] = r.jac
-            r = optimize.OptimizeResult(x=_put(x0, free, r.x), jac=jac, fun=r.fun)
-            values = unpack(r.x)
-            res = residuals(log, with_effects(base, values))
-            cost = gap(res)
-            ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1),
-                            log.n if isinstance(log, ObservedLog) else None)  # fmt: skip
-            result = Fit(values, ci, _unidentifiable(ci))
+        result, cost, res = _fit_at(log, base, fixed, names, observed, d)
         if d is not None:
             refit[d] = cost
         if cost < best_cost:
             best_cost, best, best_steps = cost, result, transitions(res)
     assert best is not None
     if screen:  # the delays the data cannot rule out: a cost no worse than a chi-square(1) step
-        d = int(round(best.values["actuation_delay"][0]))
-        tol = 3.84 * best_cost / max(best_steps, 1)
-        # a new delay: the whole grid's screen; one searched again: its refitted neighbours only (the screen there is
-        # at the values fitted with the old delay, which favours it), so the interval is at most a step either side
-        ok = [k for k, c in screen.items() if c <= screen[d] + tol] if known is None else \
-            [k for k, c in refit.items() if c <= best_cost + tol]  # fmt: skip
-        best.ci["actuation_delay"] = np.array([[float(min(*ok, d)), float(max(*ok, d))]])
+        _delay_interval(best, best_cost, best_steps, screen, refit, fixed.get("actuation_delay"))
     return best
+
+
+def _screen_delays(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names: list[str]) -> dict[int, float]:
+    """The gap at each delay of the grid (a new delay) or of the fitted one's neighbours, the other effects held."""
+    # a new delay: screen the whole grid at the starting values; one already fitted: its neighbours at the values
+    # fitted with it (an effect chosen after it may have stood in for a step of it). Then fit the two best.
+    # a delay of a whole episode or more: no command lands within one, so all such delays are alike (the top)
+    top = min(int(SPACE["actuation_delay"][0].hi), log.steps)
+    known = fixed.get("actuation_delay")
+    k = None if known is None else min(int(round(float(known[0]))), top)  # one the episodes cannot show: the top
+    grid = range(top + 1) if k is None else range(max(k - 1, 0), min(k + 1, top) + 1)
+    start = {**{nm: np.array([p.start for p in SPACE[nm]]) for nm in names}, **fixed}
+    return {d: gap(residuals(log, with_effects(base, {**start, "actuation_delay": np.array([float(d)])}))) for d in grid}
+
+
+def _fit_at(log: EpisodeLog, base: ModelParams, fixed: dict[str, np.ndarray], names: list[str], observed: bool,
+            d: int | None) -> tuple[Fit, float, np.ndarray]:  # fmt: skip
+    """The fit of ``names`` with the delay held at ``d`` (None: no delay of its own): the fit, its gap, its residuals."""
+    extra = {} if d is None else {"actuation_delay": np.array([float(d)])}
+    scales = _screen_bounds(log, base, fixed, names, extra)
+    start, lo, hi, held = _starts(base, fixed, names, observed, scales)
+
+    def unpack(x: np.ndarray, extra: dict = extra) -> dict[str, np.ndarray]:
+        out, i = dict(fixed), 0
+        out.update(extra)
+        for nm in names:
+            k = len(SPACE[nm])
+            out[nm] = x[i : i + k]
+            i += k
+        return out
+
+    if not names:
+        values = unpack(np.zeros(0))
+        res = residuals(log, with_effects(base, values))
+        cost = gap(res)
+        return Fit(values), cost, res
+    x0 = np.clip(np.array(start, float), lo, hi)
+    free = ~np.array(held, bool)
+
+    def run(xf: np.ndarray, x0: np.ndarray = x0, free: np.ndarray = free, unpack=unpack) -> np.ndarray:
+        return _vector(residuals(log, with_effects(base, unpack(_put(x0, free, xf)))))
+
+    r = optimize.least_squares(run, x0[free], bounds=(np.array(lo)[free], np.array(hi)[free]), diff_step=1e-3,
+                               x_scale="jac", max_nfev=60 + 15 * int(free.sum()))  # fmt: skip
+    jac = np.zeros((len(r.fun), len(x0)))  # a held parameter: no column, so an unbounded interval
+    jac[:, free] = r.jac
+    r = optimize.OptimizeResult(x=_put(x0, free, r.x), jac=jac, fun=r.fun)
+    values = unpack(r.x)
+    res = residuals(log, with_effects(base, values))
+    cost = gap(res)
+    ci = _intervals(r, names, int(_defined(res).sum()), np.isfinite(res[_defined(res)]).reshape(-1),
+                    log.n if isinstance(log, ObservedLog) else None)  # fmt: skip
+    return Fit(values, ci, _unidentifiable(ci)), cost, res
+
+
+def _starts(base: ModelParams, fixed: dict[str, np.ndarray], names: list[str], observed: bool,
+            scales: dict[str, float]) -> tuple[list[float], list[float], list[float], list[bool]]:  # fmt: skip
+    """Each parameter's start, bounds, and whether it is held (a target's, which a deployment's record cannot move)."""
+    start, lo, hi, held = [], [], [], []
+    for nm in names:
+        cur, given = fixed.get(nm), effect_params(base, nm)  # a held parameter: the model's value where it has one
+        for j, p in enumerate(SPACE[nm]):
+            unseen = observed and p.name.startswith("target")
+            held_at = given[j] if given is not None else p.null
+            start.append(cur[j] if cur is not None else held_at if unseen else p.start * scales.get(nm, 1.0))
+            lo.append(p.lo)
+            hi.append(p.hi)
+            held.append(unseen)
+    return start, lo, hi, held
+
+
+def _delay_interval(best: Fit, best_cost: float, best_steps: int, screen: dict[int, float], refit: dict[int, float],
+                    known: np.ndarray | None) -> None:  # fmt: skip
+    """The delays the data cannot rule out, as ``best``'s interval of the delay: a cost no worse than a chi-square(1) step."""
+    d = int(round(best.values["actuation_delay"][0]))
+    tol = 3.84 * best_cost / max(best_steps, 1)
+    # a new delay: the whole grid's screen; one searched again: its refitted neighbours only (the screen there is
+    # at the values fitted with the old delay, which favours it), so the interval is at most a step either side
+    ok = [k for k, c in screen.items() if c <= screen[d] + tol] if known is None else \
+        [k for k, c in refit.items() if c <= best_cost + tol]  # fmt: skip
+    best.ci["actuation_delay"] = np.array([[float(min(*ok, d)), float(max(*ok, d))]])
 
 
 def _put(x0: np.ndarray, free: np.ndarray, xf: np.ndarray) -> np.ndarray:

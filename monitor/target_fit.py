@@ -79,8 +79,23 @@ def fit_target(log: ObservedLog, strategies: list[Strategy], task: TaskParams, t
     cov = np.cov(boot.T) * (1.0 + 1.0 / SIMULATED)  # the logged episodes' sampling, and the simulation's
     scale = np.sqrt(np.clip(np.diag(cov), 1e-12, None))
     cost = lambda x: (simulated(x) - observed) / scale
-    # starts: a turn limit at the largest turns the track shows (one that does not bind has no slope), and lags
-    # from quick to slow (the model's own among them)
+    x0 = min(_starts(model, names, observed, lo, hi), key=lambda x: float(np.sum(cost(x) ** 2)))
+    r = optimize.least_squares(cost, x0, bounds=(lo, hi), diff_step=0.05, max_nfev=40)
+    sd, misfit = _sd(r, scale, cov, observed)
+    # a parameter the track does not pin down (an interval wider than its range) keeps the model's value: a flat
+    # or two-moded cost (12 episodes in the model monitor's window gave a lag of 10.5 [-0.1, 21.1]) is no evidence
+    given = np.array([effect_params(model, nm)[j] for nm, j in names], float)
+    pinned = np.isfinite(sd) & (2 * 1.96 * sd <= hi - lo)
+    kept = [f"{nm}.{SPACE[nm][j].name}" for (nm, j), p in zip(names, pinned, strict=True) if not p]
+    x = np.where(pinned, r.x, given)
+    fitted = put(x)
+    return fitted, _record(names, x, sd, observed, r.fun * scale + observed, misfit, kept)
+
+
+def _starts(model: ModelParams, names: list[tuple[str, int]], observed: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray) -> list[np.ndarray]:  # fmt: skip
+    """The fit's candidate starts (the least costly is taken): a turn limit at the largest turns the track shows
+    (one that does not bind has no slope), and lags from quick to slow (the model's own among them)."""
     starts = []
     for lag in (effect_params(model, "speed_lag")[1] if ("speed_lag", 1) in names else None, *START_LAGS):
         x = np.array([effect_params(model, nm)[j] for nm, j in names], float)
@@ -90,8 +105,11 @@ def fit_target(log: ObservedLog, strategies: list[Strategy], task: TaskParams, t
             elif lag is not None:
                 x[k] = lag
         starts.append(np.clip(x, lo, hi))
-    x0 = min(starts, key=lambda x: float(np.sum(cost(x) ** 2)))
-    r = optimize.least_squares(cost, x0, bounds=(lo, hi), diff_step=0.05, max_nfev=40)
+    return starts
+
+
+def _sd(r: optimize.OptimizeResult, scale: np.ndarray, cov: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, float]:
+    """The parameters' standard errors from the sandwich, widened by the misfit; and the misfit per degree of freedom."""
     jac = np.asarray(r.jac) * scale[:, None]  # d statistics / d parameters
     sd = np.full(len(r.x), np.inf)  # a parameter the statistics do not move (a limit that never binds): unbounded
     live = np.abs(jac / scale[:, None]).max(axis=0) > 1e-6
@@ -103,17 +121,15 @@ def fit_target(log: ObservedLog, strategies: list[Strategy], task: TaskParams, t
     # part of the uncertainty: the intervals widen by the root of the misfit per degree of freedom (a dispersion)
     misfit = float(np.sum(r.fun**2)) / max(len(observed) - len(r.x), 1)
     sd *= np.sqrt(max(misfit, 1.0))
-    # a parameter the track does not pin down (an interval wider than its range) keeps the model's value: a flat
-    # or two-moded cost (12 episodes in the model monitor's window gave a lag of 10.5 [-0.1, 21.1]) is no evidence
-    given = np.array([effect_params(model, nm)[j] for nm, j in names], float)
-    pinned = np.isfinite(sd) & (2 * 1.96 * sd <= hi - lo)
-    kept = [f"{nm}.{SPACE[nm][j].name}" for (nm, j), p in zip(names, pinned, strict=True) if not p]
-    x = np.where(pinned, r.x, given)
-    fitted = put(x)
-    record = {"params": {f"{nm}.{SPACE[nm][j].name}": round(float(v), 4) for (nm, j), v in zip(names, x, strict=True)},
-              "intervals": {f"{nm}.{SPACE[nm][j].name}": [round(float(v - 1.96 * s), 4), round(float(v + 1.96 * s), 4)]
-                            for (nm, j), v, s in zip(names, x, sd, strict=True)},
-              "statistics": {"observed": np.round(observed, 3).tolist(), "fitted": np.round(r.fun * scale + observed, 3).tolist()},
-              "misfit": round(misfit, 3), "kept": kept,
-              "method": "simulated moments of the target's measured track"}  # fmt: skip
-    return fitted, record
+    return sd, misfit
+
+
+def _record(names: list[tuple[str, int]], x: np.ndarray, sd: np.ndarray, observed: np.ndarray, fitted: np.ndarray,
+            misfit: float, kept: list[str]) -> dict:  # fmt: skip
+    """The fit's record: the values, their 95% intervals, the statistics observed and ``fitted``, the misfit."""
+    return {"params": {f"{nm}.{SPACE[nm][j].name}": round(float(v), 4) for (nm, j), v in zip(names, x, strict=True)},
+            "intervals": {f"{nm}.{SPACE[nm][j].name}": [round(float(v - 1.96 * s), 4), round(float(v + 1.96 * s), 4)]
+                          for (nm, j), v, s in zip(names, x, sd, strict=True)},
+            "statistics": {"observed": np.round(observed, 3).tolist(), "fitted": np.round(fitted, 3).tolist()},
+            "misfit": round(misfit, 3), "kept": kept,
+            "method": "simulated moments of the target's measured track"}  # fmt: skip

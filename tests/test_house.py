@@ -267,3 +267,17 @@ def test_no_module_reads_another_modules_private_names() -> None:
                 if ast.unparse(n) not in FOREIGN_PRIVATE:
                     found.append(f"{p}:{n.lineno} {ast.unparse(n)}")
     assert not found, "\n".join(found)
+
+
+MAX_FUNCTION_LINES = 60
+
+
+def test_no_function_over_60_lines_outside_the_compiled_kernels() -> None:
+    """A compiled kernel (``@jit``) keeps its loop whole: splitting it would cost calls in the hot path."""
+    long = []
+    for p in _sources():
+        for n in ast.walk(ast.parse(p.read_text())):
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno - n.lineno + 1 > MAX_FUNCTION_LINES:
+                if not any("jit" in ast.unparse(d) for d in n.decorator_list):
+                    long.append(f"{p}:{n.lineno} {n.name} ({n.end_lineno - n.lineno + 1} lines)")
+    assert not long, "\n".join(long)

@@ -312,139 +312,180 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser() -> argparse.ArgumentParser:
+    """The ``anytime`` command line: one sub-parser per command, in the order ``--help`` lists them."""
     p = _Parser(prog="anytime", description="Anytime learning with SAMUEL in a Pymunk world.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    e = sub.add_parser("evaluate", help="score a strategy in the physics world or the model")
-    e.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
-    e.add_argument("--scenario", default="normal", help="scenario YAML (or the name of a shipped one)")
-    e.add_argument("--world", choices=WORLDS, default="physics")
-    e.add_argument("--episodes", type=_positive, default=None)
-    e.add_argument("--seed", type=_nonneg, default=None)
-    e.add_argument("--json", action="store_true", help="print one JSON object")
-    e.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
-    e.add_argument("--record-episodes", type=_positive, default=10)
-    e.set_defaults(fn=cmd_evaluate)
-    r = sub.add_parser("run", help="the lesion study: anytime vs baseline (default: table1.yaml)")
-    r.add_argument("scenario", nargs="?", default="table1")
-    r.add_argument("--out", default="out/table1")
-    r.add_argument("--seeds", type=_positive, default=None, help="default: the scenario's anytime.seeds")
-    r.add_argument("--workers", type=_positive, default=2)
-    r.add_argument(
+    _evaluate_parser(sub.add_parser("evaluate", help="score a strategy in the physics world or the model"))
+    _run_parser(sub.add_parser("run", help="the lesion study: anytime vs baseline (default: table1.yaml)"))
+    _learn_parser(sub.add_parser("learn", help="run SAMUEL on the kinematic model"))
+    _study_learning_parser(sub.add_parser("study-learning", help="learner studies over seeds: curve, ablation, specialisation"))
+    _study_diagnosis_parser(sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices"))
+    _diagnose_parser(sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks"))
+    _bench_parser(sub.add_parser("bench", help="throughput of strategy evaluation"))
+    _peer_parser(sub.add_parser("peer", help="PPO (Stable-Baselines3) against SAMUEL on the same budget, scored in both worlds"))
+    _compare_parser(sub.add_parser("compare", help="one condition of two studies side by side, segment by segment"))
+    _screenshot_parser(sub.add_parser("screenshot", help="a PNG of a recording in the Rerun web viewer (headless Chromium)"))
+    return p
+
+
+def _evaluate_parser(p: argparse.ArgumentParser) -> None:
+    """The ``evaluate`` sub-command's arguments."""
+    p.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
+    p.add_argument("--scenario", default="normal", help="scenario YAML (or the name of a shipped one)")
+    p.add_argument("--world", choices=WORLDS, default="physics")
+    p.add_argument("--episodes", type=_positive, default=None)
+    p.add_argument("--seed", type=_nonneg, default=None)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
+    p.add_argument("--record-episodes", type=_positive, default=10)
+    p.set_defaults(fn=cmd_evaluate)
+
+
+def _run_parser(p: argparse.ArgumentParser) -> None:
+    """The ``run`` sub-command's arguments."""
+    p.add_argument("scenario", nargs="?", default="table1")
+    p.add_argument("--out", default="out/table1")
+    p.add_argument("--seeds", type=_positive, default=None, help="default: the scenario's anytime.seeds")
+    p.add_argument("--workers", type=_positive, default=2)
+    p.add_argument(
         "--threads",
         type=_threads,
         default=1,
         help="threads per run for the learner's model episodes (same results): for fewer runs than cores",
     )
-    r.add_argument("--executor", choices=("local", "dask"), default="local")
-    r.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
-    r.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
-    r.add_argument("--no-record", action="store_true", help="no Rerun recordings")
-    r.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    r.add_argument("--conditions", default=None, help=f"comma-separated, from {', '.join(CONDITIONS)} (default: the scenario's)")
-    r.set_defaults(fn=cmd_run)
-    n = sub.add_parser("learn", help="run SAMUEL on the kinematic model")
-    n.add_argument("--scenario", default="normal")
-    n.add_argument("--generations", type=_positive, default=100)
-    n.add_argument("--seed", type=_nonneg, default=None)
-    n.add_argument("--out", default=None, help="folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
-    n.add_argument("--resume", action="store_true", help="continue from OUT/state.npz if it exists")
-    n.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
-    n.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
+    p.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
+    p.add_argument("--no-record", action="store_true", help="no Rerun recordings")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.add_argument("--conditions", default=None, help=f"comma-separated, from {', '.join(CONDITIONS)} (default: the scenario's)")
+    p.set_defaults(fn=cmd_run)
+
+
+def _learn_parser(p: argparse.ArgumentParser) -> None:
+    """The ``learn`` sub-command's arguments."""
+    p.add_argument("--scenario", default="normal")
+    p.add_argument("--generations", type=_positive, default=100)
+    p.add_argument("--seed", type=_nonneg, default=None)
+    p.add_argument("--out", default=None, help="folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/state.npz if it exists")
+    p.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
+    p.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
                    "episodes first), plain (the scenario's model as it is) or MODEL.yaml")  # fmt: skip
-    n.add_argument("--calibration-episodes", type=_positive, default=None,
+    p.add_argument("--calibration-episodes", type=_positive, default=None,
                    help="physics episodes logged to calibrate (default: as many as the model monitor's calibration)")  # fmt: skip
-    n.add_argument("--threads", type=_threads, default=1, help="threads that play the model's episodes (same results)")
-    n.add_argument("--json", action="store_true")
-    n.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    n.add_argument("--quiet", action="store_true", help="no progress lines")
-    n.set_defaults(fn=cmd_learn)
-    t = sub.add_parser("study-learning", help="learner studies over seeds: curve, ablation, specialisation")
-    t.add_argument("kind", choices=("curve", "ablation", "specialisation"))
-    t.add_argument("--scenario", default="normal")
-    t.add_argument("--seeds", type=_positive, default=5)
-    t.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
-    t.add_argument("--workers", type=_positive, default=2)
-    t.add_argument("--out", default=None)
-    t.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
-    t.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    t.add_argument("--calibration-episodes", type=_positive, default=None, help="as for learn")
-    t.set_defaults(fn=cmd_study_learning)
-    m = sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices")
-    m.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")
-    m.add_argument("--workers", type=_positive, default=2)
-    m.add_argument("--privileged", action="store_true", help="diagnose the simulator's whole log, not a deployment's record")
-    m.add_argument(
+    p.add_argument("--threads", type=_threads, default=1, help="threads that play the model's episodes (same results)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(fn=cmd_learn)
+
+
+def _study_learning_parser(p: argparse.ArgumentParser) -> None:
+    """The ``study-learning`` sub-command's arguments."""
+    p.add_argument("kind", choices=("curve", "ablation", "specialisation"))
+    p.add_argument("--scenario", default="normal")
+    p.add_argument("--seeds", type=_positive, default=5)
+    p.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
+    p.add_argument("--workers", type=_positive, default=2)
+    p.add_argument("--out", default=None)
+    p.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.add_argument("--calibration-episodes", type=_positive, default=None, help="as for learn")
+    p.set_defaults(fn=cmd_study_learning)
+
+
+def _study_diagnosis_parser(p: argparse.ArgumentParser) -> None:
+    """The ``study-diagnosis`` sub-command's arguments."""
+    p.add_argument("--matrices", default="blind,controls,withheld,pairs", help="comma-separated")
+    p.add_argument("--workers", type=_positive, default=2)
+    p.add_argument("--privileged", action="store_true", help="diagnose the simulator's whole log, not a deployment's record")
+    p.add_argument(
         "--position-sd", type=_nonneg_float, default=None, help="the pose tracker's position noise (default: monitor.observation's)"
     )
-    m.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
-    m.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, at most 0.9")
-    m.add_argument("--pose-every", type=_positive, default=None, help="a pose every this many decision steps")
-    m.add_argument("--out", default="out/diagnosis-matrix")
-    m.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    m.set_defaults(fn=cmd_study_diagnosis)
-    d = sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks")
-    d.add_argument("scenario", help="its world.physics configures the physics world that is logged")
-    d.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")
-    d.add_argument("--candidates", default=None, help="comma-separated effects (default: the whole catalogue)")
-    d.add_argument("--episodes", type=lambda s: _whole(s, 8, 100_000), default=None,
+    p.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
+    p.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, at most 0.9")
+    p.add_argument("--pose-every", type=_positive, default=None, help="a pose every this many decision steps")
+    p.add_argument("--out", default="out/diagnosis-matrix")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.set_defaults(fn=cmd_study_diagnosis)
+
+
+def _diagnose_parser(p: argparse.ArgumentParser) -> None:
+    """The ``diagnose`` sub-command's arguments."""
+    p.add_argument("scenario", help="its world.physics configures the physics world that is logged")
+    p.add_argument("--model", default=None, help="MODEL.yaml (world.model form) to diagnose; default: plain")
+    p.add_argument("--candidates", default=None, help="comma-separated effects (default: the whole catalogue)")
+    p.add_argument("--episodes", type=lambda s: _whole(s, 8, 100_000), default=None,
                    help="default: the scenario's diagnosis.episodes (8 to 100,000)")  # fmt: skip
-    d.add_argument("--seed", type=_nonneg, default=None)
-    d.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
-    d.add_argument(
+    p.add_argument("--seed", type=_nonneg, default=None)
+    p.add_argument("--strategy", action="append", default=[], help="also log this strategy file (repeatable)")
+    p.add_argument(
         "--privileged",
         action="store_true",
         help="diagnose the simulator's whole log (true states, the "
         "target's commands, the episodes' draws), not what a deployment records (diagnosis.privileged)",
     )
-    d.add_argument("--out", default=None)
-    d.add_argument("--json", action="store_true")
-    d.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    d.set_defaults(fn=cmd_diagnose)
-    b = sub.add_parser("bench", help="throughput of strategy evaluation")
-    b.add_argument("--scenario", default="normal")
-    b.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
-    b.add_argument("--streams", type=_positive, default=20)
-    b.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
-    b.add_argument("--diagnosis", action="store_true", help="also time the scenario's diagnosis of the plain model "
+    p.add_argument("--out", default=None)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.set_defaults(fn=cmd_diagnose)
+
+
+def _bench_parser(p: argparse.ArgumentParser) -> None:
+    """The ``bench`` sub-command's arguments."""
+    p.add_argument("--scenario", default="normal")
+    p.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
+    p.add_argument("--streams", type=_positive, default=20)
+    p.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
+    p.add_argument("--diagnosis", action="store_true", help="also time the scenario's diagnosis of the plain model "
                    "(diagnosis_s: median of 5 after a warm-up, about a minute and a half)")  # fmt: skip
-    b.add_argument("--scale", action="store_true", help="wall time and peak memory against seeds, workers, population, "
+    p.add_argument("--scale", action="store_true", help="wall time and peak memory against seeds, workers, population, "
                    "episodes, rules and physics batch (about 20 minutes; each in a fresh process)")  # fmt: skip
-    q = sub.add_parser("peer", help="PPO (Stable-Baselines3) against SAMUEL on the same budget, scored in both worlds")
-    q.add_argument("--scenario", default="normal")
-    q.add_argument("--budget-s", type=float, default=300.0, help="learning seconds for each of PPO and SAMUEL")
-    q.add_argument("--envs", type=lambda s: _whole(s, 1, 100_000), default=64)
-    q.add_argument("--algo", choices=("ppo",), default="ppo", help="the peer learner (SAMUEL always runs beside it)")
-    q.add_argument("--eval-every-s", type=float, default=5.0, help="learning seconds between scorings")
-    q.add_argument("--recover-s", type=float, default=60.0, help="seconds of each learner's recovery after the move (0: none)")
-    q.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
-    q.add_argument("--threads", type=_threads, default=1, help="threads for each learner: PPO's torch, SAMUEL's playout")
-    q.add_argument("--model", default="calibrate", help="the model both learn on: calibrate (its seconds count in "
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_bench)
+
+
+def _peer_parser(p: argparse.ArgumentParser) -> None:
+    """The ``peer`` sub-command's arguments."""
+    p.add_argument("--scenario", default="normal")
+    p.add_argument("--budget-s", type=float, default=300.0, help="learning seconds for each of PPO and SAMUEL")
+    p.add_argument("--envs", type=lambda s: _whole(s, 1, 100_000), default=64)
+    p.add_argument("--algo", choices=("ppo",), default="ppo", help="the peer learner (SAMUEL always runs beside it)")
+    p.add_argument("--eval-every-s", type=float, default=5.0, help="learning seconds between scorings")
+    p.add_argument("--recover-s", type=float, default=60.0, help="seconds of each learner's recovery after the move (0: none)")
+    p.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
+    p.add_argument("--threads", type=_threads, default=1, help="threads for each learner: PPO's torch, SAMUEL's playout")
+    p.add_argument("--model", default="calibrate", help="the model both learn on: calibrate (its seconds count in "
                                                         "each budget), plain or MODEL.yaml (as for learn)")  # fmt: skip
-    q.add_argument("--seed", type=_nonneg, default=0)
-    q.add_argument("--out", default="out/peer")
-    q.add_argument("--json", action="store_true")
-    q.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    q.set_defaults(fn=cmd_peer)
-    c = sub.add_parser("compare", help="one condition of two studies side by side, segment by segment")
-    c.add_argument("a", help="a study's --out folder (or its results.json)")
-    c.add_argument("b", help="another study's, with the same schedule and blocks")
-    c.add_argument("--condition", choices=CONDITIONS, default="anytime")
-    c.add_argument("--labels", default="a,b", help="two names for the studies, comma-separated")
-    c.add_argument("--tolerance", type=_tolerance, default=0.05, help="recovered: within this of the level before a change")
-    c.add_argument("--out", default=None, help="write the table (compare.md) and compare.json into this folder")
-    c.add_argument("--json", action="store_true")
-    c.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
-    c.set_defaults(fn=cmd_compare)
-    w = sub.add_parser("screenshot", help="a PNG of a recording in the Rerun web viewer (headless Chromium)")
-    w.add_argument("recording", help="FILE.rrd")
-    w.add_argument("png", help="OUT.png")
-    w.add_argument("--width", type=lambda s: _whole(s, 200, 8000), default=1800)
-    w.add_argument("--height", type=lambda s: _whole(s, 200, 8000), default=1000)
-    w.add_argument("--settle", type=float, default=20.0, help="seconds to let the viewer load and draw")
-    w.set_defaults(fn=cmd_screenshot)
-    b.add_argument("--json", action="store_true")
-    b.set_defaults(fn=cmd_bench)
-    return p
+    p.add_argument("--seed", type=_nonneg, default=0)
+    p.add_argument("--out", default="out/peer")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.set_defaults(fn=cmd_peer)
+
+
+def _compare_parser(p: argparse.ArgumentParser) -> None:
+    """The ``compare`` sub-command's arguments."""
+    p.add_argument("a", help="a study's --out folder (or its results.json)")
+    p.add_argument("b", help="another study's, with the same schedule and blocks")
+    p.add_argument("--condition", choices=CONDITIONS, default="anytime")
+    p.add_argument("--labels", default="a,b", help="two names for the studies, comma-separated")
+    p.add_argument("--tolerance", type=_tolerance, default=0.05, help="recovered: within this of the level before a change")
+    p.add_argument("--out", default=None, help="write the table (compare.md) and compare.json into this folder")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    p.set_defaults(fn=cmd_compare)
+
+
+def _screenshot_parser(p: argparse.ArgumentParser) -> None:
+    """The ``screenshot`` sub-command's arguments."""
+    p.add_argument("recording", help="FILE.rrd")
+    p.add_argument("png", help="OUT.png")
+    p.add_argument("--width", type=lambda s: _whole(s, 200, 8000), default=1800)
+    p.add_argument("--height", type=lambda s: _whole(s, 200, 8000), default=1000)
+    p.add_argument("--settle", type=float, default=20.0, help="seconds to let the viewer load and draw")
+    p.set_defaults(fn=cmd_screenshot)
 
 
 def cmd_peer(a: argparse.Namespace) -> int:
@@ -569,21 +610,23 @@ def _whole(s: str, lo: int, hi: int) -> int:
     return v
 
 
-def _tolerance(s: str) -> float:
+def _number(s: str) -> float:
+    """A flag's value as a float, refused in the words every number flag uses."""
     try:
-        v = float(s)
+        return float(s)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a number") from None
+
+
+def _tolerance(s: str) -> float:
+    v = _number(s)
     if not 0 <= v <= 1:  # NaN fails this too
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is out of range; allowed: 0 to 1 (a block score)")
     return v
 
 
 def _nonneg_float(s: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{s[:20]!r} is not a number") from None
+    v = _number(s)
     if not 0 <= v < float("inf"):  # NaN fails this too
         raise argparse.ArgumentTypeError(f"{s[:20]!r} is out of range; allowed: a finite number >= 0")
     return v

@@ -17,7 +17,9 @@ from pathlib import Path
 
 from ...agents.defaults import default_strategies
 from ...agents.rules import to_dict
+from ...learning.samuel import Learner
 from ...monitor.model_monitor import ModelMonitor
+from ...monitor.speed import SpeedMonitor
 from ...world.params import TargetSpeed
 from ...world.physics import PhysicsWorld
 from ...world.task import draw_noise
@@ -27,7 +29,7 @@ from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
 from ..runtime.seeding import generator
 from .clock import LearningClock
-from .execution import ExecutionSystem, SpeedMonitor
+from .execution import ExecutionSystem
 from .recording import record_run
 
 PLAY_AHEAD = 10  # executed episodes played per physics batch while the strategy holds (results do not depend on it)
@@ -47,37 +49,10 @@ def run(
     if condition not in CONDITIONS:
         raise ValueError(f"condition {condition!r}; allowed: {', '.join(CONDITIONS)}")
     t0 = time.perf_counter()
-    ac, task = scenario.anytime, scenario.world.task
     learner = new_learner(scenario, seed)
     learner.threads = threads
-    monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition != "baseline" else None
-    model_monitor = None
-    if condition == "anytime_model":
-        model_monitor = ModelMonitor(scenario.monitor.model, scenario.diagnosis, task, learner.model,
-                                     scenario.learning.decision, generator(seed, "monitor", 3))  # fmt: skip
-    initial = {d.name: d for d in default_strategies()}[ac.initial_strategy].copy()
-    system = ExecutionSystem(scenario, initial, learner, generator(seed, "execution"), generator(seed, "monitor", 1),
-                             monitor, model_monitor, generator(seed, "monitor", 2), generator(seed, "observation", 1))  # fmt: skip
-    clock = LearningClock(ac.learning_episodes_per_executed, learner.config.population * learner.config.episodes)
-    blocks: list[int] = []
-    for k in range(1, ac.episodes + 1):
-        seg = ac.segment(k)
-        ahead = min(PLAY_AHEAD, seg.last - k + 1)
-        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects, seg.task(task), ahead)
-        notice = system.check(obs)
-        if notice is not None:
-            learner.restart(notice.target, model=notice.model, task=notice.task)
-        system.note_model()
-        for _ in range(clock.tick()):
-            learner.step()
-            h = learner.hypothesis
-            if h is not None and h.generation == learner.generation - 1:  # extracted in this generation
-                system.consider(h, k)
-        system.log.generation.append(learner.generation)
-        if k % ac.block == 0 or k == ac.episodes:
-            blocks.append(system.current_id)
-        if progress is not None:
-            progress(k)
+    system, model_monitor = _execution_system(scenario, condition, seed, learner)
+    blocks = _execute(scenario, system, learner, progress)
     learn_s = time.perf_counter() - t0
     block_scores, scored_at = score_blocks(scenario, system, blocks, seed)
     log = system.log
@@ -106,6 +81,48 @@ def run(
         result["record_s"] = time.perf_counter() - t1
         result["wall_s"] = time.perf_counter() - t0
     return result
+
+
+def _execution_system(
+    scenario: Scenario, condition: str, seed: int, learner: Learner
+) -> tuple[ExecutionSystem, ModelMonitor | None]:
+    """The execution system of ``condition``: its monitors (none for the baseline), and its streams of the run's seed."""
+    ac, task = scenario.anytime, scenario.world.task
+    monitor = SpeedMonitor(scenario.monitor, learner.target, task) if condition != "baseline" else None
+    model_monitor = None
+    if condition == "anytime_model":
+        model_monitor = ModelMonitor(scenario.monitor.model, scenario.diagnosis, task, learner.model,
+                                     scenario.learning.decision, generator(seed, "monitor", 3))  # fmt: skip
+    initial = {d.name: d for d in default_strategies()}[ac.initial_strategy].copy()
+    system = ExecutionSystem(scenario, initial, learner, generator(seed, "execution"), generator(seed, "monitor", 1),
+                             monitor, model_monitor, generator(seed, "monitor", 2), generator(seed, "observation", 1))  # fmt: skip
+    return system, model_monitor
+
+
+def _execute(scenario: Scenario, system: ExecutionSystem, learner: Learner, progress: Callable[[int], None] | None) -> list[int]:
+    """The executed episodes, the learner granted its generations after each; the strategy in use at each block's end."""
+    ac, task = scenario.anytime, scenario.world.task
+    clock = LearningClock(ac.learning_episodes_per_executed, learner.config.population * learner.config.episodes)
+    blocks: list[int] = []
+    for k in range(1, ac.episodes + 1):
+        seg = ac.segment(k)
+        ahead = min(PLAY_AHEAD, seg.last - k + 1)
+        obs = system.execute(k, TargetSpeed(seg.mean, seg.sd), seg.effects, seg.task(task), ahead)
+        notice = system.check(obs)
+        if notice is not None:
+            learner.restart(notice.target, model=notice.model, task=notice.task)
+        system.note_model()
+        for _ in range(clock.tick()):
+            learner.step()
+            h = learner.hypothesis
+            if h is not None and h.generation == learner.generation - 1:  # extracted in this generation
+                system.consider(h, k)
+        system.log.generation.append(learner.generation)
+        if k % ac.block == 0 or k == ac.episodes:
+            blocks.append(system.current_id)
+        if progress is not None:
+            progress(k)
+    return blocks
 
 
 def score_blocks(scenario: Scenario, system: ExecutionSystem, blocks: list[int], seed: int) -> tuple[list[float], list[int]]:

@@ -6,6 +6,7 @@ each fitted model effect against the physics setting, the learner's scores, and 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -40,11 +41,7 @@ def run_blueprint(effects: list[str], statistic: bool) -> rrb.Blueprint:
                 row_shares=[3, 1],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(
-                    origin="execution/payoff",
-                    name="payoff per executed episode (adoptions marked)",
-                    axis_y=rrb.ScalarAxis(range=(0.0, 1.05)),
-                ),  # fmt: skip
+                _score_view("execution/payoff", "payoff per executed episode (adoptions marked)"),
                 rrb.TimeSeriesView(origin="execution/strategy", name="strategy in use (id)"),
                 rrb.TimeSeriesView(origin="monitor/speed", name="target speed: samples, model, world"),
                 rrb.TimeSeriesView(origin="monitor/spread", name="target speed sd: model, world"),
@@ -52,19 +49,18 @@ def run_blueprint(effects: list[str], statistic: bool) -> rrb.Blueprint:
             ),
             rrb.Vertical(
                 *effect_views,
-                rrb.TimeSeriesView(
-                    origin="learning/score",
-                    name="learner: best, mean, hypothesis (model)",
-                    axis_y=rrb.ScalarAxis(range=(0.0, 1.05)),
-                ),  # fmt: skip
-                rrb.TimeSeriesView(
-                    origin="blocks", name="block score (1000 physics episodes)", axis_y=rrb.ScalarAxis(range=(0.0, 1.05))
-                ),  # fmt: skip
+                _score_view("learning/score", "learner: best, mean, hypothesis (model)"),
+                _score_view("blocks", "block score (1000 physics episodes)"),
             ),
             column_shares=[2, 2, 2],
         ),
         collapse_panels=True,
     )
+
+
+def _score_view(origin: str, name: str) -> rrb.TimeSeriesView:
+    """A view of payoffs or scores: one fixed range, 0 to just above 1, so views of a run compare at a glance."""
+    return rrb.TimeSeriesView(origin=origin, name=name, axis_y=rrb.ScalarAxis(range=(0.0, 1.05)))
 
 
 def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, history: list[dict]) -> None:
@@ -93,61 +89,90 @@ def record_run(path: Path, scenario: Scenario, result: dict, log: RunLog, histor
                 rec.send_columns(entity, indexes=[rr.TimeColumn("executed_episode", sequence=np.asarray(at))],
                                  columns=rr.Scalars.columns(scalars=np.asarray(values, float)))  # fmt: skip
 
-        payoff = np.asarray(log.payoff)
-        style("execution/payoff/payoff", "payoff", BLUE)
-        series("execution/payoff/payoff", payoff)
-        style("execution/payoff/adoption", "adoption", GREEN, points=True)
-        adopted = [a["episode"] for a in log.adoptions]
-        series("execution/payoff/adoption", np.full(len(adopted), 1.02), adopted)
-        style("execution/strategy/id", "strategy id", GREY)
-        series("execution/strategy/id", log.strategy_id)
-        env, model = np.asarray(log.env), np.asarray(log.model)
-        counts = [len(s) for s in log.samples]
-        style("monitor/speed/samples", "speed samples", GREY, points=True)
-        flat = np.concatenate(log.samples) if sum(counts) else np.zeros(0)
-        series("monitor/speed/samples", flat, np.repeat(episodes, counts))
-        for key, data, col, color in (("model", model, 0, BLUE), ("world", env, 0, RED)):
-            style(f"monitor/speed/{key}_mean", f"{key} mean", color)
-            series(f"monitor/speed/{key}_mean", data[:, col])
-            style(f"monitor/spread/{key}_sd", f"{key} sd", color)
-            series(f"monitor/spread/{key}_sd", data[:, 1])
-        restarts = [e["episode"] for e in log.restarts]
-        if statistic:
-            style("monitor/glr/statistic", "log-likelihood ratio", PURPLE)
-            series("monitor/glr/statistic", np.minimum(np.asarray(log.statistic), 10 * scenario.monitor.glr_threshold))
-            style("monitor/glr/threshold", "threshold", ORANGE)
-            series("monitor/glr/threshold", np.full(n, scenario.monitor.glr_threshold))
-            style("monitor/glr/restart", "restart", RED, points=True)
-            series("monitor/glr/restart", np.full(len(restarts), scenario.monitor.glr_threshold), restarts)
-        else:
-            style("monitor/p/p_mean", "p (mean, t-test)", BLUE)
-            series("monitor/p/p_mean", log.p_mean)
-            style("monitor/p/p_var", "p (variance, F-test)", PURPLE)
-            series("monitor/p/p_var", log.p_var)
-            style("monitor/p/alpha", "alpha", ORANGE)
-            series("monitor/p/alpha", np.full(n, scenario.monitor.alpha))
-            style("monitor/p/restart", "restart", RED, points=True)
-            series("monitor/p/restart", np.full(len(restarts), scenario.monitor.alpha), restarts)
+        _execution_series(log, style, series)
+        _speed_series(log, episodes, style, series)
+        _monitor_series(scenario, log, statistic, style, series)
         _effect_series(rec, log, effects, style, series)
         _events(rec, log)
-        gen_at = np.asarray(log.generation)
-        log_curves(rec, history, "learning")  # on the generation timeline, and:
-        if history and len(gen_at):
-            g = np.array([h["generation"] for h in history])
-            at = np.searchsorted(gen_at, g + 1) + 1  # the executed episode in which generation g ran
-            keep = at <= n
-            for k, name, color in (("best", "best (model)", GREEN), ("mean", "mean (model)", GREY)):
-                style(f"learning/score/{k}", name, color)
-                series(f"learning/score/{k}", np.array([h[k] for h in history])[keep], at[keep])
-            style("learning/score/hypothesis", "hypothesis (model)", BLUE)
-            series("learning/score/hypothesis", np.array([np.nan if h["hypothesis"] is None else h["hypothesis"]
-                                                          for h in history])[keep], at[keep])  # fmt: skip
-        blk = scenario.anytime.block
-        style("blocks/score", "block score", BLUE)
-        nb = len(result["blocks"])
-        idx = [rr.TimeColumn("executed_episode", sequence=[(b + 1) * blk for b in range(nb)]),
-               rr.TimeColumn("block", sequence=np.arange(nb))]  # fmt: skip
-        rec.send_columns("blocks/score", indexes=idx, columns=rr.Scalars.columns(scalars=result["blocks"]))
+        _learning_series(rec, log, history, style, series)
+        _block_series(rec, scenario, result, style)
+
+
+def _execution_series(log: RunLog, style: Callable[..., None], series: Callable[..., None]) -> None:
+    """The payoff per executed episode with the adoptions marked, and the id of the strategy in use."""
+    payoff = np.asarray(log.payoff)
+    style("execution/payoff/payoff", "payoff", BLUE)
+    series("execution/payoff/payoff", payoff)
+    style("execution/payoff/adoption", "adoption", GREEN, points=True)
+    adopted = [a["episode"] for a in log.adoptions]
+    series("execution/payoff/adoption", np.full(len(adopted), 1.02), adopted)
+    style("execution/strategy/id", "strategy id", GREY)
+    series("execution/strategy/id", log.strategy_id)
+
+
+def _speed_series(log: RunLog, episodes: np.ndarray, style: Callable[..., None], series: Callable[..., None]) -> None:
+    """The target's speed as the monitor samples it, against the model's and the world's mean and sd."""
+    env, model = np.asarray(log.env), np.asarray(log.model)
+    counts = [len(s) for s in log.samples]
+    style("monitor/speed/samples", "speed samples", GREY, points=True)
+    flat = np.concatenate(log.samples) if sum(counts) else np.zeros(0)
+    series("monitor/speed/samples", flat, np.repeat(episodes, counts))
+    for key, data, col, color in (("model", model, 0, BLUE), ("world", env, 0, RED)):
+        style(f"monitor/speed/{key}_mean", f"{key} mean", color)
+        series(f"monitor/speed/{key}_mean", data[:, col])
+        style(f"monitor/spread/{key}_sd", f"{key} sd", color)
+        series(f"monitor/spread/{key}_sd", data[:, 1])
+
+
+def _monitor_series(scenario: Scenario, log: RunLog, statistic: bool, style: Callable[..., None],
+                    series: Callable[..., None]) -> None:  # fmt: skip
+    """The monitor's test against its threshold (a detector's statistic, else the p-values against alpha), restarts marked."""
+    n = len(log.payoff)
+    restarts = [e["episode"] for e in log.restarts]
+    if statistic:
+        style("monitor/glr/statistic", "log-likelihood ratio", PURPLE)
+        series("monitor/glr/statistic", np.minimum(np.asarray(log.statistic), 10 * scenario.monitor.glr_threshold))
+        style("monitor/glr/threshold", "threshold", ORANGE)
+        series("monitor/glr/threshold", np.full(n, scenario.monitor.glr_threshold))
+        style("monitor/glr/restart", "restart", RED, points=True)
+        series("monitor/glr/restart", np.full(len(restarts), scenario.monitor.glr_threshold), restarts)
+    else:
+        style("monitor/p/p_mean", "p (mean, t-test)", BLUE)
+        series("monitor/p/p_mean", log.p_mean)
+        style("monitor/p/p_var", "p (variance, F-test)", PURPLE)
+        series("monitor/p/p_var", log.p_var)
+        style("monitor/p/alpha", "alpha", ORANGE)
+        series("monitor/p/alpha", np.full(n, scenario.monitor.alpha))
+        style("monitor/p/restart", "restart", RED, points=True)
+        series("monitor/p/restart", np.full(len(restarts), scenario.monitor.alpha), restarts)
+
+
+def _learning_series(rec: rr.RecordingStream, log: RunLog, history: list[dict], style: Callable[..., None],
+                     series: Callable[..., None]) -> None:  # fmt: skip
+    """The learner's curves on the generation timeline, and its scores on the executed-episode one."""
+    n = len(log.payoff)
+    gen_at = np.asarray(log.generation)
+    log_curves(rec, history, "learning")  # on the generation timeline, and:
+    if history and len(gen_at):
+        g = np.array([h["generation"] for h in history])
+        at = np.searchsorted(gen_at, g + 1) + 1  # the executed episode in which generation g ran
+        keep = at <= n
+        for k, name, color in (("best", "best (model)", GREEN), ("mean", "mean (model)", GREY)):
+            style(f"learning/score/{k}", name, color)
+            series(f"learning/score/{k}", np.array([h[k] for h in history])[keep], at[keep])
+        style("learning/score/hypothesis", "hypothesis (model)", BLUE)
+        series("learning/score/hypothesis", np.array([np.nan if h["hypothesis"] is None else h["hypothesis"]
+                                                      for h in history])[keep], at[keep])  # fmt: skip
+
+
+def _block_series(rec: rr.RecordingStream, scenario: Scenario, result: dict, style: Callable[..., None]) -> None:
+    """The block scores, on the executed-episode timeline (at each block's end) and on a block timeline of their own."""
+    blk = scenario.anytime.block
+    style("blocks/score", "block score", BLUE)
+    nb = len(result["blocks"])
+    idx = [rr.TimeColumn("executed_episode", sequence=[(b + 1) * blk for b in range(nb)]),
+           rr.TimeColumn("block", sequence=np.arange(nb))]  # fmt: skip
+    rec.send_columns("blocks/score", indexes=idx, columns=rr.Scalars.columns(scalars=result["blocks"]))
 
 
 def _effect_series(rec: rr.RecordingStream, log: RunLog, names: list[str], style, series) -> None:

@@ -323,7 +323,17 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
     """Physics and model trajectories of the same episodes overlaid (open loop from the same start, the
     logged commands), the one-step error of the plain and the diagnosed model per step (motion in
     distance units; the range reading apart, its scale is the sensor's noise) and the verdict."""
-    bp = rrb.Blueprint(
+    with Recording(path, "anytime-diagnose", _blueprint()) as rec:
+        final = final_model(r, model)
+        n = min(episodes, log.n)
+        _record_overlay(rec.rec, log, model, final, n)
+        _record_errors(rec.rec, log, model, final, n)
+        _record_verdict(rec.rec, r["verdict"])
+
+
+def _blueprint() -> rrb.Blueprint:
+    """The recording's layout: the overlaid paths beside the one-step errors and the verdict."""
+    return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(origin="overlay", name="physics (black) vs model before (red) and after (green)"),
             rrb.Vertical(
@@ -335,56 +345,65 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
         ),
         collapse_panels=True,
     )
-    with Recording(path, "anytime-diagnose", bp) as rec:
-        final = final_model(r, model)
-        paths = {"physics": _positions(log), "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
-        colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
-        t1 = log.steps + 1
-        n = min(episodes, log.n)
-        for e in range(n):
-            idx = [
-                rr.TimeColumn("step", sequence=e * t1 + np.arange(t1)),
-                rr.TimeColumn("episode", sequence=np.full(t1, e)),
+
+
+def _record_overlay(rec: rr.RecordingStream, log: EpisodeLog, model: ModelParams, final: ModelParams, n: int) -> None:
+    """The first ``n`` episodes' paths in physics and, open loop, in the model before and after, drawn step by step."""
+    paths = {"physics": _positions(log), "model_before": _open_loop(log, model), "model_after": _open_loop(log, final)}
+    colors = {"physics": (30, 30, 30), "model_before": (220, 60, 60), "model_after": (40, 160, 80)}
+    t1 = log.steps + 1
+    for e in range(n):
+        idx = [
+            rr.TimeColumn("step", sequence=e * t1 + np.arange(t1)),
+            rr.TimeColumn("episode", sequence=np.full(t1, e)),
+        ]
+        for name, p in paths.items():
+            for agent, who in ((0, "tracker"), (1, "target")):
+                q = p[:, agent, e]
+                if not np.isfinite(q).all():  # the target of a deployment's log: the model cannot play it
+                    continue
+                rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
+                    strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
+
+
+def _record_errors(rec: rr.RecordingStream, log: EpisodeLog, model: ModelParams, final: ModelParams, n: int) -> None:
+    """The one-step errors of the plain and the diagnosed model per step of the first ``n`` episodes: motion, range reading."""
+    t1 = log.steps + 1
+    steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
+    for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
+        res = residuals(log, m)[:, :, :n]  # (variables, T, n)
+        sq = res[:OBS] ** 2  # a deployment's log leaves steps with no motion row (before its states are estimated)
+        counted = np.isfinite(sq).sum(axis=0)
+        motion = np.where(counted > 0, np.sqrt(np.nansum(sq, axis=0) / np.maximum(counted, 1)), np.nan).T.ravel()
+        reading = np.abs(res[OBS]).T.ravel()
+        for kind, values in (("motion", motion), ("range", reading)):
+            ok = np.isfinite(values)
+            entity = f"error/{kind}/{label}"
+            rec.log(entity, rr.SeriesLines(names=f"{label} ({'plain' if label == 'before' else 'diagnosed'} model)",
+                                           colors=[color]), static=True)  # fmt: skip
+            if ok.any():
+                rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps[ok])],
+                                 columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
+
+
+def _record_verdict(rec: rr.RecordingStream, v: dict) -> None:
+    """The verdict in a few lines of text, at the first step."""
+    rec.set_time("step", sequence=0)
+    rg = v.get("remaining_gap") or {}
+    for line in (
+        f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
+        f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
+        f"(floor {rg.get('floor', float('nan')):.2f}); "
+        f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
+        *(f"{k}: {val}" for k, val in v["params"].items()),
+        *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
+        *(
+            [
+                f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
+                f"lay above the floor"
             ]
-            for name, p in paths.items():
-                for agent, who in ((0, "tracker"), (1, "target")):
-                    q = p[:, agent, e]
-                    if not np.isfinite(q).all():  # the target of a deployment's log: the model cannot play it
-                        continue
-                    rec.rec.send_columns(f"overlay/{name}/{who}", indexes=idx, columns=rr.LineStrips2D.columns(
-                        strips=[q[: j + 1] for j in range(t1)], colors=[colors[name]] * t1))  # fmt: skip
-        steps = (np.arange(n)[:, None] * t1 + np.arange(log.steps)[None, :]).ravel()  # (episode, step) in order
-        for label, m, color in (("before", model, (220, 60, 60)), ("after", final, (40, 160, 80))):
-            res = residuals(log, m)[:, :, :n]  # (variables, T, n)
-            sq = res[:OBS] ** 2  # a deployment's log leaves steps with no motion row (before its states are estimated)
-            counted = np.isfinite(sq).sum(axis=0)
-            motion = np.where(counted > 0, np.sqrt(np.nansum(sq, axis=0) / np.maximum(counted, 1)), np.nan).T.ravel()
-            reading = np.abs(res[OBS]).T.ravel()
-            for kind, values in (("motion", motion), ("range", reading)):
-                ok = np.isfinite(values)
-                entity = f"error/{kind}/{label}"
-                rec.rec.log(entity, rr.SeriesLines(names=f"{label} ({'plain' if label == 'before' else 'diagnosed'} model)",
-                                                   colors=[color]), static=True)  # fmt: skip
-                if ok.any():
-                    rec.rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=steps[ok])],
-                                         columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
-        v = r["verdict"]
-        rec.rec.set_time("step", sequence=0)
-        rg = v.get("remaining_gap") or {}
-        for line in (
-            f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
-            f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
-            f"(floor {rg.get('floor', float('nan')):.2f}); "
-            f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
-            *(f"{k}: {val}" for k, val in v["params"].items()),
-            *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
-            *(
-                [
-                    f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
-                    f"lay above the floor"
-                ]
-                if v.get("residual")
-                else []
-            ),
-        ):
-            rec.rec.log("verdict", rr.TextLog(line))
+            if v.get("residual")
+            else []
+        ),
+    ):
+        rec.log("verdict", rr.TextLog(line))

@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...agents.rules import dump
+from ...agents.rules import Strategy, dump
 from ...learning import state
 from ...learning.samuel import Learner
 from ...monitor.config import CALIBRATION_EPISODES
@@ -86,6 +86,30 @@ def learn(
     sfile = out / "state.npz" if out else None
     rfile = out / "refits.json" if out else None
     tag = config_hash(scenario, seed)
+    learner = _start(scenario, seed, tag, sfile, rfile, resume, learner, calibration)
+    if out:
+        write_text_atomic(out / "config.yaml", dump_scenario(scenario))
+    learner.threads = threads
+    learn_s = _generations(learner, generations, seed, tag, sfile, rfile, checkpoint_every, progress, calibration)
+    # the state as the generations left it, before the answer is drawn from it: a run resumed from it to more
+    # generations is the run made to those generations at once (the final extraction draws from the learner's stream)
+    saved = state.dumps(learner, tag) if sfile is not None else None
+    learner.extract_hypothesis()
+    best = learner.keep_best(learner.config.adopt_episodes).strategy.copy()
+    best.name = best.name or "learned"
+    learned_on = dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=learner.model))
+    model = ev.evaluate([best], learned_on, "model", score_episodes, seed).mean
+    physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
+    wall = time.perf_counter() - t0
+    if out:
+        _write(out, sfile, saved, learned_on, best, learner, seed, (model, physics, wall), info, calibration)
+    return LearnResult(learner, model, physics, wall, learn_s)
+
+
+def _start(scenario: Scenario, seed: int, tag: str, sfile: Path | None, rfile: Path | None, resume: bool,
+           learner: Learner | None, calibration: Calibration | None) -> Learner:  # fmt: skip
+    """The learner to run: the one given, else the saved state's (with ``resume``, and the calibration's refits
+    restored to it), else a new one."""
     if learner is None and resume and sfile is not None and sfile.exists():
         w = scenario.world
         learner = state.load(sfile, scenario.learning, w.task, w.model, tag)
@@ -94,9 +118,13 @@ def learn(
             learner.use_model(calibration.model)
     if learner is None:
         learner = new_learner(scenario, seed)
-    if out:
-        write_text_atomic(out / "config.yaml", dump_scenario(scenario))
-    learner.threads = threads
+    return learner
+
+
+def _generations(learner: Learner, generations: int, seed: int, tag: str, sfile: Path | None, rfile: Path | None,
+                 checkpoint_every: int, progress: bool, calibration: Calibration | None) -> float:  # fmt: skip
+    """The generations up to ``generations``, the model refitted when due and the state saved every
+    ``checkpoint_every``; the seconds spent in generations (the refits left out)."""
     display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
     t_learn, refit_s = time.perf_counter(), 0.0
     while learner.generation < generations:
@@ -117,39 +145,34 @@ def learn(
         if sfile is not None and checkpoint_every and g % checkpoint_every == 0:
             write_bytes_atomic(sfile, state.dumps(learner, tag))
     display.close()
-    learn_s = time.perf_counter() - t_learn - refit_s  # the refits are in wall_s and in each refit's record
-    # the state as the generations left it, before the answer is drawn from it: a run resumed from it to more
-    # generations is the run made to those generations at once (the final extraction draws from the learner's stream)
-    saved = state.dumps(learner, tag) if sfile is not None else None
-    learner.extract_hypothesis()
-    best = learner.keep_best(learner.config.adopt_episodes).strategy.copy()
-    best.name = best.name or "learned"
-    learned_on = dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=learner.model))
-    model = ev.evaluate([best], learned_on, "model", score_episodes, seed).mean
-    physics = ev.evaluate([best], scenario, "physics", score_episodes, seed).mean
-    wall = time.perf_counter() - t0
-    if out:
-        if calibration is not None:  # the model refitted, learned on last and scored
-            write_text_atomic(out / "config.yaml", dump_scenario(learned_on))
-        write_bytes_atomic(sfile, saved)
-        write_text_atomic(out / "best.yaml", dump(best))
-        write_text_atomic(out / "curve.csv", curve_csv(learner.history))
-        write_json_atomic(
-            out / "learn.json",
-            {
-                "generations": learner.generation,
-                "seed": seed,
-                "model_score": model,
-                "physics_score": physics,
-                "gap": model - physics,
-                "wall_s": wall,
-                **(info or {}),
-                **({"learned_on": calibration.info()} if calibration else {}),
-                "curve": learner.history,
-            },  # fmt: skip
-        )
-        record_curves(out / "learn.rrd", learner.history)
-    return LearnResult(learner, model, physics, wall, learn_s)
+    return time.perf_counter() - t_learn - refit_s  # the refits are in wall_s and in each refit's record
+
+
+def _write(out: Path, sfile: Path, saved: bytes | None, learned_on: Scenario, best: Strategy, learner: Learner, seed: int,
+           scores: tuple[float, float, float], info: dict | None, calibration: Calibration | None) -> None:  # fmt: skip
+    """The run's files in ``out``: the state ``saved`` before the answer was drawn, the answer, the curve and the
+    summary; ``scores``: the model's, the physics' and the wall time."""
+    model, physics, wall = scores
+    if calibration is not None:  # the model refitted, learned on last and scored
+        write_text_atomic(out / "config.yaml", dump_scenario(learned_on))
+    write_bytes_atomic(sfile, saved)
+    write_text_atomic(out / "best.yaml", dump(best))
+    write_text_atomic(out / "curve.csv", curve_csv(learner.history))
+    write_json_atomic(
+        out / "learn.json",
+        {
+            "generations": learner.generation,
+            "seed": seed,
+            "model_score": model,
+            "physics_score": physics,
+            "gap": model - physics,
+            "wall_s": wall,
+            **(info or {}),
+            **({"learned_on": calibration.info()} if calibration else {}),
+            "curve": learner.history,
+        },  # fmt: skip
+    )
+    record_curves(out / "learn.rrd", learner.history)
 
 
 def curve_csv(history: list[dict]) -> str:
