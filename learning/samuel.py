@@ -119,6 +119,10 @@ class Learner:
         self.hypothesis = None
         self.epoch += 1
 
+    def refine(self, target: TargetSpeed) -> None:
+        """A refinement of the speed law inside an epoch: the model's parameters change, the population stays."""
+        self.target = target
+
     def use_model(self, model: ModelParams) -> None:
         """Go on learning on a refitted model of the same world: the population, its strengths and the best so
         far stay (the adoption rule replays the best on the new model); only the episodes change."""

@@ -9,12 +9,13 @@ the learner's model.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 from scipy import stats
 
 from ...agents.rules import Strategy
-from ...learning.samuel import Hypothesis, Learner
+from ...learning.samuel import Hypothesis
 from ...monitor.fitting import effect_summary
 from ...monitor.model_monitor import ModelMonitor
 from ...monitor.observation import observe
@@ -22,12 +23,39 @@ from ...monitor.observe import target_samples
 from ...monitor.replay import EpisodeLog
 from ...monitor.speed import Observation, RestartNotice, SpeedMonitor
 from ...world.effects import Effects
-from ...world.params import TargetSpeed, TaskParams
+from ...world.params import ModelParams, TargetSpeed, TaskParams
 from ...world.physics import PhysicsWorld
 from ...world.rollout import episodes_of, rollout
 from ...world.task import EpisodeNoise, draw_noise, noise_width
 from ..config.scenario import Scenario
 from ..runtime.build import decision_maker
+
+
+class LearnerPort(Protocol):
+    """What the execution system sees of the learning system, and no more: the model it learns on (read only), a
+    scorer on that model (the adoption test and the performance monitor score strategies on given episodes), and the
+    one change it may make inside an epoch, a refinement of the speed law. Restarts go through the anytime loop."""
+
+    @property
+    def target(self) -> TargetSpeed: ...
+
+    @property
+    def task(self) -> TaskParams: ...
+
+    @property
+    def model(self) -> ModelParams: ...
+
+    @property
+    def epoch(self) -> int: ...
+
+    @property
+    def generation(self) -> int: ...
+
+    def play(self, strategies: list[Strategy], noise: EpisodeNoise) -> tuple[np.ndarray, object]:
+        """Payoffs (strategies, episodes) of ``strategies`` on the model's ``noise`` episodes."""
+        ...
+
+    def refine(self, target: TargetSpeed) -> None: ...
 
 
 @dataclass
@@ -87,7 +115,7 @@ class ExecutionSystem:
         self,
         scenario: Scenario,
         strategy: Strategy,
-        learner: Learner,
+        learner: LearnerPort,
         rng: np.random.Generator,
         adopt_rng: np.random.Generator,
         monitor: SpeedMonitor | None,
@@ -176,7 +204,7 @@ class ExecutionSystem:
         refinement of the parameters inside an epoch goes to the learner's model without a restart."""
         speed = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
         if self.monitor is not None and self.monitor.refinement is not None:
-            self.learner.target = self.monitor.refinement
+            self.learner.refine(self.monitor.refinement)
             self.log.refinements.append({"episode": obs.episode, "mean": self.learner.target.mean,
                                          "sd": self.learner.target.sd})  # fmt: skip
         model, reason = None, None
