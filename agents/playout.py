@@ -17,7 +17,7 @@ Anything else (the physics world, a delay queue, a trace, another policy) goes t
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -106,14 +106,32 @@ def play(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed,
     )  # fmt: skip
     chunks = min(threads, max(1, n // MIN_CHUNK))
     bounds = np.linspace(0, n, chunks + 1).astype(np.int64)
-    if chunks > 1:  # the kernel holds no GIL: chunks of episodes step side by side on Python's threads
-        with ThreadPoolExecutor(chunks) as pool:
-            list(pool.map(lambda j: _steps(bounds[j], bounds[j + 1], *args), range(chunks)))
-    else:
-        _steps(0, n, *args)
+    _side_by_side([lambda j=j: _steps(bounds[j], bounds[j + 1], *args) for j in range(chunks)])
     if policy.record:
         policy.sensed = list(sensed)
     return Outcome(payoff=T.payoff(task, tracked), tracked=tracked, detected_at=detected_at)
+
+
+def _side_by_side(work: list) -> None:
+    """Run the calls at once: the first on this thread, the others on threads of their own (the kernels hold no
+    GIL). A thread per call, started and joined here, so nothing outlives the call (a forked worker inherits no
+    pool); the first error raised in any of them is raised here."""
+    errors: list[BaseException] = []
+
+    def run(call) -> None:
+        try:
+            call()
+        except BaseException as e:
+            errors.append(e)
+
+    others = [threading.Thread(target=run, args=(call,)) for call in work[1:]]
+    for th in others:
+        th.start()
+    run(work[0])
+    for th in others:
+        th.join()
+    if errors:
+        raise errors[0]
 
 
 @T.jit

@@ -202,7 +202,7 @@ CONFIG_MODULES = (
     "experiments.config.schema", "experiments.config.anytime", "experiments.config.conditions",
     "experiments.config.scenario",
 )  # fmt: skip
-HEAVY = ("numba", "pymunk", "sklearn", "scipy", "rerun", "torch", "gymnasium", "matplotlib")
+HEAVY = ("numba", "pymunk", "sklearn", "scipy", "rerun", "torch", "gymnasium", "matplotlib", "dask", "stable_baselines3")
 
 
 def test_configuration_modules_import_nothing_heavy() -> None:
@@ -235,6 +235,7 @@ FOREIGN_PRIVATE = {
     "self.space._space": "pymunk's cffi handle of the cpSpace that cpSpaceStep is called on",
     "caching.CacheImpl._locator_classes": "numba's hook for a cache locator: the package-wide stamp (world/kernel_cache.py)",
     "os._exit": "the standard library's exit without clean-up, for a worker after a fatal signal",
+    "pymunk._chipmunk": "Pymunk's cffi module (ffi, lib): the compiled sub-steps call cpSpaceStep through it",
 }
 
 
@@ -242,31 +243,64 @@ def _private(name: str) -> bool:
     return name.startswith("_") and not name.startswith("__")
 
 
-def _own_names(tree: ast.AST) -> set[str]:
-    """Every name a module defines or binds: its own private names are its business."""
+def _imported(tree: ast.AST) -> set[str]:
+    """The names a module binds by importing: modules and what it took from them."""
+    return {a.asname or a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom)
+            for a in n.names}  # fmt: skip
+
+
+def _own_names(tree: ast.AST, imported: set[str]) -> set[str]:
+    """Every name a module defines: its functions and classes, its variables and arguments, and the attributes it
+    sets on its own objects (not on what it imported: patching another module's private name is reading it)."""
     out: set[str] = set()
     for n in ast.walk(tree):
         if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
             out.add(n.name)
-        elif isinstance(n, ast.Name | ast.Attribute) and isinstance(n.ctx, ast.Store):
-            out.add(n.id if isinstance(n, ast.Name) else n.attr)
+        elif isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            out.add(n.id)
+        elif isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store):
+            if not (isinstance(n.value, ast.Name) and n.value.id in imported):
+                out.add(n.attr)
         elif isinstance(n, ast.arg):
             out.add(n.arg)
     return out
 
 
-def test_no_module_reads_another_modules_private_names() -> None:
+def _private_reads(p: Path) -> list[str]:
+    tree = ast.parse(p.read_text())
+    imported = _imported(tree)
+    mine = _own_names(tree, imported)
     found = []
-    for p in _sources():
-        tree = ast.parse(p.read_text())
-        mine = _own_names(tree)
-        for n in ast.walk(tree):
-            if isinstance(n, ast.ImportFrom):
-                found += [f"{p}:{n.lineno} from {n.module} import {a.name}" for a in n.names if _private(a.name)]
-            elif isinstance(n, ast.Attribute) and _private(n.attr) and n.attr not in mine:
-                if ast.unparse(n) not in FOREIGN_PRIVATE:
-                    found.append(f"{p}:{n.lineno} {ast.unparse(n)}")
+    for n in ast.walk(tree):
+        if isinstance(n, ast.ImportFrom | ast.Import):
+            path = [n.module or ""] if isinstance(n, ast.ImportFrom) else []
+            for name in [*path, *(a.name for a in n.names)]:
+                if any(_private(part) for part in name.split(".")) and name not in FOREIGN_PRIVATE:
+                    found.append(f"{p}:{n.lineno} import of {name}")
+        elif isinstance(n, ast.Attribute) and _private(n.attr) and ast.unparse(n) not in FOREIGN_PRIVATE:
+            on_import = isinstance(n.value, ast.Name) and n.value.id in imported  # a module's or an imported name's
+            if on_import or n.attr not in mine:
+                found.append(f"{p}:{n.lineno} {ast.unparse(n)}")
+        elif isinstance(n, ast.Call) and ast.unparse(n.func) in ("getattr", "setattr", "hasattr") and len(n.args) > 1:
+            obj, name = n.args[0], n.args[1]
+            own = isinstance(obj, ast.Name) and obj.id in ("self", "cls") and getattr(name, "value", None) in mine
+            if isinstance(name, ast.Constant) and isinstance(name.value, str) and _private(name.value) and not own:
+                found.append(f"{p}:{n.lineno} {ast.unparse(n)}")
+    return found
+
+
+def test_no_module_reads_another_modules_private_names() -> None:
+    """The package's modules; the reference results' own scripts (``experiments/results/``) are records of how a
+    figure was made, some of them by patching an operator, and stay as they ran."""
+    code = [p for p in [*_sources(), ROOT / "__init__.py"] if "results" not in p.relative_to(ROOT).parts]
+    found = [f for p in code for f in _private_reads(p)]
     assert not found, "\n".join(found)
+
+
+def test_the_private_name_rule_catches_a_read(tmp_path) -> None:
+    bad = tmp_path / "bad.py"
+    bad.write_text("from . import playout as pl\nfrom .x import _y\n_steps = 1\npl._steps\npl._other = 2\npl._other\n")
+    assert len(_private_reads(bad)) == 4  # the import, the read despite an own _steps, the patch and its read
 
 
 MAX_FUNCTION_LINES = 60
