@@ -87,8 +87,8 @@ def evaluate(
 def diagnose(scenario: Scenario | str | Path, model: str | Path | None = None, episodes: int | None = None,
              seed: int | None = None) -> dict:  # fmt: skip
     """Where the gap between the physics world and the model lies, as ``anytime diagnose`` (without its files;
-    ``seed`` defaults to the scenario's): ``["verdict"]`` names the effects, their fitted parameters and
-    intervals, and what remains."""
+    ``seed`` defaults to the scenario's): ``["verdict"]`` is a :class:`monitor.verdict.Verdict`, with the effects,
+    their fitted parameters and intervals, and what remains; the rest is ``diagnosis.json``'s other parts."""
     from .studies.diagnose import load_model, run_diagnosis  # matplotlib and Rerun: only when diagnosing
 
     sc = _scenario(scenario)

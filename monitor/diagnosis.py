@@ -64,6 +64,7 @@ from .gap import (
 from .observation import ObservedLog
 from .replay import EpisodeLog, k_step, situations
 from .target_fit import fit_target
+from .verdict import Power, RemainingGap, Verdict
 
 FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by side (the results do not depend on it)
 # Least squares' SVDs here are small (thousands x a few), so BLAS threads gain nothing inside one fit, and beside the
@@ -314,8 +315,8 @@ def _discovered_residual(log_fit: EpisodeLog | ObservedLog, final: ModelParams, 
     return fit_residual(log_fit, final, found)
 
 
-def _verdict(sel: dict, config: DiagnosisConfig, heldout: int, gap0: float, n_ho: int, remaining: dict, discovered: list[dict],
-             kstep: tuple[np.ndarray, np.ndarray], tasks: tuple[dict, dict]) -> dict:  # fmt: skip
+def _verdict(sel: dict, config: DiagnosisConfig, heldout: int, gap0: float, n_ho: int, remaining: RemainingGap,
+             discovered: list[dict], kstep: tuple[np.ndarray, np.ndarray], tasks: tuple[dict, dict]) -> dict:  # fmt: skip
     """The verdict on the catalogue: the effects chosen, their values and intervals, whether the tests can decide,
     and how far the gap closes (``kstep``: the k-step errors before and after; ``tasks``: the task gaps)."""
     chosen = sel["chosen"]
@@ -335,9 +336,9 @@ def _verdict(sel: dict, config: DiagnosisConfig, heldout: int, gap0: float, n_ho
         "unidentifiable": sel["unidentifiable"],
         "dropped": sel["dropped"],
         "decidable": power["decidable"],
-        "power": power,
-        "explained": bool(chosen or sel["dropped"]) and not remaining["significant"] and not worse and power["decidable"],
-        "significant_gap": bool(chosen or sel["dropped"]) or remaining["significant"],
+        "power": Power(**power),
+        "explained": bool(chosen or sel["dropped"]) and not remaining.significant and not worse and power["decidable"],
+        "significant_gap": bool(chosen or sel["dropped"]) or remaining.significant,
         "remaining_gap": remaining,
         "inseparable": pairs,
         "discovered": discovered,
@@ -391,7 +392,7 @@ def diagnose(
     floor = floor_residuals(log_ho, strategies, task, target, final, decision, rng)
     disc = discover(log_fit, log_ho, final, floor, config.min_closure, config.alpha)
     remaining = disc["remaining_gap"]
-    discovered = disc["discovered"] if remaining["significant"] else []  # beyond the catalogue only when it is needed
+    discovered = disc["discovered"] if remaining.significant else []  # beyond the catalogue only when it is needed
     found = _discovered_residual(log_fit, final, discovered)
     with_residual = dataclasses.replace(final, residual=from_coefficients(found))
     gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]
@@ -407,10 +408,10 @@ def diagnose(
         "candidates": sel["first"],
         "selection": sel["rounds"],
         "inseparable": sel["inseparable"],
-        "verdict": {
+        "verdict": Verdict(
             **_verdict(sel, config, log_ho.n, gap0, n_ho, remaining, discovered, (kb, ka), (tg0, tg1)),
             **_residual_verdict(found, gap_r, sel["gap"], floor_gap, n_ho, tg1, tg2),
-        },
+        ),
         "task": {"before": tg0, "after": tg1},
         "mode": "observable" if isinstance(log_ho, ObservedLog) else "privileged",
         "target_fit": target_fit,

@@ -28,6 +28,7 @@ from .estimate import estimate, observed_residuals, residuals
 from .gap import OBS, episode_gaps, gap, paired_p
 from .observation import ObservedLog
 from .replay import AGENTS, EpisodeLog, applied_commands, one_step, previous_commands
+from .verdict import RemainingGap
 
 TRACE = 0.005  # a formula that closes less of the whole held-out gap than this is not reported
 # Each variable's library is the residual extension's (``world.residual``), in the frame where the effects it
@@ -170,7 +171,7 @@ def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0
 
 
 def _remaining_gap(log_ho: EpisodeLog | ObservedLog, ho_r: Residuals, floor: np.ndarray, preds: dict[str, np.ndarray],
-                   gap0: float, min_closure: float, alpha: float) -> dict:  # fmt: skip
+                   gap0: float, min_closure: float, alpha: float) -> RemainingGap:  # fmt: skip
     """The tests of the gap the found formulas leave: does it exceed the floor, do they predict it."""
     after = _corrected(ho_r, preds)
     total = 1.0 - gap(after) / gap0 if gap0 > 0 else 0.0
@@ -185,17 +186,17 @@ def _remaining_gap(log_ho: EpisodeLog | ObservedLog, ho_r: Residuals, floor: np.
     n_tr = int(np.isfinite(ho_r.res[:OBS]).sum())
     exceeds = p_excess < alpha / 2 and excess >= min_closure
     predictable = p_pred < alpha / 2 and total >= min_closure
-    return {
-        "one_step_rms": float(np.sqrt(gap0 / max(n_tr, 1))),
-        "floor": float(np.sqrt(gap(floor) / max(int(np.isfinite(floor[:OBS]).sum()), 1))),
-        "p_value": min(1.0, 2.0 * min(p_excess, p_pred)),  # either test, Bonferroni over the two
-        "excess_share": excess,
-        "excess_p_value": p_excess,
-        "predictable_share": float(total),
-        "predictable_p_value": p_pred,
-        "unpredictable_rms": float(np.sqrt(gap(after) / max(n_tr, 1))),
-        "significant": bool(exceeds or predictable),
-    }
+    return RemainingGap(
+        one_step_rms=float(np.sqrt(gap0 / max(n_tr, 1))),
+        floor=float(np.sqrt(gap(floor) / max(int(np.isfinite(floor[:OBS]).sum()), 1))),
+        p_value=min(1.0, 2.0 * min(p_excess, p_pred)),  # either test, Bonferroni over the two
+        excess_share=excess,
+        excess_p_value=p_excess,
+        predictable_share=float(total),
+        predictable_p_value=p_pred,
+        unpredictable_rms=float(np.sqrt(gap(after) / max(n_tr, 1))),
+        significant=bool(exceeds or predictable),
+    )
 
 
 def _select(x: np.ndarray, y: np.ndarray, episodes: int) -> list[int]:

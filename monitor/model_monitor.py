@@ -142,7 +142,7 @@ class ModelMonitor:
             self._agrees = False  # the disagreement the last fit left, no larger or smaller: the world has not changed
             return
         r = check(fit, ho, self._model, strategies, self.task, target, self._cfg, self.decision, self.rng)
-        if not r["remaining_gap"]["significant"]:
+        if not r["remaining_gap"].significant:
             self._agrees, self._disagreeing = True, False
             return
         self._agrees = False
@@ -167,29 +167,29 @@ class ModelMonitor:
         r = diagnose(fit, ho, strategies, self.task, target, self._model, self._cfg, self.rng or np.random.default_rng(0),
                      self.decision)  # fmt: skip
         v = r["verdict"]
-        new = model_with(self._model, {k: np.array(x) for k, x in v["model_params"].items()})
-        explained = not v["remaining_gap"]["significant"]
-        found = {} if explained else v["residual"]  # no catalogue model agrees: what was discovered, as a residual
+        new = model_with(self._model, {k: np.array(x) for k, x in v.model_params.items()})
+        explained = not v.remaining_gap.significant
+        found = {} if explained else v.residual  # no catalogue model agrees: what was discovered, as a residual
         new = dataclasses.replace(new, residual=from_coefficients(found))
         moved = self._moved(v) or _residual_moved(self._model.residual, new.residual)
         record = {"episode": episode, "reason": reason, "episodes_used": [entries[0][0], entries[-1][0]],
-                  "effects": sorted(v["model_params"]), "params": v["model_params"], "intervals": v["model_intervals"],
+                  "effects": sorted(v.model_params), "params": v.model_params, "intervals": v.model_intervals,
                   "kind": "catalogue and residual" if found else "catalogue", "residual": found,
-                  "explained": explained, "one_step_rms": v["remaining_gap"]["one_step_rms"],
-                  "floor": v["remaining_gap"]["floor"], "restart": False}  # fmt: skip
+                  "explained": explained, "one_step_rms": v.remaining_gap.one_step_rms,
+                  "floor": v.remaining_gap.floor, "restart": False}  # fmt: skip
         if explained:
             self._disagreeing = False
             self._agrees = True
         else:
             if not self._disagreeing:
-                d = {"episode": episode, "one_step_rms": v["remaining_gap"]["one_step_rms"],
-                     "floor": v["remaining_gap"]["floor"], "best_effects": sorted(v["model_params"]),
+                d = {"episode": episode, "one_step_rms": v.remaining_gap.one_step_rms,
+                     "floor": v.remaining_gap.floor, "best_effects": sorted(v.model_params),
                      "discovered": [{k: x[k] for k in ("variable", "formula", "heldout_closure", "support")}
-                                    for x in v["discovered"][:3]]}  # fmt: skip
+                                    for x in v.discovered[:3]]}  # fmt: skip
                 self._disagreement = d
                 self._disagreements.append(d)
             self._disagreeing = True
-        closure = v["closure"]
+        closure = v.closure
         if found:  # the model it would adopt is the catalogue's and the residual: what it closes of the gap its model
             # leaves now (the diagnosis's own closure is of the catalogue alone, from a model without its residual)
             now = gap(residuals(ho, self._model))
@@ -219,12 +219,12 @@ class ModelMonitor:
     def _moved(self, v: dict) -> bool:
         """Did the refit change the model: other effects, or a parameter outside its new interval?"""
         old = effect_summary(self._model)
-        if set(old) != set(v["model_params"]):
+        if set(old) != set(v.model_params):
             return True
         for nm, val in old.items():
-            iv = v["model_intervals"].get(nm)
+            iv = v.model_intervals.get(nm)
             if iv is None:
-                if not np.allclose(val, v["model_params"][nm]):
+                if not np.allclose(val, v.model_params[nm]):
                     return True
                 continue
             lo, hi = np.array(iv).T

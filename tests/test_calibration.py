@@ -152,13 +152,10 @@ def test_a_residual_that_mispredicts_the_learned_strategies_is_left_out(tiny) ->
     ho = EpisodeLog.concat(list(cal.logs))
     ho = ho.subset(np.arange(1, ho.n, 2))
     drifting = dataclasses.replace(cal.model, residual=from_coefficients({"tracker.dx": {"const": 300.0}}))
-    verdict: dict = {}
-    cal.check_residual(drifting, verdict, ho)
-    g = verdict["learned_replay"]
-    assert not verdict["residual_kept"] and g["with"]["range_error"] > 2 * g["without"]["range_error"], g
+    g = cal.check_residual(drifting, ho)
+    assert g["with"]["range_error"] > 2 * g["without"]["range_error"], g  # so the fit leaves that residual out
     kept = dataclasses.replace(cal.model, residual=from_coefficients({"tracker.dx": {"const": 0.0}}))
-    verdict = {}
-    cal.check_residual(kept, verdict, ho)  # a residual of nothing replays exactly as the model without one
-    assert verdict["residual_kept"] and verdict["learned_replay"]["with"] == verdict["learned_replay"]["without"]
+    g = cal.check_residual(kept, ho)  # a residual of nothing replays exactly as the model without one
+    assert g["with"] == g["without"]  # so the fit keeps it (no worse)
     rec = cal.refits[-1]
     assert rec["residual_kept"] in (True, False) and (rec["residual_terms"] == 0 or rec["learned_replay"] is not None)

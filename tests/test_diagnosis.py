@@ -44,19 +44,19 @@ def plain() -> dict:
 
 def test_from_the_plain_model_the_built_in_limits_come_out_at_their_settings(plain) -> None:
     v = plain["verdict"]
-    assert set(v["effects"]) == BUILT_IN and v["explained"] and not v["remaining_gap"]["significant"]
+    assert set(v.effects) == BUILT_IN and v.explained and not v.remaining_gap.significant
     phys = load("normal").world.physics.ideal
-    (lag_t, lag_m), (turn_t, turn_m) = v["params"]["speed_lag"], v["params"]["turn_rate_limit"]
+    (lag_t, lag_m), (turn_t, turn_m) = v.params["speed_lag"], v.params["turn_rate_limit"]
     # the model moves in the engine's order, so the fitted values are the physical settings themselves
     assert lag_t == pytest.approx(phys.tracker.speed_time_constant, rel=0.01)
     assert lag_m == pytest.approx(phys.target.speed_time_constant, rel=0.01)
     assert turn_t == pytest.approx(phys.tracker.max_turn_rate_deg, rel=0.01)
     assert turn_m == pytest.approx(phys.target.max_turn_rate_deg, rel=0.01)
-    for nm, val in v["params"].items():  # and the settings lie inside the reported intervals
-        lo, hi = np.array(v["intervals"][nm]).T
+    for nm, val in v.params.items():  # and the settings lie inside the reported intervals
+        lo, hi = np.array(v.intervals[nm]).T
         assert (lo <= np.array(val) + 1e-9).all() and (np.array(val) <= hi + 1e-9).all()
-    assert v["closure"] > 0.99 and v["kstep_after"] < v["kstep_before"] / 100
-    assert v["remaining_gap"]["one_step_rms"] < 1.0 and v["discovered"] == [] and v["inseparable"] == []
+    assert v.closure > 0.99 and v.kstep_after < v.kstep_before / 100
+    assert v.remaining_gap.one_step_rms < 1.0 and v.discovered == [] and v.inseparable == []
     assert all("ci" in w for w in plain["where"][:3]) and plain["where"][0]["share"] >= plain["where"][1]["share"]
 
 
@@ -65,40 +65,40 @@ def test_from_the_plain_model_the_built_in_limits_come_out_at_their_settings(pla
                                      ("sensor_bias", E.SensorBias(-240.0))])  # fmt: skip
 def test_one_hidden_effect_is_named_alone_and_explained(name, fx) -> None:
     v = diagnose({name: fx}, seed=5)["verdict"]
-    assert set(v["effects"]) - BUILT_IN == {name}, v["effects"]
-    assert v["explained"] and v["closure"] >= 0.7
+    assert set(v.effects) - BUILT_IN == {name}, v.effects
+    assert v.explained and v.closure >= 0.7
     truth = np.array(fx.velocity if name == "current" else [getattr(fx, f.name) for f in dataclasses.fields(fx)], float)
-    np.testing.assert_allclose(v["params"][name], truth, rtol=0.05, atol=2.0 if name == "sensor_bias" else 0.01)
+    np.testing.assert_allclose(v.params[name], truth, rtol=0.05, atol=2.0 if name == "sensor_bias" else 0.01)
 
 
 def test_a_current_left_out_comes_back_as_a_constant_world_frame_drift() -> None:
     cands = tuple(c for c in CANDIDATES if c != "current")
     v = diagnose({"current": E.Current((40.0, -25.0))}, seed=6, candidates=cands)["verdict"]
-    assert not v["explained"] and v["remaining_gap"]["significant"]
-    terms = {d["variable"]: d for d in v["discovered"]}
+    assert not v.explained and v.remaining_gap.significant
+    terms = {d["variable"]: d for d in v.discovered}
     for who in ("tracker", "target"):  # the constant term of the missing world-frame motion points the current's way
         cx = terms[f"{who}.dx"]["coefficients"].get("const", 0.0)
         cy = terms[f"{who}.dy"]["coefficients"].get("const", 0.0)
         assert cx > 10 and cy < -5 and abs(np.arctan2(cy, cx) - np.arctan2(-25.0, 40.0)) < 0.3, (who, cx, cy)
-    assert sum(d["heldout_closure"] for d in v["discovered"]) >= 0.5
-    assert all(d["support"] in ("strong", "weak") for d in v["discovered"])
-    assert all(len(d["coefficients"]) <= 3 for d in v["discovered"])
+    assert sum(d["heldout_closure"] for d in v.discovered) >= 0.5
+    assert all(d["support"] in ("strong", "weak") for d in v.discovered)
+    assert all(len(d["coefficients"]) <= 3 for d in v.discovered)
     # put into the model as its residual (coefficients refitted through its step), the drift is the current itself
     for who in ("tracker", "target"):
-        got = [v["residual"][f"{who}.{ax}"]["const"] for ax in ("dx", "dy")]
+        got = [v.residual[f"{who}.{ax}"]["const"] for ax in ("dx", "dy")]
         np.testing.assert_allclose(got, [40.0, -25.0], rtol=0.03)
-    assert v["residual_closure"] >= 0.8 and v["task_gap_residual"] <= v["task_gap_after"] + 0.005
+    assert v.residual_closure >= 0.8 and v.task_gap_residual <= v.task_gap_after + 0.005
 
 
 def test_a_sensor_bias_left_out_is_a_constant_on_the_reading() -> None:
     cands = tuple(c for c in CANDIDATES if c != "sensor_bias")
     v = diagnose({"sensor_bias": E.SensorBias(210.0)}, seed=7, candidates=cands)["verdict"]
-    assert not v["explained"]
-    top = v["discovered"][0]
+    assert not v.explained
+    top = v.discovered[0]
     assert top["variable"] == "tracker.range_reading" and top["heldout_closure"] >= 0.5 and top["support"] == "strong"
     assert top["coefficients"]["const"] == pytest.approx(-210.0, rel=0.05)  # the model misses minus the bias
-    assert v["residual"]["tracker.range_reading"]["const"] == pytest.approx(210.0, rel=0.05)  # and adds the bias back
-    assert v["residual_closure"] >= 0.8
+    assert v.residual["tracker.range_reading"]["const"] == pytest.approx(210.0, rel=0.05)  # and adds the bias back
+    assert v.residual_closure >= 0.8
 
 
 def test_likelihood_ratio_of_a_parameter_on_its_bound_is_a_chi_square_mixture() -> None:

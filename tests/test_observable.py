@@ -102,8 +102,8 @@ def test_a_current_is_named_with_an_interval_that_holds_it_from_noisy_poses() ->
     cfg = dataclasses.replace(sc.diagnosis, episodes=200, bootstrap=0)
     r, _ = diagnose_log(sc, ModelParams(), log, strategies, cfg, seed=8)
     v = r["verdict"]
-    assert set(v["effects"]) - {"speed_lag", "turn_rate_limit"} == {"current"} and v["explained"], v["effects"]
-    lo, hi = np.array(v["intervals"]["current"]).T
+    assert set(v.effects) - {"speed_lag", "turn_rate_limit"} == {"current"} and v.explained, v.effects
+    lo, hi = np.array(v.intervals["current"]).T
     assert ((lo <= CURRENT) & (np.array(CURRENT) <= hi)).all(), (lo, hi)
     assert hi[0] - lo[0] < 3.0  # and it says something: a current known to a few units
     lo_t, hi_t = r["task"]["after"]["ci"]

@@ -261,12 +261,12 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
                      "wall_s": result["wall_s"]}))  # fmt: skip
     else:
         top = result["where"][0]
-        print(f"{result['mode']}: gap {verdict_line(v)}; held-out closure {v['closure']:.0%}, one-step RMS "
-              f"{v['one_step_rms_before']:.1f} -> {v['one_step_rms_after']:.1f}, task gap {v['task_gap_before']:.3f} -> "
-              f"{v['task_gap_after']:.3f}; "
+        print(f"{result['mode']}: gap {verdict_line(v)}; held-out closure {v.closure:.0%}, one-step RMS "
+              f"{v.one_step_rms_before:.1f} -> {v.one_step_rms_after:.1f}, task gap {v.task_gap_before:.3f} -> "
+              f"{v.task_gap_after:.3f}; "
               f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%})"
-              + (f"; with the discovered residual, RMS {v['one_step_rms_residual']:.1f} ({v['residual_closure']:.0%} of "
-                 f"what lay above the floor), task gap {v['task_gap_residual']:.3f}" if v.get("residual") else "")
+              + (f"; with the discovered residual, RMS {v.one_step_rms_residual:.1f} ({v.residual_closure:.0%} of "
+                 f"what lay above the floor), task gap {v.task_gap_residual:.3f}" if v.residual else "")
               + f"; {result['wall_s']:.1f} s")  # fmt: skip
     return 0
 
@@ -295,8 +295,8 @@ def cmd_bench(a: argparse.Namespace) -> int:
             print(f"{out['streams']} streams of {out['samples_per_stream']:.0f} samples (Table 1 schedule)")
             print(f"{'detector':<12} {'median delay':>12} {'p90':>6} {'missed':>7} {'false/1000':>10} {'restarts/change':>15}")
             for k, v in rows.items():
-                print(f"{k:<12} {v['median_delay']!s:>12} {v['p90_delay']!s:>6} {v['missed']:>7} "
-                      f"{v['false_per_1000_settled']:>10.2f} {v['restarts_per_change']:>15.2f}")  # fmt: skip
+                print(f"{k:<12} {v.median_delay!s:>12} {v.p90_delay!s:>6} {v.missed:>7} "
+                      f"{v.false_per_1000_settled:>10.2f} {v.restarts_per_change:>15.2f}")  # fmt: skip
         else:
             for k, v in out.items():
                 print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")

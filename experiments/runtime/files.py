@@ -9,6 +9,7 @@ holding anyone else's files (even under the same names) is refused unless ``--fo
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import json
 import math
@@ -57,6 +58,8 @@ def strict(obj: Any) -> Any:
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: strict(v) for k, v in obj.items()}
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):  # a typed result, as the file's object
+        return {f.name: strict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, (list, tuple)):
         return [strict(v) for v in obj]
     return obj

@@ -21,6 +21,7 @@ from ...learning.samuel import Learner
 from ...monitor.config import CalibrationConfig
 from ...monitor.gap import replay
 from ...monitor.replay import EpisodeLog
+from ...monitor.verdict import Verdict
 from ...world.errors import InputError
 from ...world.params import ModelParams
 from ...world.residual_terms import Residual
@@ -75,19 +76,22 @@ class Calibration:
         self._logs = [log_physics(scenario, self.strategies, episodes, seed)]
         self.refits: list[dict] = []
         self.played: list[tuple[int, int, Strategy]] = []  # (generation, learner seed, strategy)
-        self.model, self.verdict = self._fit()
+        self.model, self.verdict, self.residual_kept, self.learned_replay = self._fit()
 
-    def _fit(self) -> tuple[ModelParams, dict]:
+    def _fit(self) -> tuple[ModelParams, Verdict, bool, dict | None]:
+        """The model fitted to everything logged, its verdict, whether it keeps the discovered residual, and the check
+        that decided it (None: no learned strategy to check it on)."""
         r, ho = diagnose_log(self.scenario, self.base, EpisodeLog.concat(self._logs), self.strategies, self._diagnosis, self.seed)
         model, v = final_model(r, self.base), r["verdict"]
-        v["residual_kept"] = model.residual.any
+        kept, check = model.residual.any, None
         if self.played and model.residual.any:
-            self.check_residual(model, v, ho)
-            if not v["residual_kept"]:
+            check = self.check_residual(model, ho)
+            kept = check["with"]["range_error"] <= check["without"]["range_error"]
+            if not kept:
                 model = dataclasses.replace(model, residual=Residual())
-        return model, v
+        return model, v, kept, check
 
-    def check_residual(self, model: ModelParams, verdict: dict, ho: EpisodeLog) -> None:
+    def check_residual(self, model: ModelParams, ho: EpisodeLog) -> dict[str, dict[str, float]]:
         """The residual is chosen by its one-step closure; what matters is what the learner's strategies meet in
         the model over whole episodes. Replayed closed loop in the model (their own strategies, their own draws),
         the held-out episodes the learned strategies played must stay no further from the physics world's range
@@ -103,8 +107,7 @@ class Calibration:
                          generator(self.seed, "diagnosis", 3), trace=True)  # fmt: skip
             check[key] = {"range_error": float(np.mean(np.abs(_ranges(out.trace.arrays()["pos"]) - true))),
                           "payoff_error": float(np.mean(np.abs(out.payoff - log.payoff)))}  # fmt: skip
-        verdict["learned_replay"] = check  # per step and episode, on the learned strategies' held-out episodes
-        verdict["residual_kept"] = check["with"]["range_error"] <= check["without"]["range_error"]
+        return check  # per step and episode, on the learned strategies' held-out episodes
 
     @property
     def logs(self) -> tuple[EpisodeLog, ...]:
@@ -141,22 +144,23 @@ class Calibration:
         self.played.append((generation, seed, strategy))
         log = log_physics(self.scenario, [strategy], self.episodes, self.seed, (REFIT_STREAM, seed, generation))
         self._logs.append(dataclasses.replace(log, strategy=np.full(log.n, len(self.strategies) - 1)))
-        self.model, self.verdict = self._fit()
+        self.model, self.verdict, self.residual_kept, self.learned_replay = self._fit()
         if learner is not None:
             learner.use_model(self.model)
         v = self.verdict
-        rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v["effects"],
-               "residual_terms": sum(len(t) for t in v["residual"].values()) if v["residual_kept"] else 0,
-               "one_step_rms_after": v["one_step_rms_after"], "explained": v["explained"],
-               "residual_kept": v["residual_kept"], "learned_replay": v.get("learned_replay"),
+        kept = self.residual_kept
+        rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v.effects,
+               "residual_terms": sum(len(t) for t in v.residual.values()) if kept else 0,
+               "one_step_rms_after": v.one_step_rms_after, "explained": v.explained,
+               "residual_kept": kept, "learned_replay": self.learned_replay,
                "wall_s": time.perf_counter() - t0}  # fmt: skip
         self.refits.append(rec)
         return rec
 
     def info(self) -> dict:
         v = self.verdict
-        return {"model": "calibrate", "effects": v["model_params"], "residual": v["residual"] if v["residual_kept"] else {},
-                "explained": v["explained"], "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
+        return {"model": "calibrate", "effects": v.model_params, "residual": v.residual if self.residual_kept else {},
+                "explained": v.explained, "calibration_episodes": self.episodes, "refits": self.refits}  # fmt: skip
 
     def save(self, path: Path, tag: str) -> None:
         """The strategies the refits played, so that a resumed run refits the same model; ``tag`` names the run

@@ -163,25 +163,25 @@ def _fmt(x: float | None, spec: str) -> str:
 
 def verdict_line(v: dict) -> str:
     """The verdict in one sentence (the command's output, the report's first line)."""
-    rg = v["remaining_gap"]
-    rest = (f"what remains (one-step RMS {rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}) "
-            + ("is not noise" if rg["significant"] else "is noise"))  # fmt: skip
-    pw = v.get("power", {})
-    if not v.get("decidable", True):
-        head = "a significant gap, but too few episodes to identify it" if rg["significant"] else "too few episodes to decide"
-        return (f"{head}: {pw['heldout_episodes']} held-out episodes give no p-value below "
-                f"{pw['smallest_p']:.3g}; testing {pw['candidates']} candidates at alpha {pw['alpha']:g} needs "
-                f"{pw['heldout_needed']} (--episodes {pw['episodes_needed']} or more); one-step RMS "
-                f"{rg['one_step_rms']:.2f} against a floor of {rg['floor']:.2f}")  # fmt: skip
-    if v["explained"]:
-        return f"explained by {', '.join(v['effects']) or 'dropping ' + ', '.join(v['dropped'])}; {rest}"
-    if v["effects"] and v["closure"] > 0:
-        return f"{', '.join(v['effects'])} close part of the gap, but {rest}: unexplained"
-    if v["effects"]:
-        return f"unexplained: {', '.join(v['effects'])} close nothing on the held-out episodes; {rest}"
+    rg = v.remaining_gap
+    rest = (f"what remains (one-step RMS {rg.one_step_rms:.2f} against a floor of {rg.floor:.2f}) "
+            + ("is not noise" if rg.significant else "is noise"))  # fmt: skip
+    pw = v.power
+    if not v.decidable:
+        head = "a significant gap, but too few episodes to identify it" if rg.significant else "too few episodes to decide"
+        return (f"{head}: {pw.heldout_episodes} held-out episodes give no p-value below "
+                f"{pw.smallest_p:.3g}; testing {pw.candidates} candidates at alpha {pw.alpha:g} needs "
+                f"{pw.heldout_needed} (--episodes {pw.episodes_needed} or more); one-step RMS "
+                f"{rg.one_step_rms:.2f} against a floor of {rg.floor:.2f}")  # fmt: skip
+    if v.explained:
+        return f"explained by {', '.join(v.effects) or 'dropping ' + ', '.join(v.dropped)}; {rest}"
+    if v.effects and v.closure > 0:
+        return f"{', '.join(v.effects)} close part of the gap, but {rest}: unexplained"
+    if v.effects:
+        return f"unexplained: {', '.join(v.effects)} close nothing on the held-out episodes; {rest}"
     return (
         f"unexplained: no candidate closes a material share; {rest}"
-        if v["significant_gap"]
+        if v.significant_gap
         else f"no significant gap: the model agrees with the logged episodes; {rest}"
     )
 
@@ -201,34 +201,34 @@ def data_line(r: dict) -> str:
 
 def report(r: dict) -> str:
     v = r["verdict"]
-    rg = v["remaining_gap"]
+    rg = v.remaining_gap
     lines = ["# Sim-to-real gap diagnosis", "", f"**Verdict:** {verdict_line(v)}.", "", f"**Data:** {data_line(r)}.", ""]
-    if v["params"]:
+    if v.params:
         lines += ["| effect | fitted | 95% interval |", "| --- | --- | --- |"]
-        for nm, val in v["params"].items():
-            lines.append(f"| {nm} | {val} | {v['intervals'].get(nm, '-')} |")
+        for nm, val in v.params.items():
+            lines.append(f"| {nm} | {val} | {v.intervals.get(nm, '-')} |")
         lines.append("")
-    if v["unidentifiable"]:
+    if v.unidentifiable:
         lines += [f"Not identifiable from these episodes (interval wider than the allowed range): "
-                  f"{', '.join(v['unidentifiable'])}.", ""]  # fmt: skip
+                  f"{', '.join(v.unidentifiable)}.", ""]  # fmt: skip
     lines += ["## What remains (held-out episodes)", "", "| test | value | p |", "| --- | --- | --- |",
-              f"| one-step RMS after the chosen effects | {rg['one_step_rms']:.3f} | |",
-              f"| floor: the same model against data it simulated itself (same episodes, same draws) | {rg['floor']:.3f} | |",
-              f"| share of the remaining gap above the floor | {rg['excess_share']:.1%} | {rg['excess_p_value']:.2g} |",
-              f"| share the library of state terms predicts | {rg['predictable_share']:.1%} | {rg['predictable_p_value']:.2g} |",
-              "", f"Significant (either share >= the material share, at the level): **{rg['significant']}**.", ""]  # fmt: skip
-    if v["discovered"]:
+              f"| one-step RMS after the chosen effects | {rg.one_step_rms:.3f} | |",
+              f"| floor: the same model against data it simulated itself (same episodes, same draws) | {rg.floor:.3f} | |",
+              f"| share of the remaining gap above the floor | {rg.excess_share:.1%} | {rg.excess_p_value:.2g} |",
+              f"| share the library of state terms predicts | {rg.predictable_share:.1%} | {rg.predictable_p_value:.2g} |",
+              "", f"Significant (either share >= the material share, at the level): **{rg.significant}**.", ""]  # fmt: skip
+    if v.discovered:
         lines += ["## Beyond the catalogue: discovered terms", "",
                   "| variable | formula | held-out closure | support (ΔBIC) |", "| --- | --- | --- | --- |"]  # fmt: skip
-        for d in v["discovered"]:
+        for d in v.discovered:
             lines.append(f"| {d['variable']} | `{d['formula']}` | {d['heldout_closure']:.1%} | {d['support']} "
                          f"({d['delta_bic']:.0f}) |")  # fmt: skip
         lines.append("")
-    if v.get("residual"):
+    if v.residual:
         lines += [f"**As the model's residual** (`residual:` in `model.yaml`, its coefficients refitted through the model's "
-                  f"step): one-step RMS {v['one_step_rms_after']:.2f} -> {v['one_step_rms_residual']:.2f}, closing "
-                  f"{v['residual_closure']:.0%} of what lay above the floor; task gap {v['task_gap_after']:.3f} -> "
-                  f"{v['task_gap_residual']:.3f}.", ""]  # fmt: skip
+                  f"step): one-step RMS {v.one_step_rms_after:.2f} -> {v.one_step_rms_residual:.2f}, closing "
+                  f"{v.residual_closure:.0%} of what lay above the floor; task gap {v.task_gap_after:.3f} -> "
+                  f"{v.task_gap_residual:.3f}.", ""]  # fmt: skip
     for d in r["inseparable"]:
         sep = d["separated_by"]
         lines += [f"**Inseparable:** {d['pair'][0]} and {d['pair'][1]} close the gap equally well on these episodes "
@@ -236,12 +236,12 @@ def report(r: dict) -> str:
                   f"[{d['difference_ci'][0]:.3g}, {d['difference_ci'][1]:.3g}], p = {d['p_value']:.2g}). Episodes in which "
                   f"{sep['variable']} is {sep['situation']} (strategy {sep['strategy']}) would separate them.", ""]  # fmt: skip
     lines += ["## How far it shrinks (held-out episodes)", "", "| measure | before | after |", "| --- | --- | --- |",
-              f"| one-step RMS residual (distance) | {v['one_step_rms_before']:.2f} | {v['one_step_rms_after']:.2f} |",
-              f"| {r.get('k', 5)}-step divergence (distance) | {v['kstep_before']:.1f} | {v['kstep_after']:.1f} |",
-              f"| task-level payoff gap{_ci(r, 'before')} | {v['task_gap_before']:.3f} | {v['task_gap_after']:.3f}"
+              f"| one-step RMS residual (distance) | {v.one_step_rms_before:.2f} | {v.one_step_rms_after:.2f} |",
+              f"| {r.get('k', 5)}-step divergence (distance) | {v.kstep_before:.1f} | {v.kstep_after:.1f} |",
+              f"| task-level payoff gap{_ci(r, 'before')} | {v.task_gap_before:.3f} | {v.task_gap_after:.3f}"
               f"{_ci(r, 'after', True)} |",
-              f"| rank correlation of strategies | {_fmt(v['rank_correlation_before'], '.2f')} | "
-              f"{_fmt(v['rank_correlation_after'], '.2f')} |", "",
+              f"| rank correlation of strategies | {_fmt(v.rank_correlation_before, '.2f')} | "
+              f"{_fmt(v.rank_correlation_after, '.2f')} |", "",
               "## Forward selection (best candidate of each round)", "",
               "| round | candidate | params | closure of what is above the floor | LR p | paired p | Holm p | accepted |",
               "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
@@ -303,8 +303,8 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
 def final_model(r: dict, model: ModelParams) -> ModelParams:
     """The diagnosed model: ``model``'s settings with the verdict's extensions and, where the catalogue leaves a gap
     the discovery predicts, its terms as the residual extension."""
-    m = model_with(model, {nm: np.array(v, float) for nm, v in r["verdict"]["model_params"].items()})
-    return dataclasses.replace(m, residual=from_coefficients(r["verdict"].get("residual", {})))
+    m = model_with(model, {nm: np.array(v, float) for nm, v in r["verdict"].model_params.items()})
+    return dataclasses.replace(m, residual=from_coefficients(r["verdict"].residual))
 
 
 def _open_loop(log: EpisodeLog | ObservedLog, model: ModelParams) -> np.ndarray:
@@ -389,20 +389,20 @@ def _record_errors(rec: rr.RecordingStream, log: EpisodeLog, model: ModelParams,
 def _record_verdict(rec: rr.RecordingStream, v: dict) -> None:
     """The verdict in a few lines of text, at the first step."""
     rec.set_time("step", sequence=0)
-    rg = v.get("remaining_gap") or {}
+    rg = v.remaining_gap
     for line in (
-        f"effects: {', '.join(v['effects']) or 'none'}; explained: {v['explained']}; held-out closure {v['closure']:.2f}",
-        f"one-step RMS {v['one_step_rms_before']:.2f} -> {v['one_step_rms_after']:.2f} "
-        f"(floor {rg.get('floor', float('nan')):.2f}); "
-        f"task gap {v['task_gap_before']:.3f} -> {v['task_gap_after']:.3f}",
-        *(f"{k}: {val}" for k, val in v["params"].items()),
-        *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.get("discovered", [])),
+        f"effects: {', '.join(v.effects) or 'none'}; explained: {v.explained}; held-out closure {v.closure:.2f}",
+        f"one-step RMS {v.one_step_rms_before:.2f} -> {v.one_step_rms_after:.2f} "
+        f"(floor {rg.floor:.2f}); "
+        f"task gap {v.task_gap_before:.3f} -> {v.task_gap_after:.3f}",
+        *(f"{k}: {val}" for k, val in v.params.items()),
+        *(f"discovered: {d['formula']} (closure {d['heldout_closure']:.2f})" for d in v.discovered),
         *(
             [
-                f"as a residual: one-step RMS {v['one_step_rms_residual']:.2f}, closing {v['residual_closure']:.2f} of what "
+                f"as a residual: one-step RMS {v.one_step_rms_residual:.2f}, closing {v.residual_closure:.2f} of what "
                 f"lay above the floor"
             ]
-            if v.get("residual")
+            if v.residual
             else []
         ),
     ):

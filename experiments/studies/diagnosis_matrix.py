@@ -75,10 +75,10 @@ def one(job: Job) -> dict:
     r, _, _ = run_diagnosis(sc, ModelParams(), seed=seed, candidates=cands, bootstrap=0)
     v = r["verdict"]
     return {"spec": {k: list(x) if isinstance(x, tuple) else x for k, x in spec.items()}, "seed": seed, "withheld": withhold,
-            "named": sorted(set(v["effects"]) - BUILT_IN), "explained": v["explained"], "closure": v["closure"],
-            "params": v["params"], "intervals": v["intervals"], "discovered": v["discovered"],
-            "remaining_gap": v["remaining_gap"], "residual": v["residual"], "residual_closure": v["residual_closure"],
-            "task_gap": [v["task_gap_before"], v["task_gap_after"], v["task_gap_residual"]], "wall_s": r["wall_s"],
+            "named": sorted(set(v.effects) - BUILT_IN), "explained": v.explained, "closure": v.closure,
+            "params": v.params, "intervals": v.intervals, "discovered": v.discovered,
+            "remaining_gap": v.remaining_gap, "residual": v.residual, "residual_closure": v.residual_closure,
+            "task_gap": [v.task_gap_before, v.task_gap_after, v.task_gap_residual], "wall_s": r["wall_s"],
             "mode": r["mode"], "covered": covered(spec, v)}  # fmt: skip
 
 
@@ -86,8 +86,8 @@ def covered(spec: dict, v: dict) -> dict[str, bool]:
     """Per effect of ``spec`` that the verdict names, whether its 95% interval holds the true setting."""
     out = {}
     for name, value in spec.items():
-        iv = v["intervals"].get(name)
-        if name in v["params"] and iv is not None:
+        iv = v.intervals.get(name)
+        if name in v.params and iv is not None:
             truth = np.atleast_1d(np.array(value, float))
             lo, hi = np.array(iv, float).T
             out[name] = bool(((lo - 1e-9 <= truth) & (truth <= hi + 1e-9)).all())
