@@ -79,7 +79,36 @@ class Detector(Protocol):
     def p_var(self) -> float: ...
 
 
-class GLRGaussian:
+class LawDetector:
+    """What every speed detector holds, read-only: the law it now takes the samples to follow, and the changes it
+    reported. A detector sets ``_mean``, ``_sd``, ``_detected`` and ``_changes``; these properties are the only way
+    out."""
+
+    _mean: float
+    _sd: float
+    _detected: bool
+    _changes: int
+
+    @property
+    def change_detected(self) -> bool:
+        """Whether the last update reported a change: the law is now :attr:`mean`, :attr:`sd` (once per change)."""
+        return self._detected
+
+    @property
+    def changes(self) -> int:
+        return self._changes
+
+    @property
+    def mean(self) -> float:
+        """The model's mean: the law it was given, until it reports a change."""
+        return self._mean
+
+    @property
+    def sd(self) -> float:
+        return self._sd
+
+
+class GLRGaussian(LawDetector):
     def __init__(
         self,
         mean: float,
@@ -178,11 +207,6 @@ class GLRGaussian:
         self._changes += 1
 
     @property
-    def change_detected(self) -> bool:
-        """Whether the last update reported a change (once per change, with its parameters)."""
-        return self._detected
-
-    @property
     def alarm(self) -> bool:
         """Whether the last update raised the alarm (estimation starts; no report yet)."""
         return self._alarm
@@ -197,21 +221,8 @@ class GLRGaussian:
         return self._estimating is not None
 
     @property
-    def changes(self) -> int:
-        return self._changes
-
-    @property
     def alarms(self) -> int:
         return self._alarms
-
-    @property
-    def mean(self) -> float:
-        """The model's mean: the pre-change law, until a change is reported."""
-        return self._mean
-
-    @property
-    def sd(self) -> float:
-        return self._sd
 
     @property
     def statistic(self) -> float:

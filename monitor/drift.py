@@ -29,8 +29,10 @@ from collections import deque
 import numpy as np
 from scipy import stats
 
+from .detectors import LawDetector
 
-class GaussianMonitor:
+
+class GaussianMonitor(LawDetector):
     def __init__(
         self,
         mean: float,
@@ -101,11 +103,6 @@ class GaussianMonitor:
         return self
 
     @property
-    def change_detected(self) -> bool:
-        """Whether the last update changed the model's parameters."""
-        return self._detected
-
-    @property
     def refined(self) -> bool:
         """A windowed test changes the law only with a change."""
         return False
@@ -114,19 +111,6 @@ class GaussianMonitor:
     def statistic(self) -> float:
         """A windowed test has no sequential statistic: its evidence is :attr:`p_mean` and :attr:`p_var`."""
         return float("nan")
-
-    @property
-    def changes(self) -> int:
-        return self._changes
-
-    @property
-    def mean(self) -> float:
-        """The model's current mean."""
-        return self._mean
-
-    @property
-    def sd(self) -> float:
-        return self._sd
 
     @property
     def p_mean(self) -> float:
