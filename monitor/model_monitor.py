@@ -32,6 +32,7 @@ from .fitting import effect_summary, model_with
 from .gap import episode_gaps, floor_residuals, gap
 from .observation import ObservedLog
 from .replay import EpisodeLog
+from .verdict import ModelFit
 
 
 def change_point(excess: np.ndarray, min_side: int = 2) -> int:
@@ -172,11 +173,6 @@ class ModelMonitor:
         found = {} if explained else v.residual  # no catalogue model agrees: what was discovered, as a residual
         new = dataclasses.replace(new, residual=from_coefficients(found))
         moved = self._moved(v) or _residual_moved(self._model.residual, new.residual)
-        record = {"episode": episode, "reason": reason, "episodes_used": [entries[0][0], entries[-1][0]],
-                  "effects": sorted(v.model_params), "params": v.model_params, "intervals": v.model_intervals,
-                  "kind": "catalogue and residual" if found else "catalogue", "residual": found,
-                  "explained": explained, "one_step_rms": v.remaining_gap.one_step_rms,
-                  "floor": v.remaining_gap.floor, "restart": False}  # fmt: skip
         if explained:
             self._disagreeing = False
             self._agrees = True
@@ -194,16 +190,17 @@ class ModelMonitor:
             # leaves now (the diagnosis's own closure is of the catalogue alone, from a model without its residual)
             now = gap(residuals(ho, self._model))
             closure = 1.0 - gap(residuals(ho, new)) / now if now > 0 else 0.0
-        record["closure"] = closure
-        if moved and (explained or closure >= self._cfg.min_closure):  # the best model it has
+        restart = moved and (explained or closure >= self._cfg.min_closure)
+        if restart:  # the best model it has
             self._model = new
             self._changed = new
-            record["restart"] = True
             first = entries[0][0]
             while self._window and self._window[0][0] < first:  # older episodes belong to the old world
                 self._window.popleft()
         self._left = None if explained else episode_gaps(residuals(both, self._model))
-        self._fits.append(record)
+        self._fits.append(ModelFit(episode, reason, [entries[0][0], entries[-1][0]], sorted(v.model_params), v.model_params,
+                                   v.model_intervals, "catalogue and residual" if found else "catalogue", found, explained,
+                                   v.remaining_gap.one_step_rms, v.remaining_gap.floor, restart, closure))  # fmt: skip
 
     def _moved_gap(self, log: EpisodeLog) -> bool:
         """Has the model's gap on ``log`` moved materially and significantly from what it left at its last fit, up
@@ -253,7 +250,7 @@ class ModelMonitor:
         return self._agrees
 
     @property
-    def fits(self) -> list[dict]:
+    def fits(self) -> list[ModelFit]:
         return list(self._fits)
 
     @property

@@ -70,3 +70,24 @@ class Verdict:
     one_step_rms_residual: float
     residual_closure: float
     task_gap_residual: float
+
+
+@dataclass(frozen=True)
+class ModelFit:
+    """One of the model monitor's fits: when and why it fitted, on which executed episodes, the model it found
+    (the catalogue's effects, with the discovered residual where no catalogue model agrees), how far that closes
+    the gap its model left, and whether it took the model and restarted learning."""
+
+    episode: int
+    reason: str  # calibration, check, performance
+    episodes_used: list[int]  # the first and the last executed episode of its window
+    effects: list[str]
+    params: dict[str, list[float]]
+    intervals: dict[str, list]
+    kind: str  # "catalogue", or "catalogue and residual"
+    residual: dict[str, dict[str, float]]
+    explained: bool
+    one_step_rms: float
+    floor: float
+    restart: bool
+    closure: float

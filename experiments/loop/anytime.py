@@ -10,6 +10,7 @@ scored on fresh physics episodes under that block's environment (once per strate
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -64,7 +65,7 @@ def run(
         "block_scored_at": scored_at,
         "restarts": log.restarts,
         "adoptions": log.adoptions,
-        "model_fits": log.model_fits,
+        "model_fits": [dataclasses.asdict(f) for f in log.model_fits],  # the run record: written as it is
         "disagreements": log.disagreements,
         "performance_checks": log.performance,
         "refinements": log.refinements,

@@ -22,6 +22,7 @@ from ...monitor.observation import observe
 from ...monitor.observe import target_samples
 from ...monitor.replay import EpisodeLog
 from ...monitor.speed import Observation, RestartNotice, SpeedMonitor
+from ...monitor.verdict import ModelFit
 from ...world.effects import Effects
 from ...world.params import ModelParams, TargetSpeed, TaskParams
 from ...world.physics import PhysicsWorld
@@ -82,7 +83,7 @@ class RunLog:
     p_var: list[float] = field(default_factory=list)
     restarts: list[dict] = field(default_factory=list)
     adoptions: list[dict] = field(default_factory=list)
-    model_fits: list[dict] = field(default_factory=list)
+    model_fits: list[ModelFit] = field(default_factory=list)
     disagreements: list[dict] = field(default_factory=list)
     performance: list[dict] = field(default_factory=list)  # performance-triggered checks
     refinements: list[dict] = field(default_factory=list)  # speed-law refinements inside an epoch (no restart)

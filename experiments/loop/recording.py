@@ -195,8 +195,8 @@ def _effect_series(rec: rr.RecordingStream, log: RunLog, names: list[str], style
 def _events(rec: rr.RecordingStream, log: RunLog) -> None:
     events = [(e["episode"], f"restart ({e.get('reason', 'speed')}): model speed -> N({e['mean']:.1f}, {e['sd']:.1f})"
                + (f", effects {e['model']}" if e.get("model") else ""), "WARN") for e in log.restarts]  # fmt: skip
-    events += [(f["episode"], f"model fit ({f['reason']}): {f['effects']} {f['params']}, "
-                f"{'explained' if f['explained'] else 'not explained'}, RMS {f['one_step_rms']:.2f} vs floor {f['floor']:.2f}",
+    events += [(f.episode, f"model fit ({f.reason}): {f.effects} {f.params}, "
+                f"{'explained' if f.explained else 'not explained'}, RMS {f.one_step_rms:.2f} vs floor {f.floor:.2f}",
                 "INFO") for f in log.model_fits]  # fmt: skip
     events += [(d["episode"], f"disagreement: no model of the catalogue agrees (RMS {d['one_step_rms']:.1f} vs floor "
                 f"{d['floor']:.2f}); discovered {[x['formula'] for x in d['discovered']]}", "ERROR")
