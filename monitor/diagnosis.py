@@ -64,7 +64,7 @@ from .gap import (
 from .observation import ObservedLog
 from .replay import EpisodeLog, k_step, situations
 from .target_fit import fit_target
-from .verdict import Power, RemainingGap, Verdict
+from .verdict import Power, RemainingGap, Selection, Verdict
 
 FIT_THREADS = min(2, os.cpu_count() or 1)  # a round's candidate fits side by side (the results do not depend on it)
 # Least squares' SVDs here are small (thousands x a few), so BLAS threads gain nothing inside one fit, and beside the
@@ -172,7 +172,7 @@ def _inseparable(best: _Candidate, others: list[_Candidate], cur_gap: float, flo
 
 
 def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: DiagnosisConfig, sit: dict,
-           names: list[str], rng: np.random.Generator, floor: float = 0.0) -> dict:  # fmt: skip
+           names: list[str], rng: np.random.Generator, floor: float = 0.0) -> Selection:  # fmt: skip
     """Forward selection from ``base`` (its own effects are refitted each round, and dropped at the
     end if they no longer matter); the final model and every round's record. ``floor`` is the gap
     a right model would leave (the self-simulated floor): materiality is judged above it."""
@@ -217,9 +217,7 @@ def select(log_fit: EpisodeLog, log_ho: EpisodeLog, base: ModelParams, config: D
     chosen = [c for c in chosen if c not in dropped]
     dropped = [d for d in dropped if d in refit_base]  # what the diagnosis removed from the model it was given
     final = with_effects(without(base, refit_base), current)
-    return {"final": final, "chosen": chosen, "dropped": dropped, "values": current, "gap": cur_gap, "res": cur_res,
-            "rounds": rounds, "first": first, "inseparable": inseparable, "intervals": intervals,
-            "unidentifiable": unident}  # fmt: skip
+    return Selection(final, chosen, dropped, current, cur_gap, cur_res, rounds, first, inseparable, intervals, unident)
 
 
 def decidability(heldout: int, candidates: int, alpha: float) -> dict:
@@ -247,10 +245,10 @@ def check(log_fit: EpisodeLog, log_ho: EpisodeLog, model: ModelParams, strategie
     return discover(log_fit, log_ho, model, floor, config.min_closure, config.alpha)
 
 
-def _with_target(sel: dict, final: ModelParams, record: dict) -> dict:
+def _with_target(sel: Selection, final: ModelParams, record: dict) -> Selection:
     """The selection's values and intervals with the target's parameters as :func:`fit_target` found them."""
-    values, intervals = dict(sel["values"]), dict(sel["intervals"])
-    unident = [u for u in sel["unidentifiable"] if u not in record.get("intervals", {})]
+    values, intervals = dict(sel.values), dict(sel.intervals)
+    unident = [u for u in sel.unidentifiable if u not in record.get("intervals", {})]
     for key, iv in record.get("intervals", {}).items():
         nm, par = key.split(".")
         j = [p.name for p in SPACE[nm]].index(par)
@@ -261,7 +259,7 @@ def _with_target(sel: dict, final: ModelParams, record: dict) -> dict:
         intervals[nm][j] = iv
         if not np.isfinite(iv[1] - iv[0]) or iv[1] - iv[0] > SPACE[nm][j].hi - SPACE[nm][j].lo:
             unident.append(key)
-    return {**sel, "final": final, "values": values, "intervals": intervals, "unidentifiable": unident}
+    return dataclasses.replace(sel, final=final, values=values, intervals=intervals, unidentifiable=unident)
 
 
 def _mean(x: np.ndarray) -> float:
@@ -292,13 +290,13 @@ def _check_transitions(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | O
 
 def _selection(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog, strategies: list[Strategy],
                task: TaskParams, target: TargetSpeed, base: ModelParams, config: DiagnosisConfig, rng: np.random.Generator,
-               decision: DecisionSettings | None, sit: dict) -> tuple[dict, ModelParams, dict]:  # fmt: skip
+               decision: DecisionSettings | None, sit: dict) -> tuple[Selection, ModelParams, dict]:  # fmt: skip
     """The catalogue's forward selection above the floor of ``base``, then (from a deployment's record) the
     target's dynamics fitted to its track: the selection, the model it ends with and the target's record."""
     names = [s.name for s in strategies]
     floor0 = gap(floor_residuals(log_ho, strategies, task, target, base, decision, rng))
     sel = select(log_fit, log_ho, base, config, sit, names, rng, floor0)
-    final = sel["final"]
+    final = sel.final
     target_fit = {}
     if isinstance(log_fit, ObservedLog):  # the target's dynamics: its motion is not replayed, its track is matched
         final, target_fit = fit_target(log_fit, strategies, task, target, final, decision, rng)
@@ -315,36 +313,36 @@ def _discovered_residual(log_fit: EpisodeLog | ObservedLog, final: ModelParams, 
     return fit_residual(log_fit, final, found)
 
 
-def _verdict(sel: dict, config: DiagnosisConfig, heldout: int, gap0: float, n_ho: int, remaining: RemainingGap,
+def _verdict(sel: Selection, config: DiagnosisConfig, heldout: int, gap0: float, n_ho: int, remaining: RemainingGap,
              discovered: list[dict], kstep: tuple[np.ndarray, np.ndarray], tasks: tuple[dict, dict]) -> dict:  # fmt: skip
     """The verdict on the catalogue: the effects chosen, their values and intervals, whether the tests can decide,
     and how far the gap closes (``kstep``: the k-step errors before and after; ``tasks``: the task gaps)."""
-    chosen = sel["chosen"]
+    chosen = sel.chosen
     kb, ka = kstep
     tg0, tg1 = tasks
     rms0 = float(np.sqrt(gap0 / max(n_ho, 1)))
-    pairs = [d["pair"] for d in sel["inseparable"]]
+    pairs = [d["pair"] for d in sel.inseparable]
     power = decidability(heldout, len(config.candidates), config.alpha)
-    closure = 1.0 - sel["gap"] / gap0 if gap0 > 0 else 0.0
-    worse = sel["gap"] > gap0 * (1 + 1e-9)  # a model worse than the one given explains nothing
+    closure = 1.0 - sel.gap / gap0 if gap0 > 0 else 0.0
+    worse = sel.gap > gap0 * (1 + 1e-9)  # a model worse than the one given explains nothing
     return {
         "effects": chosen,
-        "params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items() if nm in chosen},
-        "model_params": {nm: np.round(v, 4).tolist() for nm, v in sel["values"].items()},
-        "intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in chosen},
-        "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel["intervals"].items() if nm in sel["values"]},
-        "unidentifiable": sel["unidentifiable"],
-        "dropped": sel["dropped"],
+        "params": {nm: np.round(v, 4).tolist() for nm, v in sel.values.items() if nm in chosen},
+        "model_params": {nm: np.round(v, 4).tolist() for nm, v in sel.values.items()},
+        "intervals": {nm: np.round(v, 4).tolist() for nm, v in sel.intervals.items() if nm in chosen},
+        "model_intervals": {nm: np.round(v, 4).tolist() for nm, v in sel.intervals.items() if nm in sel.values},
+        "unidentifiable": sel.unidentifiable,
+        "dropped": sel.dropped,
         "decidable": power["decidable"],
         "power": Power(**power),
-        "explained": bool(chosen or sel["dropped"]) and not remaining.significant and not worse and power["decidable"],
-        "significant_gap": bool(chosen or sel["dropped"]) or remaining.significant,
+        "explained": bool(chosen or sel.dropped) and not remaining.significant and not worse and power["decidable"],
+        "significant_gap": bool(chosen or sel.dropped) or remaining.significant,
         "remaining_gap": remaining,
         "inseparable": pairs,
         "discovered": discovered,
         "closure": closure,
         "one_step_rms_before": rms0,
-        "one_step_rms_after": float(np.sqrt(sel["gap"] / max(n_ho, 1))),
+        "one_step_rms_after": float(np.sqrt(sel.gap / max(n_ho, 1))),
         "kstep_before": _mean(kb),
         "kstep_after": _mean(ka),
         "kstep_closure": 1.0 - _mean(ka) / _mean(kb) if _mean(kb) > 0 else 0.0,
@@ -395,7 +393,7 @@ def diagnose(
     discovered = disc["discovered"] if remaining.significant else []  # beyond the catalogue only when it is needed
     found = _discovered_residual(log_fit, final, discovered)
     with_residual = dataclasses.replace(final, residual=from_coefficients(found))
-    gap_r = gap(residuals(log_ho, with_residual)) if found else sel["gap"]
+    gap_r = gap(residuals(log_ho, with_residual)) if found else sel.gap
     floor_gap = gap(floor)
     tg2 = task_gap(log_ho, strategies, task, target, with_residual, decision, rng) if found else None
     kb, ka = _k_step(log_ho, base, config.k), _k_step(log_ho, final, config.k)
@@ -404,13 +402,13 @@ def diagnose(
     return {
         "where": where(res0, sit, rng, config.bootstrap),
         "where_by_variable": by_variable(res0),
-        "where_after": where(sel["res"], sit, rng, 0)[:10],
-        "candidates": sel["first"],
-        "selection": sel["rounds"],
-        "inseparable": sel["inseparable"],
+        "where_after": where(sel.res, sit, rng, 0)[:10],
+        "candidates": sel.first,
+        "selection": sel.rounds,
+        "inseparable": sel.inseparable,
         "verdict": Verdict(
             **_verdict(sel, config, log_ho.n, gap0, n_ho, remaining, discovered, (kb, ka), (tg0, tg1)),
-            **_residual_verdict(found, gap_r, sel["gap"], floor_gap, n_ho, tg1, tg2),
+            **_residual_verdict(found, gap_r, sel.gap, floor_gap, n_ho, tg1, tg2),
         ),
         "task": {"before": tg0, "after": tg1},
         "mode": "observable" if isinstance(log_ho, ObservedLog) else "privileged",

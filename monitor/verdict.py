@@ -7,6 +7,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from ..world.params import ModelParams
+
 
 @dataclass(frozen=True)
 class Power:
@@ -91,3 +95,23 @@ class ModelFit:
     floor: float
     restart: bool
     closure: float
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The forward selection's outcome (``monitor.diagnosis.select``): the final model, the effects it chose and
+    the ones of the given model it dropped, their values and intervals and those no episode pins down, its
+    held-out gap and residuals, and the record of every round (``rounds``; ``first``, the first round's
+    candidates; ``inseparable``, pairs the episodes cannot tell apart)."""
+
+    final: ModelParams
+    chosen: list[str]
+    dropped: list[str]
+    values: dict[str, np.ndarray]
+    gap: float
+    res: np.ndarray
+    rounds: list[dict]
+    first: list[dict]
+    inseparable: list[dict]
+    intervals: dict[str, np.ndarray]
+    unidentifiable: list[str]
