@@ -377,7 +377,8 @@ def diagnose(
     rng: np.random.Generator,
     decision: DecisionSettings | None = None,
 ) -> dict:
-    """The whole diagnosis; a JSON-ready dict (see ``anytime diagnose``). A residual ``base`` carries is set aside:
+    """The whole diagnosis: a dict whose ``verdict`` is a typed :class:`Verdict`, written as JSON through
+    ``experiments.runtime.files.strict`` (see ``anytime diagnose``). A residual ``base`` carries is set aside:
     the catalogue is refitted, and the residual discovered again, from the logged episodes."""
     _check_steps(log_ho)
     base = dataclasses.replace(base, residual=Residual())

@@ -32,7 +32,7 @@ from .fitting import effect_summary, model_with
 from .gap import episode_gaps, floor_residuals, gap
 from .observation import ObservedLog
 from .replay import EpisodeLog
-from .verdict import ModelFit
+from .verdict import ModelFit, Verdict
 
 
 def change_point(excess: np.ndarray, min_side: int = 2) -> int:
@@ -213,7 +213,7 @@ class ModelMonitor:
             return False
         return bool(stats.ttest_ind(now, left, equal_var=False).pvalue < self._cfg.alpha)
 
-    def _moved(self, v: dict) -> bool:
+    def _moved(self, v: Verdict) -> bool:
         """Did the refit change the model: other effects, or a parameter outside its new interval?"""
         old = effect_summary(self._model)
         if set(old) != set(v.model_params):

@@ -295,8 +295,8 @@ def cmd_bench(a: argparse.Namespace) -> int:
             print(f"{out['streams']} streams of {out['samples_per_stream']:.0f} samples (Table 1 schedule)")
             print(f"{'detector':<12} {'median delay':>12} {'p90':>6} {'missed':>7} {'false/1000':>10} {'restarts/change':>15}")
             for k, v in rows.items():
-                print(f"{k:<12} {v.median_delay!s:>12} {v.p90_delay!s:>6} {v.missed:>7} "
-                      f"{v.false_per_1000_settled:>10.2f} {v.restarts_per_change:>15.2f}")  # fmt: skip
+                print(f"{k:<12} {v['median_delay']!s:>12} {v['p90_delay']!s:>6} {v['missed']:>7} "
+                      f"{v['false_per_1000_settled']:>10.2f} {v['restarts_per_change']:>15.2f}")  # fmt: skip
         else:
             for k, v in out.items():
                 print(f"{k:<28} {v:,.4g}" if isinstance(v, float) else f"{k:<28} {v}")

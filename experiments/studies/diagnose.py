@@ -22,6 +22,7 @@ from ...monitor.fitting import model_with
 from ...monitor.gap import OBS
 from ...monitor.observation import ObservedLog, observe
 from ...monitor.replay import EpisodeLog, open_loop
+from ...monitor.verdict import Verdict
 from ...world.params import ModelParams
 from ...world.physics import PhysicsWorld
 from ...world.residual_terms import from_coefficients
@@ -161,7 +162,7 @@ def _fmt(x: float | None, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
-def verdict_line(v: dict) -> str:
+def verdict_line(v: Verdict) -> str:
     """The verdict in one sentence (the command's output, the report's first line)."""
     rg = v.remaining_gap
     rest = (f"what remains (one-step RMS {rg.one_step_rms:.2f} against a floor of {rg.floor:.2f}) "
@@ -386,7 +387,7 @@ def _record_errors(rec: rr.RecordingStream, log: EpisodeLog, model: ModelParams,
                                  columns=rr.Scalars.columns(scalars=values[ok]))  # fmt: skip
 
 
-def _record_verdict(rec: rr.RecordingStream, v: dict) -> None:
+def _record_verdict(rec: rr.RecordingStream, v: Verdict) -> None:
     """The verdict in a few lines of text, at the first step."""
     rec.set_time("step", sequence=0)
     rg = v.remaining_gap

@@ -16,6 +16,7 @@ import numpy as np
 
 from ...monitor.config import ObservationConfig
 from ...monitor.fitting import CANDIDATES
+from ...monitor.verdict import Verdict
 from ...world import effects as E
 from ...world.params import ModelParams
 from ..config.scenario import load
@@ -77,12 +78,12 @@ def one(job: Job) -> dict:
     return {"spec": {k: list(x) if isinstance(x, tuple) else x for k, x in spec.items()}, "seed": seed, "withheld": withhold,
             "named": sorted(set(v.effects) - BUILT_IN), "explained": v.explained, "closure": v.closure,
             "params": v.params, "intervals": v.intervals, "discovered": v.discovered,
-            "remaining_gap": v.remaining_gap, "residual": v.residual, "residual_closure": v.residual_closure,
+            "remaining_gap": dataclasses.asdict(v.remaining_gap), "residual": v.residual, "residual_closure": v.residual_closure,
             "task_gap": [v.task_gap_before, v.task_gap_after, v.task_gap_residual], "wall_s": r["wall_s"],
             "mode": r["mode"], "covered": covered(spec, v)}  # fmt: skip
 
 
-def covered(spec: dict, v: dict) -> dict[str, bool]:
+def covered(spec: dict, v: Verdict) -> dict[str, bool]:
     """Per effect of ``spec`` that the verdict names, whether its 95% interval holds the true setting."""
     out = {}
     for name, value in spec.items():
