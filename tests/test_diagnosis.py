@@ -281,3 +281,12 @@ def test_a_known_delay_longer_than_the_episodes_is_searched_from_a_whole_episode
     f = fit(log, ModelParams(), fixed, ["speed_lag", "turn_rate_limit", "actuation_delay"])
     assert f.values["actuation_delay"][0] == 2  # the truth, searched from 3: a delay no 3-step episode sees land
     assert f.ci["actuation_delay"][0][0] <= 2 <= f.ci["actuation_delay"][0][1]
+
+
+def test_a_matrix_row_is_plain_json() -> None:
+    """What ``anytime study-diagnosis`` writes line by line: typed results must not reach its ``json.dumps``."""
+    from anytime_learning.experiments.studies.diagnosis_matrix import one
+
+    row = one(({"drag": 0.1}, 3, False, None))
+    again = json.loads(json.dumps(row))
+    assert again["remaining_gap"]["one_step_rms"] == row["remaining_gap"]["one_step_rms"] and "drag" in again["named"]
