@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..world.rollout import Outcome, Policy
+from ..world.rollout import Mover, Outcome, Policy
 from ..world.task import EpisodeNoise, Readings, TargetSpeed, TaskParams
 from . import playout
 from .rules import Strategy
@@ -86,6 +86,6 @@ class RulePolicy(Policy):
             self.sensed.append(self._values.copy())
         return self.turn_out.copy(), self.speed_out.copy()
 
-    def playout(self, mover, task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise, threads: int) -> Outcome | None:
+    def playout(self, mover: Mover, task: TaskParams, speed: TargetSpeed, noise: EpisodeNoise, threads: int) -> Outcome | None:
         """The whole loop in one compiled call where the mover allows it (``agents.playout``)."""
         return playout.play(mover, self, task, speed, noise, threads)

@@ -132,17 +132,8 @@ def tracker_heading(heading: float, turn: float) -> float:
 
 
 def tracker_headings(heading: np.ndarray, turn: np.ndarray) -> np.ndarray:
-    """:func:`tracker_heading` over arrays of one shape."""
-    h, u = np.broadcast_arrays(np.asarray(heading, dtype=float), np.asarray(turn, dtype=float))
-    out = np.empty(h.shape)
-    _headings_into(np.ascontiguousarray(h).reshape(-1), np.ascontiguousarray(u).reshape(-1), out.reshape(-1))
-    return out
-
-
-@jit
-def _headings_into(h, u, out):
-    for i in range(h.shape[0]):
-        out[i] = tracker_heading(h[i], u[i])
+    """:func:`tracker_heading` over arrays: :func:`wrap_angle` applies the same ``wrap_round`` to each sum."""
+    return wrap_angle(np.add(heading, turn))
 
 
 @jit
