@@ -56,7 +56,7 @@ def learn(
 ) -> LearnResult:
     """SAMUEL on the kinematic model, as ``anytime learn``: ``model`` is ``calibrate`` (fitted to logged physics
     episodes, then refitted on the learned strategy's own), ``plain`` or a ``model.yaml`` path; ``seed`` defaults
-    to the scenario's. The result holds the learner (``.learner.best.strategy`` is the answer) and its model and
+    to the scenario's. The result holds the learner, the answer (``.best``, a strategy) and its model and
     physics scores. ``out`` is claimed as the command claims it (``force`` as ``--force``)."""
     sc = _scenario(scenario)
     seed = sc.seed if seed is None else seed

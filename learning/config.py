@@ -28,6 +28,9 @@ class RestartConfig:
     nearest_cases: int = field(default=5, metadata={"min": 1, "max": 100})
 
 
+OFFSPRING = ("crossover", "mutation", "creep", "dedupe", "cap")  # the paper's order: the one learning.breed fuses
+
+
 @dataclass(frozen=True)
 class OperatorConfig:
     """Genetic and Lamarckian operators; a rate of 0 switches an operator off."""
@@ -48,6 +51,13 @@ class OperatorConfig:
     delete_strength: float = field(default=0.15, metadata={"min": -1.0, "max": 1.0})
     high_payoff: float = field(default=0.9, metadata={"min": 0.0, "max": 1.0})
     low_payoff: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
+    offspring: tuple[str, ...] = field(
+        default=OFFSPRING, metadata={"choices": OFFSPRING, "doc": "what makes a child, in order (by name)"}
+    )
+
+    def __post_init__(self) -> None:
+        if "crossover" in self.offspring[1:]:
+            raise ValueError(f"offspring {list(self.offspring)}: crossover pairs the parents, so it can only come first")
 
 
 @dataclass(frozen=True)

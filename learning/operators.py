@@ -16,7 +16,6 @@ from ..agents.rules import HI, LO, SIZES, SPEED, TURN, Strategy
 from ..agents.sensors import N_SENSORS, SENSORS, SPEEDS, TURNS_DEG
 from ..agents.tables import MATCH_PARTIAL
 from ..world.task import jit
-from .config import LearnerConfig
 
 CYCLIC = np.array([s.cyclic for s in SENSORS])
 
@@ -456,14 +455,17 @@ def creep_rows(rng, ints, p, sizes, cyclic):
 
 @dataclass(frozen=True)
 class Operator:
-    """An operator as the generation cycle (and the contract tests) call it: ``arity`` parents and
-    the experience of their last evaluation in, a list of strategies out (new rules for a
-    Lamarckian operator, changed copies for the others; empty when it finds nothing to do)."""
+    """An operator as the generation cycle (``learning.toolbox``) and the contract tests call it: ``arity``
+    parents, the experience of their last evaluation and their rules' cluster labels (``None``: a label per
+    rule) in, a list of strategies out (new rules for a Lamarckian operator, changed copies for the others;
+    empty when it finds nothing to do). ``gate`` names the rate in ``OperatorConfig`` that decides each
+    application (a per-rule rate such as MUTATION's acts inside ``apply`` instead)."""
 
     name: str
     kind: str  # "lamarckian", "genetic" or "housekeeping"
     arity: int
-    apply: Callable[[tuple[Strategy, ...], Experience, np.random.Generator, LearnerConfig], list[Strategy]]
+    apply: Callable[..., list[Strategy]]  # (parents, experience, rng, config, labels=None)
+    gate: str | None = None
 
 
 def _some(x: Strategy | None) -> list[Strategy]:
@@ -474,20 +476,28 @@ def _arange(st: Strategy) -> np.ndarray:
     return np.arange(len(st))
 
 
-OPERATORS: dict[str, Operator] = {
-    o.name: o
-    for o in (
-        # Lamarckian, in the order the generation cycle draws them
-        Operator("specialize", "lamarckian", 1, lambda p, e, rng, c: _some(specialize(p[0], e, rng, c.operators.high_payoff))),
-        Operator("generalize", "lamarckian", 1, lambda p, e, rng, c: _some(generalize(p[0], e, rng))),
-        Operator("avoid", "lamarckian", 1, lambda p, e, rng, c: _some(avoid(p[0], e, rng, c.operators.low_payoff))),
-        Operator("merge", "lamarckian", 1, lambda p, e, rng, c: _some(merge(p[0], rng, c.sd_weight))),
-        Operator("crossover", "genetic", 2, lambda p, e, rng, c: list(crossover(p[0], p[1], _arange(p[0]), _arange(p[1]), rng))),
-        Operator("mutation", "genetic", 1, lambda p, e, rng, c: [mutate(p[0], rng, c.operators.mutation)]),
-        Operator("creep", "genetic", 1, lambda p, e, rng, c: [creep(p[0], rng, c.operators.creep)]),
-        Operator("delete", "housekeeping", 1, lambda p, e, rng, c: [p[0].take(delete(
-            p[0], c.operators.incubation, c.operators.delete_activity, c.operators.delete_strength, c.sd_weight))]),
-        Operator("dedupe", "housekeeping", 1, lambda p, e, rng, c: [dedupe(p[0], c.sd_weight)]),
-        Operator("cap", "housekeeping", 1, lambda p, e, rng, c: [cap(p[0], c.max_rules, c.sd_weight)]),
-    )
-}  # fmt: skip
+def _labels(parents: tuple[Strategy, ...], labels: tuple[np.ndarray, ...] | None) -> tuple[np.ndarray, ...]:
+    return labels if labels is not None else tuple(np.arange(len(st)) for st in parents)
+
+
+def _registry(*ops: Operator) -> dict[str, Operator]:
+    return {o.name: o for o in ops}
+
+
+OPERATORS: dict[str, Operator] = _registry(
+    # Lamarckian, in the order the generation cycle draws them; each gated by its rate of the same name
+    Operator("specialize", "lamarckian", 1, lambda p, e, rng, c, *_: _some(specialize(p[0], e, rng, c.operators.high_payoff)),
+             gate="specialize"),
+    Operator("generalize", "lamarckian", 1, lambda p, e, rng, c, *_: _some(generalize(p[0], e, rng)), gate="generalize"),
+    Operator("avoid", "lamarckian", 1, lambda p, e, rng, c, *_: _some(avoid(p[0], e, rng, c.operators.low_payoff)),
+             gate="avoid"),
+    Operator("merge", "lamarckian", 1, lambda p, e, rng, c, *_: _some(merge(p[0], rng, c.sd_weight)), gate="merge"),
+    Operator("crossover", "genetic", 2, lambda p, e, rng, c, lab=None: list(crossover(p[0], p[1], *_labels(p, lab), rng)),
+             gate="crossover"),
+    Operator("mutation", "genetic", 1, lambda p, e, rng, c, *_: [mutate(p[0], rng, c.operators.mutation)]),
+    Operator("creep", "genetic", 1, lambda p, e, rng, c, *_: [creep(p[0], rng, c.operators.creep)]),
+    Operator("delete", "housekeeping", 1, lambda p, e, rng, c, *_: [p[0].take(delete(
+        p[0], c.operators.incubation, c.operators.delete_activity, c.operators.delete_strength, c.sd_weight))]),
+    Operator("dedupe", "housekeeping", 1, lambda p, e, rng, c, *_: [dedupe(p[0], c.sd_weight)]),
+    Operator("cap", "housekeeping", 1, lambda p, e, rng, c, *_: [cap(p[0], c.max_rules, c.sd_weight)]),
+)  # fmt: skip

@@ -20,12 +20,10 @@ from ..world.params import ModelParams, TargetSpeed, TaskParams
 from ..world.rollout import rollout
 from ..world.task import EpisodeNoise, draw_noise
 from . import operators as op
-from .breed import breed
 from .config import LearnerConfig, Shares
 from .selection import select
 from .strength import profit_share
-
-LAMARCKIAN = [o for o in op.OPERATORS.values() if o.kind == "lamarckian"]
+from .toolbox import toolbox
 
 
 @dataclass
@@ -45,37 +43,57 @@ class Hypothesis:
 
 
 @dataclass
+class LearnerState:
+    """What learning has made so far: the part of a learner that a state file saves (with its generator)."""
+
+    population: list[Strategy] = field(default_factory=list)
+    generation: int = 0
+    epoch: int = 0
+    cases: list[Case] = field(default_factory=list)
+    hypothesis: Hypothesis | None = None
+    best: Hypothesis | None = None  # the best hypothesis so far by the adoption rule (see keep_best)
+    history: list[dict] = field(default_factory=list)
+    fitness: np.ndarray | None = None  # of the last evaluated population
+    baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
+
+
+@dataclass
 class Learner:
-    """SAMUEL's state and generation cycle. ``step()`` runs one generation."""
+    """SAMUEL's generation cycle: ``step()`` runs one generation. Its settings (``config``) stay fixed; what it
+    learns for (the task, the target's speed law, the model) changes by the execution system's notices; what it
+    has learned is its ``state``; ``threads`` and ``episodes_played`` say how it ran, and are not saved."""
 
     config: LearnerConfig
     task: TaskParams
     target: TargetSpeed
     model: ModelParams
     rng: np.random.Generator
-    population: list[Strategy] = field(default_factory=list)
-    generation: int = 0
-    epoch: int = 0
-    cases: list[Case] = field(default_factory=list)
-    hypothesis: Hypothesis | None = None
-    history: list[dict] = field(default_factory=list)
-    fitness: np.ndarray | None = None  # of the last evaluated population
-    baseline: float | None = None  # S97's moving baseline of fitness (with baseline_rate > 0)
-    best: Hypothesis | None = None  # the best hypothesis so far by the adoption rule (see keep_best)
-    episodes_played: int = 0  # model episodes played since this learner was made or loaded (a statistic, not saved)
-    threads: int = 1  # threads that play the model's episodes (the results do not depend on it; not saved)
+    state: LearnerState = field(default_factory=LearnerState)
+    threads: int = 1  # threads that play the model's episodes (the results do not depend on it)
+    episodes_played: int = 0  # model episodes played since this learner was made or loaded (a statistic)
+
+    @property
+    def generation(self) -> int:
+        """Generations run so far: the learning clock, as the execution system reads it (``LearnerPort``)."""
+        return self.state.generation
+
+    @property
+    def epoch(self) -> int:
+        """Restart notices taken so far."""
+        return self.state.epoch
 
     def __post_init__(self) -> None:
         self._world = self._model_world(self.model)
-        if not self.population:
-            self.population = self.new_population(self.config.initial)
+        self._tools = toolbox(self.config)
+        if not self.state.population:
+            self.state.population = self.new_population(self.config.initial)
 
     # ------------------------------------------------------------ populations
 
     def new_population(self, shares: Shares, survivors: list[Strategy] | None = None) -> list[Strategy]:
         """Default, random, surviving and remembered strategies in the given shares."""
         p = self.config.population
-        w = np.array([shares.cases if self.cases else 0.0, shares.survivors if survivors else 0.0,
+        w = np.array([shares.cases if self.state.cases else 0.0, shares.survivors if survivors else 0.0,
                       shares.default, shares.random])  # fmt: skip
         if w.sum() <= 0:
             w = np.array([0.0, 0.0, 0.0, 1.0])
@@ -95,9 +113,9 @@ class Learner:
 
     def _from_cases(self, n: int) -> list[Strategy]:
         key = self.key()
-        d = np.array([np.linalg.norm(c.key - key) for c in self.cases])
+        d = np.array([np.linalg.norm(c.key - key) for c in self.state.cases])
         near = np.argsort(d, kind="stable")[: self.config.restart.nearest_cases]
-        return [self.cases[near[i % len(near)]].strategy.copy() for i in range(n)]
+        return [self.state.cases[near[i % len(near)]].strategy.copy() for i in range(n)]
 
     def key(self) -> np.ndarray:
         """The model parameters that name an epoch (for the case memory)."""
@@ -105,8 +123,8 @@ class Learner:
 
     def restart(self, target: TargetSpeed, model: ModelParams | None = None, task: TaskParams | None = None) -> None:
         """A restart notice: remember this epoch's best, take the new parameters, rebuild the population."""
-        best = self.hypothesis or self.extract_hypothesis()
-        self.cases.append(Case(self.key(), best.strategy.copy(), best.score))
+        best = self.state.hypothesis or self.extract_hypothesis()
+        self.state.cases.append(Case(self.key(), best.strategy.copy(), best.score))
         self.target = target
         if task is not None:
             self.task = task
@@ -114,10 +132,10 @@ class Learner:
             self.use_model(model)
         policy = self.config.restart.policy
         shares = self.config.restart.paper if policy == "paper" else self.config.restart.case
-        ranked = [self.population[i] for i in np.argsort(-self._last_fitness(), kind="stable")]
-        self.population = self.new_population(shares, survivors=ranked)
-        self.hypothesis = None
-        self.epoch += 1
+        ranked = [self.state.population[i] for i in np.argsort(-self._last_fitness(), kind="stable")]
+        self.state.population = self.new_population(shares, survivors=ranked)
+        self.state.hypothesis = None
+        self.state.epoch += 1
 
     def refine(self, target: TargetSpeed) -> None:
         """A refinement of the speed law inside an epoch: the model's parameters change, the population stays."""
@@ -135,8 +153,8 @@ class Learner:
         return KinematicModel.over(members(model, r.models, r.spread)) if r.models > 1 else KinematicModel(model)
 
     def _last_fitness(self) -> np.ndarray:
-        f = self.fitness
-        return f if f is not None and len(f) == len(self.population) else np.zeros(len(self.population))
+        f = self.state.fitness
+        return f if f is not None and len(f) == len(self.state.population) else np.zeros(len(self.state.population))
 
     # ------------------------------------------------------------ evaluation
 
@@ -158,36 +176,36 @@ class Learner:
     def extract_hypothesis(self) -> Hypothesis:
         """The best of the top share of the population, re-tested on fresh common episodes."""
         c = self.config
-        k = max(1, int(np.ceil(c.hypothesis_top * len(self.population))))
+        k = max(1, int(np.ceil(c.hypothesis_top * len(self.state.population))))
         top = np.argsort(-self._last_fitness(), kind="stable")[:k]
-        pay, _ = self.evaluate([self.population[i] for i in top], c.hypothesis_episodes)
+        pay, _ = self.evaluate([self.state.population[i] for i in top], c.hypothesis_episodes)
         scores = pay.mean(axis=1)
         b = int(np.argmax(scores))
-        self.hypothesis = Hypothesis(self.population[top[b]].copy(), float(scores[b]), self.generation)
-        return self.hypothesis
+        self.state.hypothesis = Hypothesis(self.state.population[top[b]].copy(), float(scores[b]), self.state.generation)
+        return self.state.hypothesis
 
     def keep_best(self, episodes: int) -> Hypothesis:
         """The adoption rule, offline: the latest hypothesis replaces the best so far if it scores
         higher on the same fresh model episodes. A learner run alone answers with this one, so a
         late unlucky extraction never throws away a better strategy found earlier."""
-        h = self.hypothesis or self.extract_hypothesis()
-        if self.best is None:
-            self.best = h
-        elif h.generation != self.best.generation:
-            pay, _ = self.play([h.strategy, self.best.strategy], draw_noise(self.rng, episodes, self.task.steps))
+        h = self.state.hypothesis or self.extract_hypothesis()
+        if self.state.best is None:
+            self.state.best = h
+        elif h.generation != self.state.best.generation:
+            pay, _ = self.play([h.strategy, self.state.best.strategy], draw_noise(self.rng, episodes, self.task.steps))
             if pay[0].mean() > pay[1].mean():
-                self.best = Hypothesis(h.strategy.copy(), h.score, h.generation)
-        return self.best
+                self.state.best = Hypothesis(h.strategy.copy(), h.score, h.generation)
+        return self.state.best
 
     # ------------------------------------------------------------ one generation
 
     def step(self) -> dict:
         c, o = self.config, self.config.operators
-        pop = self.population
+        pop = self.state.population
         e_n = c.episodes
         pay, policy = self.evaluate(pop, e_n, record=True)
         fitness = pay.mean(axis=1)
-        self.fitness = fitness
+        self.state.fitness = fitness
         flat = pay.ravel()
         profit_share(pop, policy.fired, flat, e_n, c.strength_rate, c.activity_rate)
         learns = o.clustering or o.lamarckian  # the operators that read the episodes' experience
@@ -199,63 +217,40 @@ class Learner:
             exp = op.Experience(flat[rows], policy.fired[rows], policy.kind[rows], values[rows]) if learns else None
             lab = op.clusters(len(st), exp, o.high_payoff) if o.clustering else np.arange(len(st))
             if o.lamarckian:
-                st, lab = self._lamarck(st, exp, lab, counts)
-            if o.delete and o.lamarckian:
-                keep = op.delete(st, o.incubation, o.delete_activity, o.delete_strength, c.sd_weight)
-                if len(keep) < len(st):
-                    counts["delete"] += len(st) - len(keep)
-                    st, lab = st.take(keep), lab[keep]
+                st, lab = self._tools.lamarck(st, exp, lab, self.rng, counts)
+            st, lab = self._tools.tidy(st, lab, counts)
             st.age = st.age + 1
             pop[g] = st
             labels.append(lab)
         record = {
-            "generation": self.generation,
-            "epoch": self.epoch,
+            "generation": self.state.generation,
+            "epoch": self.state.epoch,
             "best": float(fitness.max()),
             "mean": float(fitness.mean()),
             "rules": float(np.mean([len(s) for s in pop])),
         }
-        if (self.generation + 1) % c.hypothesis_every == 0:
+        if (self.state.generation + 1) % c.hypothesis_every == 0:
             self.extract_hypothesis()
-        record["hypothesis"] = self.hypothesis.score if self.hypothesis else None
-        self.population = self._reproduce(pop, labels, fitness, counts)
+        record["hypothesis"] = self.state.hypothesis.score if self.state.hypothesis else None
+        self.state.population = self._reproduce(pop, labels, fitness, counts)
         record["operators"] = dict(sorted(counts.items()))
-        self.history.append(record)
-        self.generation += 1
+        self.state.history.append(record)
+        self.state.generation += 1
         return record
 
-    def _lamarck(self, st: Strategy, exp: op.Experience, lab: np.ndarray, counts: Counter) -> tuple:
-        c, o = self.config, self.config.operators
-        ops = LAMARCKIAN
-        room = min(o.new_rules, c.max_rules - len(st))  # a strategy at the cap gets no new rule (DELETE may be off)
-        new: list[Strategy] = []
-        for i in self.rng.permutation(len(ops)):
-            lam = ops[i]
-            if len(new) >= room or self.rng.random() >= getattr(o, lam.name):  # the operator's rate
-                continue
-            made = lam.apply((st,), exp, self.rng, c)
-            if made:
-                made = made[: room - len(new)]
-                new += made
-                counts[lam.name] += len(made)
-        if not new:
-            return st, lab
-        base = lab.max(initial=-1) + 1
-        return Strategy.concat([st, *new], st.name), np.concatenate([lab, base + np.arange(len(new))])
-
     def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter):
-        c, o = self.config, self.config.operators
+        c = self.config
         p = len(pop)
         ranked = np.argsort(-fitness, kind="stable")
         out = [pop[i].copy() for i in ranked[: min(c.elitism, p)]]
         if c.baseline_rate > 0:  # S97: fitness less a moving baseline of the population's mean
             m = float(fitness.mean())
-            self.baseline = m if self.baseline is None else (1 - c.baseline_rate) * self.baseline + c.baseline_rate * m
+            b = self.state.baseline
+            self.state.baseline = m if b is None else (1 - c.baseline_rate) * b + c.baseline_rate * m
         parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure, c.threshold_share,
-                         self.baseline if c.baseline_rate > 0 else 0.0)  # fmt: skip
+                         self.state.baseline if c.baseline_rate > 0 else 0.0)  # fmt: skip
         parents = parents[self.rng.permutation(len(parents))]
-        children, crossed, dropped = breed(pop, labels, parents, p - len(out), self.rng, o.crossover, o.mutation, o.creep,
-                                           c.sd_weight, c.max_rules)  # fmt: skip
+        children, crossed, dropped = self._tools.breed(pop, labels, parents, p - len(out), self.rng)
         if crossed:
             counts["crossover"] += crossed
         if children:

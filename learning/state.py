@@ -24,7 +24,7 @@ from ..world.errors import InputError
 from ..world.params import ModelParams, TargetSpeed, TaskParams
 from ..world.reading import read_capped
 from .config import LearnerConfig
-from .samuel import Case, Hypothesis, Learner
+from .samuel import Case, Hypothesis, Learner, LearnerState
 
 _FIELDS = ("lo", "hi", "turn", "speed", "mean", "var", "default", "age", "activity")
 FORMAT = 2
@@ -97,28 +97,28 @@ def dumps(learner: Learner, tag: str = "") -> bytes:
     """The state as the bytes of an ``.npz`` file (write them atomically). ``tag`` names the
     configuration the learner runs under; :func:`load` refuses a state made under another."""
     arrays: dict[str, np.ndarray] = {}
-    _pack("pop_", learner.population, arrays)
-    _pack("case_", [c.strategy for c in learner.cases], arrays)
-    arrays["case_keys"] = np.array([c.key for c in learner.cases], float).reshape(len(learner.cases), 3)
-    arrays["case_scores"] = np.array([c.score for c in learner.cases], float)
-    h = learner.hypothesis
+    st = learner.state
+    _pack("pop_", st.population, arrays)
+    _pack("case_", [c.strategy for c in st.cases], arrays)
+    arrays["case_keys"] = np.array([c.key for c in st.cases], float).reshape(len(st.cases), 3)
+    arrays["case_scores"] = np.array([c.score for c in st.cases], float)
+    h, b = st.hypothesis, st.best
     _pack("hyp_", [h.strategy] if h else [], arrays)
-    b = learner.best
     _pack("best_", [b.strategy] if b else [], arrays)
-    if learner.fitness is not None:
-        arrays["fitness"] = learner.fitness
+    if st.fitness is not None:
+        arrays["fitness"] = st.fitness
     meta = {
         "format": FORMAT,
         "tag": tag,
-        "generation": learner.generation,
-        "epoch": learner.epoch,
+        "generation": st.generation,
+        "epoch": st.epoch,
         "target": [learner.target.mean, learner.target.sd],
         "target_max_turn_deg": learner.task.target_max_turn_deg,
         "rng": learner.rng.bit_generator.state,
         "hypothesis": {"score": h.score, "generation": h.generation} if h else None,
         "best": {"score": b.score, "generation": b.generation} if b else None,
-        "history": learner.history,
-        "baseline": learner.baseline,
+        "history": st.history,
+        "baseline": st.baseline,
     }
     arrays["meta"] = np.array(json.dumps(meta))
     buf = io.BytesIO()
@@ -158,15 +158,17 @@ def load(path: Path, config: LearnerConfig, task: TaskParams, model: ModelParams
         target=TargetSpeed(*(float(x) for x in tgt)),
         model=model,
         rng=rng,
-        population=population,
-        generation=gen,
-        epoch=epoch,
-        cases=[Case(k, s, float(sc)) for k, s, sc in zip(keys, cases, scores, strict=True)],
-        hypothesis=Hypothesis(hyp[0], float(h_meta["score"]), int(h_meta["generation"])) if hyp else None,
-        history=meta["history"],
-        fitness=fitness,
-        baseline=base,
-        best=Hypothesis(best[0], float(b_meta["score"]), int(b_meta["generation"])) if best else None,
+        state=LearnerState(
+            population=population,
+            generation=gen,
+            epoch=epoch,
+            cases=[Case(k, s, float(sc)) for k, s, sc in zip(keys, cases, scores, strict=True)],
+            hypothesis=Hypothesis(hyp[0], float(h_meta["score"]), int(h_meta["generation"])) if hyp else None,
+            history=meta["history"],
+            fitness=fitness,
+            baseline=base,
+            best=Hypothesis(best[0], float(b_meta["score"]), int(b_meta["generation"])) if best else None,
+        ),
     )
 
 

@@ -194,7 +194,7 @@ def check_cross(data: st.DataObject, sc) -> None:
         return
     learner = new_learner(c, 0)
     learner.step()
-    assert np.isfinite(learner.fitness).all()
+    assert np.isfinite(learner.state.fitness).all()
     pay = evaluate(default_strategies()[:1], c, "model", 8, 0).payoffs
     assert np.isfinite(pay).all()
     OUTCOMES["ran"] += 1
@@ -328,7 +328,7 @@ def main(examples: int, seed: int) -> None:
                 one_line(e)
                 return
             learned.step()
-            assert np.isfinite(learned.fitness).all()
+            assert np.isfinite(learned.state.fitness).all()
             OUTCOMES["ran"] += 1
             return
         tree = trees[data.draw(st.sampled_from(sorted(trees)))] if what == "scenario" else strat

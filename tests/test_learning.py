@@ -31,11 +31,11 @@ def test_resume_at_40_of_100_gives_the_identical_final_population(normal, tmp_pa
     f.write_bytes(state.dumps(first))
     del first
     resumed = state.load(f, normal.learning, normal.world.task, normal.world.model)
-    assert resumed.generation == 40
-    while resumed.generation < 100:
+    assert resumed.state.generation == 40
+    while resumed.state.generation < 100:
         resumed.step()
-    assert same_population(straight.population, resumed.population)
-    assert straight.history == resumed.history
+    assert same_population(straight.state.population, resumed.state.population)
+    assert straight.state.history == resumed.state.history
     assert straight.rng.bit_generator.state == resumed.rng.bit_generator.state
 
 
@@ -56,7 +56,7 @@ def test_learning_improves_on_the_model(normal) -> None:
     for _ in range(30):
         learner.step()
     h = learner.extract_hypothesis()
-    first = np.mean([r["mean"] for r in learner.history[:3]])
+    first = np.mean([r["mean"] for r in learner.state.history[:3]])
     assert h.score > first + 0.15, (h.score, first)
 
 
@@ -64,15 +64,15 @@ def test_restart_builds_the_configured_shares_and_remembers_the_epoch(normal) ->
     learner = new_learner(normal, seed=2)
     for _ in range(3):
         learner.step()
-    old = [s.copy() for s in learner.population]
+    old = [s.copy() for s in learner.state.population]
     learner.restart(TargetSpeed(450.0, 10.0))
-    assert learner.epoch == 1 and len(learner.cases) == 1
-    np.testing.assert_array_equal(learner.cases[0].key, [250.0, 33.3, 90.0])
+    assert learner.state.epoch == 1 and len(learner.state.cases) == 1
+    np.testing.assert_array_equal(learner.state.cases[0].key, [250.0, 33.3, 90.0])
     assert learner.target.mean == 450.0
-    best = np.argsort(-learner.fitness, kind="stable")[:25]
-    assert same_population([old[i] for i in best], learner.population[:25])  # half survive, best first
+    best = np.argsort(-learner.state.fitness, kind="stable")[:25]
+    assert same_population([old[i] for i in best], learner.state.population[:25])  # half survive, best first
     case = learner.new_population(Shares(survivors=0.25, default=0.125, random=0.125, cases=0.5), old)
-    assert same_population([learner.cases[0].strategy] * 25, case[:25])
+    assert same_population([learner.state.cases[0].strategy] * 25, case[:25])
 
 
 def test_learn_command_writes_its_outputs(tmp_path, capsys) -> None:
@@ -101,9 +101,9 @@ def test_lamarckian_operators_never_grow_a_strategy_past_the_cap_even_without_de
     learner = new_learner(dataclasses.replace(normal, learning=lc), 0)
     for _ in range(15):
         learner.step()
-        assert max(len(s) for s in learner.population) <= 16  # the default strategies start at 16
+        assert max(len(s) for s in learner.state.population) <= 16  # the default strategies start at 16
     assert sum(sum(v for k, v in h["operators"].items() if k in ("specialize", "generalize", "avoid", "merge"))
-               for h in learner.history) > 0  # fmt: skip
+               for h in learner.state.history) > 0  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -128,7 +128,7 @@ def test_a_short_run_scores_what_the_reference_code_scored(ideal, model: str, ex
     learner = new_learner(sc, 0)
     for _ in range(30):
         advance(learner)
-    got = tuple(ev.evaluate([learner.best.strategy], sc, w, 300, 1).mean for w in ("model", "physics"))
+    got = tuple(ev.evaluate([learner.state.best.strategy], sc, w, 300, 1).mean for w in ("model", "physics"))
     assert got == pytest.approx(expected, abs=1e-9)
 
 

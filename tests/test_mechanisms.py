@@ -71,14 +71,14 @@ def test_hypothesis_is_the_best_of_the_top_share_on_fresh_episodes(table1) -> No
     learner = new_learner(table1, 3)
     for _ in range(5):
         learner.step()
-    fit = learner.fitness.copy()
+    fit = learner.state.fitness.copy()
     top = set(np.argsort(-fit, kind="stable")[: int(np.ceil(0.2 * len(fit)))].tolist())
     state = learner.rng.bit_generator.state
     h = learner.extract_hypothesis()
-    idx = [i for i, s in enumerate(learner.population) if np.array_equal(s.lo, h.strategy.lo) and len(s) == len(h.strategy)]
+    idx = [i for i, s in enumerate(learner.state.population) if np.array_equal(s.lo, h.strategy.lo) and len(s) == len(h.strategy)]
     assert idx and set(idx) & top
     learner.rng.bit_generator.state = state  # re-run the extraction's evaluation: h is its maximum
-    pay, _ = learner.evaluate([learner.population[i] for i in sorted(top, key=lambda i: (-fit[i], i))], 100)
+    pay, _ = learner.evaluate([learner.state.population[i] for i in sorted(top, key=lambda i: (-fit[i], i))], 100)
     assert h.score == pytest.approx(pay.mean(axis=1).max()) and h.generation == 5
 
 

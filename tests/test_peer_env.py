@@ -99,13 +99,13 @@ def test_scoring_samuel_during_the_race_leaves_its_learning_untouched() -> None:
     sc = load("normal")
     raced, alone = new_learner(sc, 3), new_learner(sc, 3)
     curve = samuel_phase(raced, sc, 0.5, 0.1, 50, 0)
-    for _ in range(raced.generation):
+    for _ in range(raced.state.generation):
         advance(alone)
-    assert len(curve) >= 3 and curve[-1]["generation"] == raced.generation > 0
+    assert len(curve) >= 3 and curve[-1]["generation"] == raced.state.generation > 0
     assert [c["train_s"] for c in curve] == sorted(c["train_s"] for c in curve) and curve[-1]["train_s"] >= 0.5
     assert all(0 <= c["physics"] <= 1 for c in curve)
     assert raced.rng.bit_generator.state == alone.rng.bit_generator.state  # scoring drew nothing from its generator
-    assert raced.best.score == alone.best.score
+    assert raced.state.best.score == alone.state.best.score
 
 
 def test_registered_env_and_vector_entry_point() -> None:

@@ -103,9 +103,9 @@ def cmd_learn(a: argparse.Namespace) -> int:
                   progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads,
                   calibration=calibration)  # fmt: skip
         model_info = calibration.info() if calibration else model_info
-    h = r.learner.best or r.learner.hypothesis
+    h = r.learner.state.best or r.learner.state.hypothesis
     res = {
-        "generations": r.learner.generation,
+        "generations": r.learner.state.generation,
         "seed": seed,
         "model_score": r.model_score,
         "physics_score": r.physics_score,

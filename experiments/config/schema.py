@@ -71,7 +71,8 @@ def build(cls: type, data: Any, file: str = "<config>", key: str = "") -> Any:
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as e:
-        raise _fail(file, key, short(str(e), 200)) from None
+        msg = str(e)  # our own words (a class's check), cut as a hostile value would be
+        raise _fail(file, key, msg if len(msg) <= 200 else msg[:197] + "...") from None
 
 
 def _join(key: str, name: str) -> str:

@@ -71,14 +71,14 @@ def run(
         "refinements": log.refinements,
         "model_check_s": model_monitor.seconds if model_monitor is not None else 0.0,
         "episode_payoff": log.payoff,
-        "generations": learner.generation,
+        "generations": learner.state.generation,
         "learn_s": learn_s,
         "wall_s": time.perf_counter() - t0,
         "strategies": {str(i): to_dict(system.strategies[i]) for i in sorted(set(blocks))},
     }
     if record is not None:
         t1 = time.perf_counter()
-        record_run(record, scenario, result, log, learner.history)
+        record_run(record, scenario, result, log, learner.state.history)
         result["record_s"] = time.perf_counter() - t1
         result["wall_s"] = time.perf_counter() - t0
     return result
@@ -115,10 +115,10 @@ def _execute(scenario: Scenario, system: ExecutionSystem, learner: Learner, prog
         system.note_model()
         for _ in range(clock.tick()):
             learner.step()
-            h = learner.hypothesis
-            if h is not None and h.generation == learner.generation - 1:  # extracted in this generation
+            h = learner.state.hypothesis
+            if h is not None and h.generation == learner.state.generation - 1:  # extracted in this generation
                 system.consider(h, k)
-        system.log.generation.append(learner.generation)
+        system.log.generation.append(learner.state.generation)
         if k % ac.block == 0 or k == ac.episodes:
             blocks.append(system.current_id)
         if progress is not None:

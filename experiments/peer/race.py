@@ -35,8 +35,8 @@ def score_strategy(strategy: Any, scenario: Scenario, episodes: int, seed: int) 
 
 def answer(learner: Learner) -> Any:
     """What ``anytime learn`` would answer now, without drawing from the learner's generator."""
-    h = learner.best or learner.hypothesis
-    return (h.strategy if h is not None else learner.population[0]).copy()
+    h = learner.state.best or learner.state.hypothesis
+    return (h.strategy if h is not None else learner.state.population[0]).copy()
 
 
 def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s: float, episodes: int, seed: int,
@@ -51,7 +51,7 @@ def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s:
         if trained >= next_eval or trained >= budget_s:
             s = score_strategy(answer(learner), scenario, episodes, seed)
             played_steps = (learner.episodes_played - played) * steps
-            row = {"train_s": trained, "timesteps": played_steps, "generation": learner.generation, **s}
+            row = {"train_s": trained, "timesteps": played_steps, "generation": learner.state.generation, **s}
             curve.append(row)
             if report:
                 report(row)

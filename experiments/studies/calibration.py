@@ -134,7 +134,7 @@ class Calibration:
         refit's record."""
         learner.extract_hypothesis()
         best = learner.keep_best(adopt_episodes).strategy.copy()
-        return self._add(learner.generation, seed, best, learner)
+        return self._add(learner.state.generation, seed, best, learner)
 
     def _add(self, generation: int, seed: int, strategy: Strategy, learner: Learner | None) -> dict:
         t0 = time.perf_counter()

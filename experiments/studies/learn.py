@@ -29,6 +29,7 @@ CURVE_KEYS = ("generation", "epoch", "best", "mean", "hypothesis", "rules")
 @dataclass
 class LearnResult:
     learner: Learner
+    best: Strategy  # the answer: the best hypothesis by the adoption rule (what best.yaml holds)
     model_score: float
     physics_score: float
     wall_s: float
@@ -58,9 +59,9 @@ def with_model(
 
 def advance(learner: Learner) -> dict:
     """One generation, then the adoption rule on a hypothesis it extracted: a learner run alone always
-    holds its best answer so far in ``learner.best``."""
+    holds its best answer so far in ``learner.state.best``."""
     rec = learner.step()
-    if learner.hypothesis is not None and learner.hypothesis.generation == learner.generation - 1:
+    if learner.state.hypothesis is not None and learner.state.hypothesis.generation == learner.state.generation - 1:
         learner.keep_best(learner.config.adopt_episodes)
     return rec
 
@@ -103,7 +104,7 @@ def learn(
     wall = time.perf_counter() - t0
     if out:
         _write(out, sfile, saved, learned_on, best, learner, seed, (model, physics, wall), info, calibration)
-    return LearnResult(learner, model, physics, wall, learn_s)
+    return LearnResult(learner, best, model, physics, wall, learn_s)
 
 
 def _start(scenario: Scenario, seed: int, tag: str, sfile: Path | None, rfile: Path | None, resume: bool,
@@ -114,7 +115,7 @@ def _start(scenario: Scenario, seed: int, tag: str, sfile: Path | None, rfile: P
         w = scenario.world
         learner = state.load(sfile, scenario.learning, w.task, w.model, tag)
         if calibration is not None:
-            calibration.restore(rfile, learner.generation, seed, tag)  # type: ignore[arg-type]
+            calibration.restore(rfile, learner.state.generation, seed, tag)  # type: ignore[arg-type]
             learner.use_model(calibration.model)
     if learner is None:
         learner = new_learner(scenario, seed)
@@ -125,19 +126,19 @@ def _generations(learner: Learner, generations: int, seed: int, tag: str, sfile:
                  checkpoint_every: int, progress: bool, calibration: Calibration | None) -> float:  # fmt: skip
     """The generations up to ``generations``, the model refitted when due and the state saved every
     ``checkpoint_every``; the seconds spent in generations (the refits left out)."""
-    display = bar(max(generations - learner.generation, 0), "learn", "generation", progress)
+    display = bar(max(generations - learner.state.generation, 0), "learn", "generation", progress)
     t_learn, refit_s = time.perf_counter(), 0.0
-    while learner.generation < generations:
-        if calibration is not None and calibration.pending(learner.generation):
+    while learner.state.generation < generations:
+        if calibration is not None and calibration.pending(learner.state.generation):
             # before the next generation, so a saved state is always from before the refit it precedes
-            display.set_postfix_str(f"refitting the model on generation {learner.generation}'s strategy in physics")
+            display.set_postfix_str(f"refitting the model on generation {learner.state.generation}'s strategy in physics")
             t_refit = time.perf_counter()
             calibration.refit(learner, learner.config.adopt_episodes, seed)
             if rfile is not None:
                 calibration.save(rfile, tag)
             refit_s += time.perf_counter() - t_refit
         rec = advance(learner)
-        g = learner.generation
+        g = learner.state.generation
         h = rec["hypothesis"]
         display.set_postfix_str(f"best {rec['best']:.3f} mean {rec['mean']:.3f} hypothesis "
                                 f"{'-' if h is None else f'{h:.3f}'} rules {rec['rules']:.1f}", refresh=False)  # fmt: skip
@@ -157,11 +158,11 @@ def _write(out: Path, sfile: Path, saved: bytes | None, learned_on: Scenario, be
         write_text_atomic(out / "config.yaml", dump_scenario(learned_on))
     write_bytes_atomic(sfile, saved)
     write_text_atomic(out / "best.yaml", dump(best))
-    write_text_atomic(out / "curve.csv", curve_csv(learner.history))
+    write_text_atomic(out / "curve.csv", curve_csv(learner.state.history))
     write_json_atomic(
         out / "learn.json",
         {
-            "generations": learner.generation,
+            "generations": learner.state.generation,
             "seed": seed,
             "model_score": model,
             "physics_score": physics,
@@ -169,10 +170,10 @@ def _write(out: Path, sfile: Path, saved: bytes | None, learned_on: Scenario, be
             "wall_s": wall,
             **(info or {}),
             **({"learned_on": calibration.info()} if calibration else {}),
-            "curve": learner.history,
+            "curve": learner.state.history,
         },  # fmt: skip
     )
-    record_curves(out / "learn.rrd", learner.history)
+    record_curves(out / "learn.rrd", learner.state.history)
 
 
 def curve_csv(history: list[dict]) -> str:

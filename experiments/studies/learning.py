@@ -56,7 +56,7 @@ def _learn_one(args: tuple) -> dict:
         spent += r.learn_s
         marks[g], physics[g], seconds[g] = r.model_score, r.physics_score, spent
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
-            "physics_at": physics, "learn_s_at": seconds, "strategy": r.learner.hypothesis.strategy,
+            "physics_at": physics, "learn_s_at": seconds, "strategy": r.learner.state.hypothesis.strategy,
             "refits": calibration.refits if calibration else []}  # fmt: skip
 
 

@@ -58,7 +58,7 @@ def _generation(population: int, episodes: int, rules: int) -> dict:
         t0 = time.perf_counter()
         learner.step()
         times.append(time.perf_counter() - t0)
-    return {"generation_s": float(np.median(times)), "rules_mean": float(np.mean([len(s) for s in learner.population]))}
+    return {"generation_s": float(np.median(times)), "rules_mean": float(np.mean([len(s) for s in learner.state.population]))}
 
 
 def _physics(batch: int) -> dict:
