@@ -3,29 +3,30 @@ gives a number (see the comments); the rest are ours, chosen for the 20-step cat
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..agents.settings import DecisionSettings
+from ..world.fields import bounded, one_of
 
 
 @dataclass(frozen=True)
 class Shares:
     """Where the strategies of a new population come from (fractions, normalised on use)."""
 
-    survivors: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
-    default: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
-    random: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
-    cases: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+    survivors: float = bounded(0.0, 0.0, 1.0)
+    default: float = bounded(0.5, 0.0, 1.0)
+    random: float = bounded(0.5, 0.0, 1.0)
+    cases: float = bounded(0.0, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
 class RestartConfig:
     """How the population is rebuilt after a restart notice."""
 
-    policy: str = field(default="paper", metadata={"choices": ("paper", "case")})
+    policy: str = one_of("paper", ("paper", "case"))
     paper: Shares = Shares(survivors=0.5, default=0.25, random=0.25)
     case: Shares = Shares(survivors=0.25, default=0.125, random=0.125, cases=0.5)
-    nearest_cases: int = field(default=5, metadata={"min": 1, "max": 100})
+    nearest_cases: int = bounded(5, 1, 100)
 
 
 OFFSPRING = ("crossover", "mutation", "creep", "dedupe", "cap")  # the paper's order: the one learning.breed fuses
@@ -35,25 +36,23 @@ OFFSPRING = ("crossover", "mutation", "creep", "dedupe", "cap")  # the paper's o
 class OperatorConfig:
     """Genetic and Lamarckian operators; a rate of 0 switches an operator off."""
 
-    crossover: float = field(default=0.8, metadata={"min": 0.0, "max": 1.0, "doc": "per pair of parents"})
+    crossover: float = bounded(0.8, 0.0, 1.0, doc="per pair of parents")
     clustering: bool = False  # off: it slowed learning on this task (normal.yaml gives the numbers)
-    mutation: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
-    creep: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "per rule"})
+    mutation: float = bounded(0.02, 0.0, 1.0, doc="per rule")
+    creep: float = bounded(0.05, 0.0, 1.0, doc="per rule")
     lamarckian: bool = False  # off: they pay per generation only late, and cost time (normal.yaml gives the numbers)
-    specialize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "per strategy per generation"})
-    generalize: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
-    avoid: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
-    merge: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0})
+    specialize: float = bounded(0.5, 0.0, 1.0, doc="per strategy per generation")
+    generalize: float = bounded(0.5, 0.0, 1.0)
+    avoid: float = bounded(0.3, 0.0, 1.0)
+    merge: float = bounded(0.2, 0.0, 1.0)
     delete: bool = True
-    new_rules: int = field(default=2, metadata={"min": 0, "max": 64, "doc": "S97: 2 new rules per generation"})
-    incubation: int = field(default=5, metadata={"min": 0, "max": 1000, "doc": "S97: no DELETE in a rule's first 5"})
-    delete_activity: float = field(default=0.1, metadata={"min": 0.0, "max": 1.0, "doc": "S97: activity < 0.1"})
-    delete_strength: float = field(default=0.15, metadata={"min": -1.0, "max": 1.0})
-    high_payoff: float = field(default=0.9, metadata={"min": 0.0, "max": 1.0})
-    low_payoff: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
-    offspring: tuple[str, ...] = field(
-        default=OFFSPRING, metadata={"choices": OFFSPRING, "doc": "what makes a child, in order (by name)"}
-    )
+    new_rules: int = bounded(2, 0, 64, doc="S97: 2 new rules per generation")
+    incubation: int = bounded(5, 0, 1000, doc="S97: no DELETE in a rule's first 5")
+    delete_activity: float = bounded(0.1, 0.0, 1.0, doc="S97: activity < 0.1")
+    delete_strength: float = bounded(0.15, -1.0, 1.0)
+    high_payoff: float = bounded(0.9, 0.0, 1.0)
+    low_payoff: float = bounded(0.3, 0.0, 1.0)
+    offspring: tuple[str, ...] = one_of(OFFSPRING, OFFSPRING, doc="what makes a child, in order (by name)")
 
     def __post_init__(self) -> None:
         if "crossover" in self.offspring[1:]:
@@ -66,38 +65,34 @@ class RobustConfig:
     perturbations of its dynamics by a relative ``spread`` (``world.ensemble``), so a strategy cannot exploit
     one model's errors. 1 model: the model alone."""
 
-    models: int = field(default=1, metadata={"min": 1, "max": 64, "doc": "the model, then models - 1 perturbed"})
-    spread: float = field(default=0.0, metadata={"min": 0.0, "max": 2.0, "doc": "sd of the log of each dynamic parameter"})
+    models: int = bounded(1, 1, 64, doc="the model, then models - 1 perturbed")
+    spread: float = bounded(0.0, 0.0, 2.0, doc="sd of the log of each dynamic parameter")
 
 
 @dataclass(frozen=True)
 class LearnerConfig:
-    population: int = field(default=50, metadata={"min": 2, "max": 10_000, "doc": "the paper: 50"})
-    episodes: int = field(default=20, metadata={"min": 1, "max": 100_000, "doc": "the paper: 20 per generation"})
-    selection: str = field(default="sus", metadata={"choices": ("sus", "rank", "threshold")})
-    rank_pressure: float = field(default=1.6, metadata={"min": 1.0, "max": 2.0, "doc": "linear ranking"})
-    threshold_share: float = field(default=0.25, metadata={"min": 0.01, "max": 1.0, "doc": "S97: the top 25% reproduce"})
-    baseline_rate: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "S97's moving baseline; 0: none"})
-    elitism: int = field(default=3, metadata={"min": 0, "max": 10_000, "doc": "fitness from 20 episodes is noisy"})
-    max_rules: int = field(default=64, metadata={"min": 1, "max": 64})
-    random_rules: int = field(default=16, metadata={"min": 1, "max": 64})
-    strength_rate: float = field(
-        default=0.05, metadata={"min": 0.0, "max": 1.0, "doc": "S97's psprate is 0.01; 0.05 adapts within a run"}
-    )
-    sd_weight: float = field(default=0.1, metadata={"min": 0.0, "max": 10.0, "doc": "S97: strength = m - 0.1 sd"})
-    bid_bias: float = field(default=float("inf"), metadata={"min": 0.0, "inf": True, "doc": "inf: the strongest wins [G91]"})
+    population: int = bounded(50, 2, 10_000, doc="the paper: 50")
+    episodes: int = bounded(20, 1, 100_000, doc="the paper: 20 per generation")
+    selection: str = one_of("sus", ("sus", "rank", "threshold"))
+    rank_pressure: float = bounded(1.6, 1.0, 2.0, doc="linear ranking")
+    threshold_share: float = bounded(0.25, 0.01, 1.0, doc="S97: the top 25% reproduce")
+    baseline_rate: float = bounded(0.0, 0.0, 1.0, doc="S97's moving baseline; 0: none")
+    elitism: int = bounded(3, 0, 10_000, doc="fitness from 20 episodes is noisy")
+    max_rules: int = bounded(64, 1, 64)
+    random_rules: int = bounded(16, 1, 64)
+    strength_rate: float = bounded(0.05, 0.0, 1.0, doc="S97's psprate is 0.01; 0.05 adapts within a run")
+    sd_weight: float = bounded(0.1, 0.0, 10.0, doc="S97: strength = m - 0.1 sd")
+    bid_bias: float = bounded(float("inf"), 0.0, inf=True, doc="inf: the strongest wins [G91]")
     strength_conflict: bool = True
-    activity_rate: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    activity_rate: float = bounded(0.5, 0.0, 1.0)
     initial: Shares = Shares()
     restart: RestartConfig = RestartConfig()
     operators: OperatorConfig = OperatorConfig()
     robust: RobustConfig = RobustConfig()
-    hypothesis_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "the paper: 10"})
-    hypothesis_top: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "the paper: top 20%"})
-    hypothesis_episodes: int = field(default=100, metadata={"min": 1, "max": 100_000, "doc": "the paper: 100"})
-    adopt_episodes: int = field(
-        default=100, metadata={"min": 1, "max": 100_000, "doc": "keep_best's test of a new hypothesis against the best"}
-    )
+    hypothesis_every: int = bounded(10, 1, 100_000, doc="the paper: 10")
+    hypothesis_top: float = bounded(0.2, 0.0, 1.0, doc="the paper: top 20%")
+    hypothesis_episodes: int = bounded(100, 1, 100_000, doc="the paper: 100")
+    adopt_episodes: int = bounded(100, 1, 100_000, doc="keep_best's test of a new hypothesis against the best")
 
     @property
     def decision(self) -> DecisionSettings:

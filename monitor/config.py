@@ -2,35 +2,36 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..world.effects import CANDIDATES
+from ..world.fields import bounded, documented, one_of
 
 
 @dataclass(frozen=True)
 class ObservationConfig:
     """The external pose tracker of a deployment (``monitor.observation:`` in a scenario)."""
 
-    position_sd: float = field(default=5.0, metadata={"min": 0.0, "max": 1e4, "doc": "pose noise, distance units"})
-    heading_sd_deg: float = field(default=1.0, metadata={"min": 0.0, "max": 90.0})
-    pose_every: int = field(default=1, metadata={"min": 1, "max": 100, "doc": "a pose every this many decision steps"})
-    dropout: float = field(default=0.05, metadata={"min": 0.0, "max": 0.9, "doc": "chance a pose is missing"})
+    position_sd: float = bounded(5.0, 0.0, 1e4, doc="pose noise, distance units")
+    heading_sd_deg: float = bounded(1.0, 0.0, 90.0)
+    pose_every: int = bounded(1, 1, 100, doc="a pose every this many decision steps")
+    dropout: float = bounded(0.05, 0.0, 0.9, doc="chance a pose is missing")
 
 
 @dataclass(frozen=True)
 class DiagnosisConfig:
     """How ``anytime diagnose`` (and the model monitor) log, fit and select (``diagnosis:`` in a scenario)."""
 
-    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
-    episodes: int = field(default=400, metadata={"min": 8, "max": 100_000, "doc": "physics episodes logged"})
-    random_strategies: int = field(default=5, metadata={"min": 0, "max": 100, "doc": "beside the defaults"})
-    min_closure: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0, "doc": "share of what remains"})
-    alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0, "doc": "family-wise level per round"})
-    bootstrap: int = field(default=200, metadata={"min": 0, "max": 100_000})
-    k: int = field(default=5, metadata={"min": 1, "max": 100, "doc": "open-loop horizon"})
-    privileged: bool = field(default=False, metadata={"doc": "the simulator's whole log; else what a deployment records"})
+    candidates: tuple[str, ...] = one_of(CANDIDATES, CANDIDATES)
+    episodes: int = bounded(400, 8, 100_000, doc="physics episodes logged")
+    random_strategies: int = bounded(5, 0, 100, doc="beside the defaults")
+    min_closure: float = bounded(0.2, 0.0, 1.0, doc="share of what remains")
+    alpha: float = bounded(0.01, 0.0, 1.0, doc="family-wise level per round")
+    bootstrap: int = bounded(200, 0, 100_000)
+    k: int = bounded(5, 1, 100, doc="open-loop horizon")
+    privileged: bool = documented(False, "the simulator's whole log; else what a deployment records")
 
 
 def heldout_needed(candidates: int, alpha: float) -> int:
@@ -50,13 +51,13 @@ class ModelMonitorConfig:
     """The model monitor (condition ``anytime_model``): does the learner's model still agree with the
     executed physics episodes, and if not, which catalogue effects bring it back."""
 
-    window: int = field(default=40, metadata={"min": 4, "max": 100_000, "doc": "executed episodes kept"})
-    check_every: int = field(default=10, metadata={"min": 1, "max": 100_000, "doc": "executed episodes between checks"})
-    min_episodes: int = field(default=24, metadata={"min": 4, "max": 100_000, "doc": "episodes after a change before fitting"})
-    calibrate_after: int = field(default=24, metadata={"min": 0, "max": 100_000, "doc": "initial calibration; 0: none"})
-    candidates: tuple[str, ...] = field(default=CANDIDATES, metadata={"choices": CANDIDATES})
-    performance_window: int = field(default=30, metadata={"min": 3, "max": 100_000, "doc": "executed payoffs tested"})
-    performance_alpha: float = field(default=0.01, metadata={"min": 0.0, "max": 1.0})
+    window: int = bounded(40, 4, 100_000, doc="executed episodes kept")
+    check_every: int = bounded(10, 1, 100_000, doc="executed episodes between checks")
+    min_episodes: int = bounded(24, 4, 100_000, doc="episodes after a change before fitting")
+    calibrate_after: int = bounded(24, 0, 100_000, doc="initial calibration; 0: none")
+    candidates: tuple[str, ...] = one_of(CANDIDATES, CANDIDATES)
+    performance_window: int = bounded(30, 3, 100_000, doc="executed payoffs tested")
+    performance_alpha: float = bounded(0.01, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -65,19 +66,19 @@ class CalibrationConfig:
     generations ``refit_first`` x ``refit_factor``^k. A model fitted to the default strategies' episodes is right
     where they go; a strategy learned on it goes where it is wrong, and gains there."""
 
-    refit_first: int = field(default=100, metadata={"min": 0, "max": 10**9, "doc": "first refit's generation; 0: none"})
-    refit_factor: int = field(default=4, metadata={"min": 2, "max": 1000, "doc": "each refit this many times later"})
+    refit_first: int = bounded(100, 0, 10**9, doc="first refit's generation; 0: none")
+    refit_factor: int = bounded(4, 2, 1000, doc="each refit this many times later")
 
 
 @dataclass(frozen=True)
 class MonitorConfig:
-    window: int = field(default=50, metadata={"min": 2, "max": 100_000, "doc": "the paper: 50 samples"})
-    alpha: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
-    test_every: int = field(default=25, metadata={"min": 1, "max": 100_000, "doc": "samples between tests"})
-    detector: str = field(default="paper", metadata={"choices": ("paper", "glr"), "doc": "paper: t- and F-tests on a window"})
-    glr_threshold: float = field(default=18.0, metadata={"min": 1.0, "max": 1000.0, "doc": "log-likelihood ratio to alarm"})
+    window: int = bounded(50, 2, 100_000, doc="the paper: 50 samples")
+    alpha: float = bounded(0.05, 0.0, 1.0)
+    test_every: int = bounded(25, 1, 100_000, doc="samples between tests")
+    detector: str = one_of("paper", ("paper", "glr"), doc="paper: t- and F-tests on a window")
+    glr_threshold: float = bounded(18.0, 1.0, 1000.0, doc="log-likelihood ratio to alarm")
     speed: bool = True
-    turn: bool = field(default=False, metadata={"doc": "also monitor the target's turn distribution [RG94]"})
+    turn: bool = documented(False, "also monitor the target's turn distribution [RG94]")
     model: ModelMonitorConfig = ModelMonitorConfig()
     calibration: CalibrationConfig = CalibrationConfig()
     observation: ObservationConfig = ObservationConfig()

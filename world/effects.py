@@ -7,9 +7,11 @@ fitted extension can be compared directly with the physics setting it approximat
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
+
+from .fields import bounded
 
 
 @dataclass(frozen=True)
@@ -17,11 +19,11 @@ class Current:
     """The water's velocity, in distance per step. In the physics world it moves the bodies through their
     hydrodynamic forces, and may vary in space (shear, a vortex); the model's extension is uniform."""
 
-    velocity: tuple[float, float] = field(default=(0.0, 0.0), metadata={"min": -1000.0, "max": 1000.0, "doc": "[vx, vy] per step"})
-    shear: float = field(default=0.0, metadata={"min": -1.0, "max": 1.0, "doc": "extra x-velocity per unit of y, per step"})
-    vortex_speed: float = field(default=0.0, metadata={"min": -1000.0, "max": 1000.0, "doc": "counter-clockwise, at the radius"})
-    vortex_radius: float = field(default=1000.0, metadata={"min": 1.0, "max": 1e5, "doc": "solid core inside, 1/r outside"})
-    vortex_center: tuple[float, float] = field(default=(0.0, 0.0), metadata={"min": -1e5, "max": 1e5})
+    velocity: tuple[float, float] = bounded((0.0, 0.0), -1000.0, 1000.0, doc="[vx, vy] per step")
+    shear: float = bounded(0.0, -1.0, 1.0, doc="extra x-velocity per unit of y, per step")
+    vortex_speed: float = bounded(0.0, -1000.0, 1000.0, doc="counter-clockwise, at the radius")
+    vortex_radius: float = bounded(1000.0, 1.0, 1e5, doc="solid core inside, 1/r outside")
+    vortex_center: tuple[float, float] = bounded((0.0, 0.0), -1e5, 1e5)
 
     @property
     def uniform(self) -> bool:
@@ -34,14 +36,14 @@ class Drag:
     world, extra hull drag (a force of mass x -ln(1 - coefficient) per unit speed) that the boat's
     autopilot then fights, so top speed falls and the response slows."""
 
-    coefficient: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
+    coefficient: float = bounded(0.0, 0.0, 0.9)
 
 
 @dataclass(frozen=True)
 class ActuationDelay:
     """The tracker's commands take effect ``steps`` decision steps late."""
 
-    steps: int = field(default=0, metadata={"min": 0, "max": 10})
+    steps: int = bounded(0, 0, 10)
 
 
 @dataclass(frozen=True)
@@ -49,30 +51,30 @@ class LateralSlip:
     """The fraction of sideways velocity kept per step (0 = the body never slides). On the boat: less keel,
     its sway drag scaled by 1 - slip."""
 
-    slip: float = field(default=0.0, metadata={"min": 0.0, "max": 0.99})
+    slip: float = bounded(0.0, 0.0, 0.99)
 
 
 @dataclass(frozen=True)
 class SensorBias:
     """The range sensor reads the true range plus ``range``."""
 
-    range: float = field(default=0.0, metadata={"min": -1500.0, "max": 1500.0})
+    range: float = bounded(0.0, -1500.0, 1500.0)
 
 
 @dataclass(frozen=True)
 class SpeedLag:
     """Speed follows the command as a first-order lag (time constants in decision steps)."""
 
-    tracker: float = field(default=0.0, metadata={"min": 0.0, "max": 20.0})
-    target: float = field(default=0.0, metadata={"min": 0.0, "max": 20.0})
+    tracker: float = bounded(0.0, 0.0, 20.0)
+    target: float = bounded(0.0, 0.0, 20.0)
 
 
 @dataclass(frozen=True)
 class TurnRateLimit:
     """The heading changes by at most this many degrees per decision step."""
 
-    tracker_deg: float = field(default=180.0, metadata={"min": 1.0, "max": 180.0})
-    target_deg: float = field(default=180.0, metadata={"min": 1.0, "max": 180.0})
+    tracker_deg: float = bounded(180.0, 1.0, 180.0)
+    target_deg: float = bounded(180.0, 1.0, 180.0)
 
 
 NO_BOUND = "at its maximum: no bound"
@@ -84,12 +86,12 @@ class AccelerationLimit:
     what a thrust and a power limit look like kinematically, without a mass or a force. A value at its
     maximum is no bound."""
 
-    tracker: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4, "doc": "from rest; " + NO_BOUND})
-    tracker_power: float = field(default=1e7, metadata={"min": 1.0, "max": 1e7, "doc": "accel x speed <= this"})
-    tracker_brake: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
-    target: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
-    target_power: float = field(default=1e7, metadata={"min": 1.0, "max": 1e7})
-    target_brake: float = field(default=1e4, metadata={"min": 1.0, "max": 1e4})
+    tracker: float = bounded(1e4, 1.0, 1e4, doc="from rest; " + NO_BOUND)
+    tracker_power: float = bounded(1e7, 1.0, 1e7, doc="accel x speed <= this")
+    tracker_brake: float = bounded(1e4, 1.0, 1e4)
+    target: float = bounded(1e4, 1.0, 1e4)
+    target_power: float = bounded(1e7, 1.0, 1e7)
+    target_brake: float = bounded(1e4, 1.0, 1e4)
 
 
 @dataclass(frozen=True)
@@ -97,8 +99,8 @@ class TurnAcceleration:
     """The turn rate changes by at most this many degrees per step, per step: a turn takes time to start
     and to stop (angular inertia, kinematically; the heading brakes in time to stop on the command)."""
 
-    tracker_deg: float = field(default=1e3, metadata={"min": 1.0, "max": 1e3, "doc": NO_BOUND})
-    target_deg: float = field(default=1e3, metadata={"min": 1.0, "max": 1e3})
+    tracker_deg: float = bounded(1e3, 1.0, 1e3, doc=NO_BOUND)
+    target_deg: float = bounded(1e3, 1.0, 1e3)
 
 
 @dataclass(frozen=True)
@@ -106,8 +108,8 @@ class SpeedTurnLimit:
     """The turn rate is at most this many degrees per step per 100 units of forward speed: no way, no turn
     (a rudder's authority, kinematically). The turn-rate limit still caps it."""
 
-    tracker_deg: float = field(default=200.0, metadata={"min": 0.1, "max": 200.0, "doc": NO_BOUND})
-    target_deg: float = field(default=200.0, metadata={"min": 0.1, "max": 200.0})
+    tracker_deg: float = bounded(200.0, 0.1, 200.0, doc=NO_BOUND)
+    target_deg: float = bounded(200.0, 0.1, 200.0)
 
 
 @dataclass(frozen=True)
@@ -115,8 +117,8 @@ class LagBySpeed:
     """The speed lag's time constant grows by this many steps per 1000 units of forward speed (negative:
     shrinks), and stays at least 0: how a drag that grows with speed shows in the response, kinematically."""
 
-    tracker: float = field(default=0.0, metadata={"min": -5.0, "max": 20.0})
-    target: float = field(default=0.0, metadata={"min": -5.0, "max": 20.0})
+    tracker: float = bounded(0.0, -5.0, 20.0)
+    target: float = bounded(0.0, -5.0, 20.0)
 
 
 def bound(value: float, cls: type, name: str) -> float:

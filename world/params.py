@@ -5,9 +5,10 @@ ranges; this module imports no numba and no pymunk, so reading a scenario loads 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .effects import Effects, Extensions
+from .fields import bounded, one_of
 from .residual_terms import Residual
 
 MAX_OBSTACLES = 1000
@@ -18,37 +19,37 @@ VEHICLES = ("boat", "ideal")
 class TargetSpeed:
     """The monitored parameters: the target's speed is drawn from N(mean, sd), clipped at 0."""
 
-    mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
-    sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
+    mean: float = bounded(250.0, 0.0, 2000.0)
+    sd: float = bounded(33.3, 0.0, 1000.0)
 
 
 @dataclass(frozen=True)
 class SensorNoise:
     """Noise of the tracker's raw readings, before the agent makes them coarse."""
 
-    range_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
-    speed_rel_sd: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
-    angle_sd_deg: float = field(default=3.0, metadata={"min": 0.0, "max": 90.0})
-    sector_error_p: float = field(default=0.05, metadata={"min": 0.0, "max": 1.0})
+    range_rel_sd: float = bounded(0.03, 0.0, 1.0)
+    speed_rel_sd: float = bounded(0.03, 0.0, 1.0)
+    angle_sd_deg: float = bounded(3.0, 0.0, 90.0)
+    sector_error_p: float = bounded(0.05, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
 class TaskParams:
     """Constants of the task (DESIGN.md section 3); the scenario YAML says why each value."""
 
-    steps: int = field(default=20, metadata={"min": 1, "max": 200})
-    tracking_distance: float = field(default=1500.0, metadata={"min": 1.0, "max": 1e5})
-    sensor_range: float = field(default=3000.0, metadata={"min": 1.0, "max": 1e5})
-    placement_min: float = field(default=500.0, metadata={"min": 0.0, "max": 1e5})
-    placement_max: float = field(default=1500.0, metadata={"min": 0.0, "max": 1e5})
-    detection_radius: float = field(default=1000.0, metadata={"min": 1.0, "max": 1e5})
-    detection_p0: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
-    detection_floor: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0, "doc": "share of p a still tracker keeps"})
-    tracker_max_speed: float = field(default=600.0, metadata={"min": 1.0, "max": 1e4})
-    flee_speed: float = field(default=900.0, metadata={"min": 0.0, "max": 1e4})
-    target_change_p: float = field(default=0.3, metadata={"min": 0.0, "max": 1.0})
-    target_max_turn_deg: float = field(default=90.0, metadata={"min": 0.0, "max": 180.0})
-    full_payoff_fraction: float = field(default=0.75, metadata={"min": 0.0, "max": 1.0})
+    steps: int = bounded(20, 1, 200)
+    tracking_distance: float = bounded(1500.0, 1.0, 1e5)
+    sensor_range: float = bounded(3000.0, 1.0, 1e5)
+    placement_min: float = bounded(500.0, 0.0, 1e5)
+    placement_max: float = bounded(1500.0, 0.0, 1e5)
+    detection_radius: float = bounded(1000.0, 1.0, 1e5)
+    detection_p0: float = bounded(1.0, 0.0, 1.0)
+    detection_floor: float = bounded(0.0, 0.0, 1.0, doc="share of p a still tracker keeps")
+    tracker_max_speed: float = bounded(600.0, 1.0, 1e4)
+    flee_speed: float = bounded(900.0, 0.0, 1e4)
+    target_change_p: float = bounded(0.3, 0.0, 1.0)
+    target_max_turn_deg: float = bounded(90.0, 0.0, 180.0)
+    full_payoff_fraction: float = bounded(0.75, 0.0, 1.0)
     sensors: SensorNoise = SensorNoise()
 
 
@@ -56,22 +57,22 @@ class TaskParams:
 class BoatParams:
     """One boat. Time is in decision steps, distance in task units, so a force is mass x distance / step^2."""
 
-    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6, "doc": "angular inertia"})
-    max_thrust: float = field(default=400.0, metadata={"min": 1e-3, "max": 1e9, "doc": "force limit"})
-    max_power: float = field(default=2.2e5, metadata={"min": 1e-3, "max": 1e12, "doc": "thrust x forward speed <= this"})
-    reverse: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0, "doc": "share of thrust and power astern"})
-    surge_linear: float = field(default=0.2, metadata={"min": 0.0, "max": 1e4, "doc": "drag force per unit speed"})
-    surge_quadratic: float = field(default=6.0e-4, metadata={"min": 0.0, "max": 1e2, "doc": "per unit speed squared"})
-    sway_linear: float = field(default=6.0, metadata={"min": 0.0, "max": 1e5, "doc": "the keel's grip"})
-    sway_quadratic: float = field(default=0.02, metadata={"min": 0.0, "max": 1e3})
-    yaw_linear: float = field(default=4.0, metadata={"min": 0.0, "max": 1e5, "doc": "torque per rad/step"})
-    yaw_quadratic: float = field(default=2.0, metadata={"min": 0.0, "max": 1e5})
-    rudder_gain: float = field(default=0.042, metadata={"min": 0.0, "max": 1e4, "doc": "torque per unit forward speed per rad"})
-    max_rudder_deg: float = field(default=35.0, metadata={"min": 0.0, "max": 90.0})
-    speed_gain: float = field(default=1.2, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
-    heading_gain: float = field(default=30.0, metadata={"min": 0.0, "max": 1e4, "doc": "autopilot: per step^2"})
-    rate_gain: float = field(default=7.0, metadata={"min": 0.0, "max": 1e3, "doc": "autopilot: per step"})
+    mass: float = bounded(1.0, 1e-3, 1e6)
+    moment: float = bounded(1.0, 1e-3, 1e6, doc="angular inertia")
+    max_thrust: float = bounded(400.0, 1e-3, 1e9, doc="force limit")
+    max_power: float = bounded(2.2e5, 1e-3, 1e12, doc="thrust x forward speed <= this")
+    reverse: float = bounded(0.5, 0.0, 1.0, doc="share of thrust and power astern")
+    surge_linear: float = bounded(0.2, 0.0, 1e4, doc="drag force per unit speed")
+    surge_quadratic: float = bounded(6.0e-4, 0.0, 1e2, doc="per unit speed squared")
+    sway_linear: float = bounded(6.0, 0.0, 1e5, doc="the keel's grip")
+    sway_quadratic: float = bounded(0.02, 0.0, 1e3)
+    yaw_linear: float = bounded(4.0, 0.0, 1e5, doc="torque per rad/step")
+    yaw_quadratic: float = bounded(2.0, 0.0, 1e5)
+    rudder_gain: float = bounded(0.042, 0.0, 1e4, doc="torque per unit forward speed per rad")
+    max_rudder_deg: float = bounded(35.0, 0.0, 90.0)
+    speed_gain: float = bounded(1.2, 0.0, 1e3, doc="autopilot: per step")
+    heading_gain: float = bounded(30.0, 0.0, 1e4, doc="autopilot: per step^2")
+    rate_gain: float = bounded(7.0, 0.0, 1e3, doc="autopilot: per step")
 
 
 @dataclass(frozen=True)
@@ -84,12 +85,12 @@ class BoatPair:
 class BodyParams:
     """One agent's body and actuators. Time is in decision steps, distance in task units."""
 
-    mass: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    moment: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e6})
-    max_thrust: float = field(default=700.0, metadata={"min": 0.0, "max": 1e9, "doc": "force; accel = thrust / mass"})
-    max_torque: float = field(default=60.0, metadata={"min": 0.0, "max": 1e9, "doc": "rad/step^2 times moment"})
-    speed_time_constant: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
-    max_turn_rate_deg: float = field(default=45.0, metadata={"min": 1.0, "max": 3600.0})
+    mass: float = bounded(1.0, 1e-3, 1e6)
+    moment: float = bounded(1.0, 1e-3, 1e6)
+    max_thrust: float = bounded(700.0, 0.0, 1e9, doc="force; accel = thrust / mass")
+    max_torque: float = bounded(60.0, 0.0, 1e9, doc="rad/step^2 times moment")
+    speed_time_constant: float = bounded(1.0, 0.0, 20.0)
+    max_turn_rate_deg: float = bounded(45.0, 1.0, 3600.0)
 
 
 @dataclass(frozen=True)
@@ -100,26 +101,26 @@ class IdealPair:
 
 @dataclass(frozen=True)
 class Rock:
-    x: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
-    y: float = field(default=0.0, metadata={"min": -1e5, "max": 1e5})
-    radius: float = field(default=200.0, metadata={"min": 1.0, "max": 1e5})
+    x: float = bounded(0.0, -1e5, 1e5)
+    y: float = bounded(0.0, -1e5, 1e5)
+    radius: float = bounded(200.0, 1.0, 1e5)
 
 
 @dataclass(frozen=True)
 class Shore:
     """A straight shore: a segment from ``start`` to ``end`` with a half-thickness ``radius``."""
 
-    start: tuple[float, float] = field(default=(-3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
-    end: tuple[float, float] = field(default=(3000.0, 2500.0), metadata={"min": -1e5, "max": 1e5})
-    radius: float = field(default=150.0, metadata={"min": 1.0, "max": 1e5})
+    start: tuple[float, float] = bounded((-3000.0, 2500.0), -1e5, 1e5)
+    end: tuple[float, float] = bounded((3000.0, 2500.0), -1e5, 1e5)
+    radius: float = bounded(150.0, 1.0, 1e5)
 
 
 @dataclass(frozen=True)
 class Obstacles:
     rocks: tuple[Rock, ...] = ()
     shores: tuple[Shore, ...] = ()
-    agent_radius: float = field(default=20.0, metadata={"min": 1.0, "max": 1000.0, "doc": "each agent's collision circle"})
-    friction: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0, "doc": "0 slides freely along a rock"})
+    agent_radius: float = bounded(20.0, 1.0, 1000.0, doc="each agent's collision circle")
+    friction: float = bounded(0.5, 0.0, 10.0, doc="0 slides freely along a rock")
 
     def __post_init__(self) -> None:
         if len(self.rocks) + len(self.shores) > MAX_OBSTACLES:
@@ -145,8 +146,8 @@ class Obstacles:
 
 @dataclass(frozen=True)
 class PhysicsParams:
-    vehicle: str = field(default="boat", metadata={"choices": VEHICLES})
-    substeps: int = field(default=8, metadata={"min": 1, "max": 100})
+    vehicle: str = one_of("boat", VEHICLES)
+    substeps: int = bounded(8, 1, 100)
     boat: BoatPair = BoatPair()
     ideal: IdealPair = IdealPair()
     effects: Effects = Effects()
@@ -156,5 +157,5 @@ class PhysicsParams:
 @dataclass(frozen=True)
 class ModelParams:
     extensions: Extensions = Extensions()
-    substeps: int = field(default=8, metadata={"min": 1, "max": 50, "doc": "used only with extensions"})
+    substeps: int = bounded(8, 1, 50, doc="used only with extensions")
     residual: Residual = Residual()

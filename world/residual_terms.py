@@ -7,6 +7,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .fields import bounded
+
 MAX_TERMS = 3  # per variable: a formula a person can read and check against a mechanism
 _C = {"min": -1000.0, "max": 1000.0, "doc": "a constant, distance per step"}
 _GAIN = {"min": -2.0, "max": 2.0}
@@ -78,7 +80,7 @@ class Residual:
 
     tracker: AgentResidual = AgentResidual()
     target: AgentResidual = AgentResidual()
-    range_reading: float = field(default=0.0, metadata={"min": -1500.0, "max": 1500.0, "doc": "on the tracker's reading"})
+    range_reading: float = bounded(0.0, -1500.0, 1500.0, doc="on the tracker's reading")
 
     @property
     def any(self) -> bool:

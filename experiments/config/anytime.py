@@ -3,9 +3,10 @@ adoption and block scoring. The schedule has no default: a scenario states it (`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from ...world.effects import Effects
+from ...world.fields import bounded, documented, one_of
 from ...world.params import TaskParams
 from .conditions import CONDITIONS
 
@@ -18,13 +19,14 @@ class Segment:
     given, this turn range of the target and these physics effects instead of the task's and
     ``world.physics.effects`` (no monitor is told them)."""
 
-    first: int = field(default=1, metadata={"min": 1})
-    last: int = field(default=1, metadata={"min": 1})
-    mean: float = field(default=250.0, metadata={"min": 0.0, "max": 2000.0})
-    sd: float = field(default=33.3, metadata={"min": 0.0, "max": 1000.0})
+    first: int = bounded(1, 1)
+    last: int = bounded(1, 1)
+    mean: float = bounded(250.0, 0.0, 2000.0)
+    sd: float = bounded(33.3, 0.0, 1000.0)
     effects: Effects | None = None
-    max_turn_deg: float | None = field(default=None, metadata={"min": 0.0, "max": 180.0,
-                                       "doc": "the target's turn range (task.target_max_turn_deg); none: the task's"})  # fmt: skip
+    max_turn_deg: float | None = bounded(
+        None, 0.0, 180.0, doc="the target's turn range (task.target_max_turn_deg); none: the task's"
+    )
 
     def task(self, task: TaskParams) -> TaskParams:
         """The task the physics world plays in this segment."""
@@ -33,19 +35,22 @@ class Segment:
 
 @dataclass(frozen=True)
 class AnytimeConfig:
-    episodes: int = field(default=700, metadata={"min": 1, "max": 1_000_000})
-    block: int = field(default=10, metadata={"min": 1, "max": 1_000_000})
-    learning_episodes_per_executed: int = field(default=1000, metadata={"min": 0, "max": 10_000_000, "doc": "the learning clock"})
+    episodes: int = bounded(700, 1, 1_000_000)
+    block: int = bounded(10, 1, 1_000_000)
+    learning_episodes_per_executed: int = bounded(1000, 0, 10_000_000, doc="the learning clock")
     schedule: tuple[Segment, ...] = ()
-    block_eval_episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
-    rescore_repeats: bool = field(default=False, metadata={"doc": "score a block whose strategy scored an earlier block of "
-                                  "its segment again on fresh episodes (true), or give it that score (false)"})  # fmt: skip
-    adopt_episodes: int = field(default=100, metadata={"min": 1, "max": 1_000_000})
-    initial_strategy: str = field(default="pursue", metadata={"choices": ("pursue", "pursue-slow", "close-in")})
-    seeds: int = field(default=5, metadata={"min": 1, "max": 10_000})
+    block_eval_episodes: int = bounded(1000, 1, 10_000_000)
+    rescore_repeats: bool = documented(
+        False,
+        "score a block whose strategy scored an earlier block of its segment again on fresh episodes (true), "
+        "or give it that score (false)",
+    )
+    adopt_episodes: int = bounded(100, 1, 1_000_000)
+    initial_strategy: str = one_of("pursue", ("pursue", "pursue-slow", "close-in"))
+    seeds: int = bounded(5, 1, 10_000)
     record: bool = True
-    record_every: int = field(default=1, metadata={"min": 1, "max": 1_000_000, "doc": "episodes drawn in Rerun"})
-    conditions: tuple[str, ...] = field(default=("anytime", "baseline"), metadata={"choices": CONDITIONS})
+    record_every: int = bounded(1, 1, 1_000_000, doc="episodes drawn in Rerun")
+    conditions: tuple[str, ...] = one_of(("anytime", "baseline"), CONDITIONS)
 
     def segment(self, episode: int) -> Segment:
         for s in self.schedule:

@@ -9,7 +9,7 @@ normal case, ``scenarios/normal.yaml``; a test keeps the two equal.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ import yaml
 
 from ...learning.config import LearnerConfig
 from ...monitor.config import DiagnosisConfig, MonitorConfig, heldout_needed
+from ...world.fields import bounded
 from ...world.params import ModelParams, Obstacles, PhysicsParams, TargetSpeed, TaskParams
 from .anytime import AnytimeConfig
 from .schema import ConfigError, build, read_yaml, short, to_dict
@@ -35,14 +36,14 @@ class WorldConfig:
 
 @dataclass(frozen=True)
 class EvaluationConfig:
-    episodes: int = field(default=1000, metadata={"min": 1, "max": 10_000_000})
-    batch: int = field(default=1000, metadata={"min": 1, "max": 100_000, "doc": "episodes stepped together"})
+    episodes: int = bounded(1000, 1, 10_000_000)
+    batch: int = bounded(1000, 1, 100_000, doc="episodes stepped together")
 
 
 @dataclass(frozen=True)
 class Scenario:
     name: str = "normal"
-    seed: int = field(default=0, metadata={"min": 0, "max": 2**63 - 1})
+    seed: int = bounded(0, 0, 2**63 - 1)
     world: WorldConfig = WorldConfig()
     evaluation: EvaluationConfig = EvaluationConfig()
     learning: LearnerConfig = LearnerConfig()
