@@ -115,25 +115,24 @@ class ModelMonitor:
                 self._calibrated = True
                 self._seconds += time.perf_counter() - t0
             return self
-        if not force and (self._since < self.config.check_every or n < self.config.min_episodes):
-            return self
-        t0 = time.perf_counter()
-        self._since = 0
-        self._check(episode, strategies, target)
-        self._seconds += time.perf_counter() - t0
+        if force or (self._since >= self.config.check_every and n >= self.config.min_episodes):
+            self._check(episode, strategies, target)
         return self
 
     def check_now(self, episode: int, strategies: list[Strategy], target: TargetSpeed) -> ModelMonitor:
         """Check at once (the performance trigger), whatever the schedule of checks."""
         self._changed, self._disagreement = None, None
         if self._calibrated and len(self._window) >= 4:
-            t0 = time.perf_counter()
-            self._since = 0
             self._check(episode, strategies, target)
-            self._seconds += time.perf_counter() - t0
         return self
 
     def _check(self, episode: int, strategies: list[Strategy], target: TargetSpeed) -> None:
+        t0 = time.perf_counter()
+        self._since = 0
+        self._compare(episode, strategies, target)
+        self._seconds += time.perf_counter() - t0
+
+    def _compare(self, episode: int, strategies: list[Strategy], target: TargetSpeed) -> None:
         self._checks += 1
         logs = [lg for _, lg in self._window]
         both = type(logs[0]).concat(logs)

@@ -65,7 +65,15 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
     strategies, one_each = _strategies(a.strategy, episodes, seed)
     result = ev.evaluate(strategies, scenario, a.world, episodes, seed, one_per_episode=one_each)
     if a.record:
-        ev.record(Path(a.record), strategies, scenario, a.world, min(a.record_episodes, episodes), seed, one_each)
+        ev.record(
+            Path(a.record),
+            strategies,
+            scenario,
+            world=a.world,
+            episodes=min(a.record_episodes, episodes),
+            seed=seed,
+            one_per_episode=one_each,
+        )
     per = [] if one_each else result.per_strategy()  # a random strategy per episode: only the mean
     out = {
         "scenario": str(sc.resolve(a.scenario)),
@@ -328,6 +336,12 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _writes(p: argparse.ArgumentParser, out: str | None, doc: str | None = None) -> None:
+    """``--out`` and ``--force``: every command that writes a folder claims it the same way (``files.claim``)."""
+    p.add_argument("--out", default=out, help=doc)
+    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+
+
 def _evaluate_parser(p: argparse.ArgumentParser) -> None:
     """The ``evaluate`` sub-command's arguments."""
     p.add_argument("--strategy", default="default", help="FILE.yaml, default, default:NAME or random")
@@ -344,7 +358,7 @@ def _evaluate_parser(p: argparse.ArgumentParser) -> None:
 def _run_parser(p: argparse.ArgumentParser) -> None:
     """The ``run`` sub-command's arguments."""
     p.add_argument("scenario", nargs="?", default="table1")
-    p.add_argument("--out", default="out/table1")
+    _writes(p, "out/table1")
     p.add_argument("--seeds", type=_positive, default=None, help="default: the scenario's anytime.seeds")
     p.add_argument("--workers", type=_positive, default=2)
     p.add_argument(
@@ -357,7 +371,6 @@ def _run_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", default=None, help="address of a Dask scheduler (with --executor dask)")
     p.add_argument("--quick", action="store_true", help="a small preset for smoke tests")
     p.add_argument("--no-record", action="store_true", help="no Rerun recordings")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.add_argument("--conditions", default=None, help=f"comma-separated, from {', '.join(CONDITIONS)} (default: the scenario's)")
     p.set_defaults(fn=cmd_run)
 
@@ -367,7 +380,7 @@ def _learn_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="normal")
     p.add_argument("--generations", type=_positive, default=100)
     p.add_argument("--seed", type=_nonneg, default=None)
-    p.add_argument("--out", default=None, help="folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
+    _writes(p, None, "folder for best.yaml, curve.csv, learn.json, learn.rrd, state.npz")
     p.add_argument("--resume", action="store_true", help="continue from OUT/state.npz if it exists")
     p.add_argument("--checkpoint-every", type=_nonneg, default=10, help="save the state every K generations")
     p.add_argument("--model", default="calibrate", help="calibrate (fit the scenario's model to logged physics "
@@ -376,7 +389,6 @@ def _learn_parser(p: argparse.ArgumentParser) -> None:
                    help="physics episodes logged to calibrate (default: as many as the model monitor's calibration)")  # fmt: skip
     p.add_argument("--threads", type=_threads, default=1, help="threads that play the model's episodes (same results)")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(fn=cmd_learn)
 
@@ -388,9 +400,8 @@ def _study_learning_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=_positive, default=5)
     p.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
     p.add_argument("--workers", type=_positive, default=2)
-    p.add_argument("--out", default=None)
+    _writes(p, None)
     p.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.add_argument("--calibration-episodes", type=_positive, default=None, help="as for learn")
     p.set_defaults(fn=cmd_study_learning)
 
@@ -406,8 +417,7 @@ def _study_diagnosis_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
     p.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, at most 0.9")
     p.add_argument("--pose-every", type=_positive, default=None, help="a pose every this many decision steps")
-    p.add_argument("--out", default="out/diagnosis-matrix")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
+    _writes(p, "out/diagnosis-matrix")
     p.set_defaults(fn=cmd_study_diagnosis)
 
 
@@ -426,9 +436,8 @@ def _diagnose_parser(p: argparse.ArgumentParser) -> None:
         help="diagnose the simulator's whole log (true states, the "
         "target's commands, the episodes' draws), not what a deployment records (diagnosis.privileged)",
     )
-    p.add_argument("--out", default=None)
+    _writes(p, None)
     p.add_argument("--json", action="store_true")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.set_defaults(fn=cmd_diagnose)
 
 
@@ -459,9 +468,8 @@ def _peer_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default="calibrate", help="the model both learn on: calibrate (its seconds count in "
                                                         "each budget), plain or MODEL.yaml (as for learn)")  # fmt: skip
     p.add_argument("--seed", type=_nonneg, default=0)
-    p.add_argument("--out", default="out/peer")
+    _writes(p, "out/peer")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.set_defaults(fn=cmd_peer)
 
 
@@ -472,9 +480,8 @@ def _compare_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--condition", choices=CONDITIONS, default="anytime")
     p.add_argument("--labels", default="a,b", help="two names for the studies, comma-separated")
     p.add_argument("--tolerance", type=_tolerance, default=0.05, help="recovered: within this of the level before a change")
-    p.add_argument("--out", default=None, help="write the table (compare.md) and compare.json into this folder")
+    _writes(p, None, "write the table (compare.md) and compare.json into this folder")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did not write")
     p.set_defaults(fn=cmd_compare)
 
 

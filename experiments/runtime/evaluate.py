@@ -41,6 +41,14 @@ def episode_noise(scenario: Scenario, episodes: int, seed: int) -> EpisodeNoise:
     return draw_noise(generator(seed, "evaluation"), episodes, scenario.world.task.steps)
 
 
+def pairing(strategies: int, episodes: int, one_per_episode: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Which strategy plays which episode, one entry per episode played (strategy-major): every strategy on
+    the same episodes, or with ``one_per_episode`` strategy ``i`` on episode ``i``."""
+    if one_per_episode:
+        return np.arange(episodes), np.arange(episodes)
+    return np.repeat(np.arange(strategies), episodes), np.tile(np.arange(episodes), strategies)
+
+
 def evaluate(
     strategies: list[Strategy],
     scenario: Scenario,
@@ -58,16 +66,10 @@ def evaluate(
     noise = noise if noise is not None else episode_noise(scenario, episodes, seed)
     dm = decision_maker(scenario, strategies)
     rng = generator(seed, "policy") if dm.needs_rng else None
-    if one_per_episode:
-        if len(strategies) != episodes:
-            raise ValueError("one_per_episode needs one strategy per episode")
-        group_of = np.arange(episodes)
-        row_of = np.arange(episodes)
-        shape = (1, episodes)
-    else:
-        group_of = np.repeat(np.arange(len(strategies)), episodes)
-        row_of = np.tile(np.arange(episodes), len(strategies))
-        shape = (len(strategies), episodes)
+    if one_per_episode and len(strategies) != episodes:
+        raise ValueError("one_per_episode needs one strategy per episode")
+    group_of, row_of = pairing(len(strategies), episodes, one_per_episode)
+    shape = (1, episodes) if one_per_episode else (len(strategies), episodes)
     mover = mover if mover is not None else make_world(scenario, world)
     task, speed = scenario.world.task, scenario.world.target
     out = np.empty(len(group_of))
@@ -82,6 +84,7 @@ def record(
     path: Path,
     strategies: list[Strategy],
     scenario: Scenario,
+    *,
     world: str,
     episodes: int,
     seed: int,
@@ -90,13 +93,9 @@ def record(
     """Re-run the first ``episodes`` episodes of every strategy (or, with ``one_per_episode``, the first
     ``episodes`` episodes) with a trace, into a recording. Episodes are independent of the batch they
     run in, so these are the same episodes as scored."""
-    noise = episode_noise(scenario, episodes, seed)
-    if one_per_episode:
-        strategies = strategies[:episodes]
-        group = np.arange(episodes)
-    else:
-        group = np.repeat(np.arange(len(strategies)), episodes)
-        noise = noise.repeat(len(strategies))
+    strategies = strategies[:episodes] if one_per_episode else strategies
+    group, rows = pairing(len(strategies), episodes, one_per_episode)
+    noise = episode_noise(scenario, episodes, seed).subset(rows)
     dm = decision_maker(scenario, strategies)
     policy = dm.policy(group, scenario.world.task.steps, generator(seed, "policy") if dm.needs_rng else None, record=True)
     out = rollout(make_world(scenario, world), policy, scenario.world.task, scenario.world.target, noise, trace=True)

@@ -79,24 +79,23 @@ class Recording:
         write_bytes_atomic(self.path, data)  # a full disk: one line naming the file, no temporary left
 
 
+def beside(world: rrb.Spatial2DView, panels: list, shares: list[int]) -> rrb.Blueprint:
+    """A view of the world beside a column of panels: the layout of the episode recordings."""
+    return rrb.Blueprint(rrb.Horizontal(world, rrb.Vertical(*panels), column_shares=shares), collapse_panels=True)
+
+
 def episode_blueprint() -> rrb.Blueprint:
     """Episodes of ``evaluate --record``: each view one scale (distances, angles, speeds, sensor steps)."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(origin="world", name="world (tracker blue, target red)"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="sensors/raw/range", name="range reading (distance)"),
-                rrb.TimeSeriesView(origin="sensors/raw/angles", name="bearing and relative heading (deg)"),
-                rrb.TimeSeriesView(origin="sensors/raw/speed", name="target speed reading"),
-                rrb.TimeSeriesView(origin="sensors/coarse", name="coarse sensor values the rules see (steps)"),
-                rrb.TimeSeriesView(origin="vehicle/thrust", name="thrust (force; ideal vehicle: along the heading)"),
-                rrb.TimeSeriesView(origin="vehicle/rudder_deg", name="rudder angle (deg; ideal vehicle: torque)"),
-                rrb.TextLogView(origin="decision", name="rule fired"),
-            ),
-            column_shares=[2, 1],
-        ),
-        collapse_panels=True,
-    )
+    panels = [
+        rrb.TimeSeriesView(origin="sensors/raw/range", name="range reading (distance)"),
+        rrb.TimeSeriesView(origin="sensors/raw/angles", name="bearing and relative heading (deg)"),
+        rrb.TimeSeriesView(origin="sensors/raw/speed", name="target speed reading"),
+        rrb.TimeSeriesView(origin="sensors/coarse", name="coarse sensor values the rules see (steps)"),
+        rrb.TimeSeriesView(origin="vehicle/thrust", name="thrust (force; ideal vehicle: along the heading)"),
+        rrb.TimeSeriesView(origin="vehicle/rudder_deg", name="rudder angle (deg; ideal vehicle: torque)"),
+        rrb.TextLogView(origin="decision", name="rule fired"),
+    ]
+    return beside(rrb.Spatial2DView(origin="world", name="world (tracker blue, target red)"), panels, [2, 1])
 
 
 def rule_text(strategy: Strategy, j: int) -> str:

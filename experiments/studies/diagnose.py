@@ -32,7 +32,7 @@ from ..config.scenario import Scenario
 from ..config.schema import build, read_yaml, to_dict
 from ..runtime.build import decision_maker
 from ..runtime.files import require_memory, write_bytes_atomic, write_json_atomic, write_text_atomic
-from ..runtime.recording import Recording
+from ..runtime.recording import Recording, beside
 from ..runtime.seeding import generator
 
 
@@ -334,17 +334,13 @@ def record(path: Path, r: dict, log: EpisodeLog, model: ModelParams, episodes: i
 
 def _blueprint() -> rrb.Blueprint:
     """The recording's layout: the overlaid paths beside the one-step errors and the verdict."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(origin="overlay", name="physics (black) vs model before (red) and after (green)"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="error/motion", name="one-step motion error per step (distance)"),
-                rrb.TimeSeriesView(origin="error/range", name="one-step range-reading error per step (distance)"),
-                rrb.TextLogView(origin="verdict", name="verdict"),
-            ),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
+    panels = [
+        rrb.TimeSeriesView(origin="error/motion", name="one-step motion error per step (distance)"),
+        rrb.TimeSeriesView(origin="error/range", name="one-step range-reading error per step (distance)"),
+        rrb.TextLogView(origin="verdict", name="verdict"),
+    ]
+    return beside(
+        rrb.Spatial2DView(origin="overlay", name="physics (black) vs model before (red) and after (green)"), panels, [3, 2]
     )
 
 
