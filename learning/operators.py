@@ -343,8 +343,7 @@ def _clusters(n_rules, fired, good):
     return out
 
 
-def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray,
-              rng: np.random.Generator) -> tuple[Strategy, Strategy]:  # fmt: skip
+def crossover(a: Strategy, b: Strategy, la: np.ndarray, lb: np.ndarray, rng: np.random.Generator) -> tuple[Strategy, Strategy]:
     """Rule-level crossover: whole clusters of rules go to one child or the other."""
     both = Strategy.concat([a, b])
     r1, r2 = cross_rows(rng, np.asarray(la, np.int64), np.asarray(lb, np.int64))

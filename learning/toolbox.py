@@ -70,8 +70,7 @@ class Toolbox:
         crossovers, rules the housekeeping dropped)."""
         c, o = self.config, self.config.operators
         if self.fused:
-            return breed(pop, labels, parents, n_children, rng, o.crossover, o.mutation, o.creep, c.sd_weight,
-                         c.max_rules)  # fmt: skip
+            return breed(pop, labels, parents, n_children, rng, o.crossover, o.mutation, o.creep, c.sd_weight, c.max_rules)
         return self._one_by_one(pop, labels, parents, n_children, rng)
 
     def _one_by_one(self, pop: list[Strategy], labels: list[np.ndarray], parents: np.ndarray, n_children: int,

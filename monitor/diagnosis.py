@@ -49,7 +49,7 @@ from .fitting import (
     model_with,
     with_effects,
     without,
-)  # fmt: skip
+)
 from .gap import (
     by_variable,
     episode_gaps,
@@ -60,7 +60,7 @@ from .gap import (
     task_gap,
     transitions,
     where,
-)  # fmt: skip
+)
 from .observation import ObservedLog
 from .replay import EpisodeLog, k_step, situations
 from .target_fit import fit_target
@@ -353,8 +353,7 @@ def _verdict(sel: Selection, config: DiagnosisConfig, heldout: int, gap0: float,
     }
 
 
-def _residual_verdict(found: dict, gap_r: float, sel_gap: float, floor_gap: float, n_ho: int, tg1: dict,
-                      tg2: dict | None) -> dict:  # fmt: skip
+def _residual_verdict(found: dict, gap_r: float, sel_gap: float, floor_gap: float, n_ho: int, tg1: dict, tg2: dict | None) -> dict:
     """The verdict on the discovered residual: its terms, and how far it closes the gap the catalogue leaves."""
     return {
         "residual": found,  # the discovered terms as the model's residual extension (world.residual)

@@ -80,8 +80,7 @@ def estimate(obs: ObservedLog, model: ModelParams) -> Estimate:
     vel[:-1, TARGET] = meas[1:, TARGET, :, :2] - meas[:-1, TARGET, :, :2]
     turn[:-1, TARGET] = np.nan_to_num(wrap_angle(meas[1:, TARGET, :, 2] - meas[:-1, TARGET, :, 2]))
     vel[:, TRACKER], turn[:, TRACKER] = st[..., 3:5], st[..., 5]
-    pred = {"pos": np.full((t_n, 2, n, 2), np.nan), "heading": np.full((t_n, 2, n), np.nan),
-            "speed": np.full((t_n, 2, n), np.nan)}  # fmt: skip
+    pred = {"pos": np.full((t_n, 2, n, 2), np.nan), "heading": np.full((t_n, 2, n), np.nan), "speed": np.full((t_n, 2, n), np.nan)}
     pred["pos"][:, TRACKER], pred["heading"][:, TRACKER], pred["speed"][:, TRACKER] = p[..., :2], p[..., 2], p[..., 3]
     cmd_h, cmd_s = np.full((t_n, 2, n), np.nan), np.full((t_n, 2, n), np.nan)
     cmd_h[:, TRACKER], cmd_s[:, TRACKER] = cmd[..., 0], cmd[..., 1]

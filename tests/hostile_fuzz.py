@@ -261,8 +261,7 @@ def main(examples: int, seed: int) -> None:
                                 "actuation_delay": {"steps": 1}}  # fmt: skip
 
     @fixed_seed(seed)  # the same examples on every machine: CI runs what a local run ran
-    @settings(max_examples=examples, deadline=None, derandomize=False, database=None,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
+    @settings(max_examples=examples, deadline=None, derandomize=False, database=None, suppress_health_check=list(HealthCheck))
     @given(st.data())
     def fuzz(data: st.DataObject) -> None:
         what = data.draw(

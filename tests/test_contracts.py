@@ -139,8 +139,7 @@ def test_every_operator(name: str) -> None:
             assert all(x is not p for p in parents) or name in ("dedupe", "cap", "mutation", "creep")
         p0 = parents[0]
         keys = ("lo", "hi", "turn", "speed")
-        differs = [len(x) != len(p0) or any(not np.array_equal(getattr(x, k), getattr(p0, k)) for k in keys)
-                   for x in out]  # fmt: skip
+        differs = [len(x) != len(p0) or any(not np.array_equal(getattr(x, k), getattr(p0, k)) for k in keys) for x in out]
         changed += any(differs)
     if o.kind != "housekeeping":
         assert changed >= 2, f"{name} did nothing in 8 tries"

@@ -25,8 +25,7 @@ def test_doctests(name: str) -> None:
 
 def test_the_package_has_examples_to_run() -> None:
     finder = doctest.DocTestFinder()
-    total = sum(len(t.examples) for m in MODULES if not m.endswith("__main__")
-                for t in finder.find(importlib.import_module(m)))  # fmt: skip
+    total = sum(len(t.examples) for m in MODULES if not m.endswith("__main__") for t in finder.find(importlib.import_module(m)))
     assert total >= 15, total
 
 

@@ -152,7 +152,7 @@ def test_bad_numbers_on_the_command_line_are_one_line(tmp_path) -> None:
     assert f.read_text() == "mine"
 
 
-@pytest.mark.parametrize("bound", [float("inf"), -(2**63) - 1, 10**400])  # fmt: skip
+@pytest.mark.parametrize("bound", [float("inf"), -(2**63) - 1, 10**400])
 def test_a_strategy_interval_with_infinity_or_a_huge_integer_is_one_line(bound) -> None:
     with pytest.raises(StrategyError, match=r"rules\[0\]\.if\.range"):
         from_dict({"rules": [{"if": {"range": [0, bound]}, "then": {"turn": 0, "speed": 300}}]}, "s.yaml")

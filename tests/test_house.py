@@ -32,8 +32,7 @@ def test_normal_yaml_states_exactly_the_defaults() -> None:
 def test_table1_extends_normal_and_holds_the_only_schedule() -> None:
     t, n = load("table1"), load("normal")
     assert t.world == n.world and t.learning == n.learning and t.evaluation == n.evaluation
-    assert [(s.first, s.mean) for s in t.anytime.schedule] == [(1, 250.0), (51, 400.0), (251, 450.0), (451, 50.0),
-                                                               (651, 250.0)]  # fmt: skip
+    assert [(s.first, s.mean) for s in t.anytime.schedule] == [(1, 250.0), (51, 400.0), (251, 450.0), (451, 50.0), (651, 250.0)]
     assert AnytimeConfig().schedule == () and n.anytime is None
     text = (ROOT / "experiments" / "scenarios" / "table1.yaml").read_text()
     assert "extends: normal" in text and "world:" not in text
@@ -245,8 +244,7 @@ def _private(name: str) -> bool:
 
 def _imported(tree: ast.AST) -> set[str]:
     """The names a module binds by importing: modules and what it took from them."""
-    return {a.asname or a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom)
-            for a in n.names}  # fmt: skip
+    return {a.asname or a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import | ast.ImportFrom) for a in n.names}
 
 
 def _own_names(tree: ast.AST, imported: set[str]) -> set[str]:

@@ -26,8 +26,7 @@ def exp_of(payoff, fired, kind, values) -> op.Experience:
 
 
 def test_specialize_moves_ends_half_way_toward_the_reading() -> None:
-    lo, hi = op.specialize_interval(np.array([0, 0, 0, 0, 2, 0]), np.array([19, 6, 7, 7, 20, 12]),
-                                    np.array([10, 3, 0, 4, 10, 4]))  # fmt: skip
+    lo, hi = op.specialize_interval(np.array([0, 0, 0, 0, 2, 0]), np.array([19, 6, 7, 7, 20, 12]), np.array([10, 3, 0, 4, 10, 4]))
     assert lo[4] == 6 and hi[4] == 15  # speed [100, 1000] at 500 -> [300, 750]
     assert lo[5] == 2 and hi[5] == 8
     st = rules(({}, 3, 2, 0.5))

@@ -36,8 +36,7 @@ def _rounded(x):
 
 
 def _pinned(tmp_path: Path) -> dict:
-    _anytime("run", "table1", "--quick", "--no-record", "--conditions", "anytime,baseline",
-             "--out", str(tmp_path / "t1"))  # fmt: skip
+    _anytime("run", "table1", "--quick", "--no-record", "--conditions", "anytime,baseline", "--out", str(tmp_path / "t1"))
     _anytime("learn", "--generations", "60", "--seed", "3", "--model", "plain", "--out", str(tmp_path / "learn"), "--quiet")
     r = json.loads((tmp_path / "t1" / "results.json").read_text())
     keep = ("blocks", "segments", "restarts", "adoptions", "model_fits", "disagreements", "performance_checks")

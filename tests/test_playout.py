@@ -45,7 +45,7 @@ MODELS = {
         lateral_slip=LateralSlip(0.4),
         current=Current((40.0, -25.0)),
         sensor_bias=SensorBias(-120.0),
-    ),  # fmt: skip
+    ),
     "current only": Extensions(current=Current((60.0, 10.0))),
     "actuators": Extensions(
         speed_lag=SpeedLag(0.6, 0.3),
@@ -55,7 +55,7 @@ MODELS = {
         turn_acceleration=TurnAcceleration(200.0, 400.0),
         speed_turn_limit=SpeedTurnLimit(20.0, 15.0),
         lag_by_speed=LagBySpeed(0.5, -0.2),
-    ),  # fmt: skip
+    ),
     "residual": ModelParams(
         extensions=CALIBRATED,
         residual=Residual(
@@ -67,7 +67,7 @@ MODELS = {
             ),
             AgentResidual(speed=SpeedTerms(v_v=1e-5)),
         ),
-    ),  # fmt: skip
+    ),
 }
 
 

@@ -118,8 +118,7 @@ def test_one_member_is_the_model_to_the_bit() -> None:
 
 
 def test_members_must_share_what_the_loop_and_sensors_read() -> None:
-    other = dataclasses.replace(BOATLIKE, extensions=dataclasses.replace(BOATLIKE.extensions,
-                                                                         actuation_delay=ActuationDelay(2)))  # fmt: skip
+    other = dataclasses.replace(BOATLIKE, extensions=dataclasses.replace(BOATLIKE.extensions, actuation_delay=ActuationDelay(2)))
     with pytest.raises(ValueError, match="share"):
         KinematicModel.over([BOATLIKE, other])
 

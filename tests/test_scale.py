@@ -16,11 +16,11 @@ def test_the_tables_show_every_row_and_say_what_failed() -> None:
         "study": [
             {"args": [1, 2, "local"], "wall_s": 4.6, "main_mb": 272.0, "worker_mb": 275.0},
             {"args": [5, 1, "dask"], "error": "distributed is not installed"},
-        ],  # fmt: skip
+        ],
         "generation": [
             {"args": [50, 20, 16], "generation_s": 0.0086, "main_mb": 236.0},
             {"args": [50, 20, 256], "skipped": "a strategy holds at most 64 rules", "main_mb": 183.0},
-        ],  # fmt: skip
+        ],
         "physics": [{"args": [100], "batch_s": 0.01, "agent_steps_per_s": 172175.0, "main_mb": 229.0}],
     }
     text = scale.markdown(res)

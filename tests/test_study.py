@@ -44,8 +44,7 @@ def test_quick_study_writes_every_output(uninterrupted) -> None:
     b = res["blocks"][3]
     assert set(b) >= {"block", "first_episode", "last_episode", "env", "anytime", "baseline", "p_value"}
     assert len(b["anytime"]["runs"]) == 2 and b["env"] == {"mean": 400.0, "sd": 10.0}
-    assert res["wall_s"] > 0 and set(res["restarts"]) == {"anytime-seed0", "anytime-seed1", "baseline-seed0",
-                                                         "baseline-seed1"}  # fmt: skip
+    assert res["wall_s"] > 0 and set(res["restarts"]) == {"anytime-seed0", "anytime-seed1", "baseline-seed0", "baseline-seed1"}
     assert all(not r for k, r in res["restarts"].items() if k.startswith("baseline"))
     changes = [s.first for s in quick(load("table1")).anytime.schedule[1:]]
     for seed in (0, 1):  # every run notices every change within 15 executed episodes
@@ -84,8 +83,7 @@ def test_each_run_has_a_recording_with_its_content(uninterrupted, tmp_path) -> N
     env = {**os.environ, "HOME": str(tmp_path)}
     exe = os.path.join(os.path.dirname(sys.executable), "rerun")
     exe = exe if os.path.exists(exe) else shutil.which("rerun")  # rerun-sdk installed outside this environment
-    r = subprocess.run([exe, "rrd", "verify", str(f)],
-                       capture_output=True, text=True, env=env)  # fmt: skip
+    r = subprocess.run([exe, "rrd", "verify", str(f)], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
 
 

@@ -16,8 +16,7 @@ from dataclasses import field
 from typing import Any
 
 
-def bounded(default: Any, lo: float | None = None, hi: float | None = None, *, doc: str | None = None,
-            inf: bool = False) -> Any:  # fmt: skip
+def bounded(default: Any, lo: float | None = None, hi: float | None = None, *, doc: str | None = None, inf: bool = False) -> Any:
     """A number in [lo, hi] (either end open when None); ``inf``: infinity is allowed too."""
     meta: dict[str, Any] = {}
     if lo is not None:

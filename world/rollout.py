@@ -110,8 +110,7 @@ class Episodes:
     times. ``rollout`` drives it with a policy; an environment that hands the decision to a caller
     (``world.envs``) drives the same object, so both run the same loop."""
 
-    def __init__(self, mover: Mover, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise,
-                 trace: bool = False) -> None:  # fmt: skip
+    def __init__(self, mover: Mover, task: T.TaskParams, speed: T.TargetSpeed, noise: T.EpisodeNoise, trace: bool = False) -> None:
         n, steps = noise.n, task.steps
         if noise.steps.shape[0] < steps:
             raise ValueError(f"noise drawn for {noise.steps.shape[0]} steps, task has {steps}")
@@ -176,13 +175,11 @@ class Episodes:
         cmd_h, cmd_s = self.cmd_h, self.cmd_s
         cmd_h[T.TRACKER] = T.tracker_headings(mover.heading[T.TRACKER], turn)
         cmd_s[T.TRACKER] = spd
-        T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos,
-                         self._drawn)  # fmt: skip
+        T.target_command(c, self.speed.mean, self.speed.sd, z, rows, t, cmd_h, cmd_s, self.detected, mover.pos, self._drawn)
         mover.move(cmd_h, cmd_s)
         if tr is not None and mover.actuators is not None:
             tr.actuators.append(mover.actuators.copy())
-        T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], self.detected, self.detected_at,
-                           self.tracked)  # fmt: skip
+        T.detect_and_track(c, z, rows, t, mover.pos, mover.speed[T.TRACKER], self.detected, self.detected_at, self.tracked)
         if tr is not None:
             tr.cmd_heading.append(cmd_h.copy())
             tr.cmd_speed.append(cmd_s.copy())
@@ -203,8 +200,7 @@ class Episodes:
             tr.turn_rate.append(mover.turn_rate.copy())
             tr.speed.append(mover.speed.copy())
             tr.vel.append(mover.vel.copy())
-        return Outcome(payoff=T.payoff(self.task, self.tracked), tracked=self.tracked, detected_at=self.detected_at,
-                       trace=tr)  # fmt: skip
+        return Outcome(payoff=T.payoff(self.task, self.tracked), tracked=self.tracked, detected_at=self.detected_at, trace=tr)
 
 
 def episodes_of(arrays: dict[str, np.ndarray], idx: slice | np.ndarray) -> dict[str, np.ndarray]:

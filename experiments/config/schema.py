@@ -158,8 +158,7 @@ class _Loader(yaml.SafeLoader):
         self._depth = getattr(self, "_depth", 0) + 1
         try:
             if self._depth > MAX_DEPTH:
-                raise yaml.constructor.ConstructorError(None, None, f"nested deeper than {MAX_DEPTH}",
-                                                        self.peek_event().start_mark)  # fmt: skip
+                raise yaml.constructor.ConstructorError(None, None, f"nested deeper than {MAX_DEPTH}", self.peek_event().start_mark)
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1

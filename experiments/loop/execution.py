@@ -206,8 +206,7 @@ class ExecutionSystem:
         speed = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
         if self.monitor is not None and self.monitor.refinement is not None:
             self.learner.refine(self.monitor.refinement)
-            self.log.refinements.append({"episode": obs.episode, "mean": self.learner.target.mean,
-                                         "sd": self.learner.target.sd})  # fmt: skip
+            self.log.refinements.append({"episode": obs.episode, "mean": self.learner.target.mean, "sd": self.learner.target.sd})
         model, reason = None, None
         mm = self.model_monitor
         if mm is not None:

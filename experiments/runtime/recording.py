@@ -202,8 +202,7 @@ def log_episodes(
             for agent, name in ((0, "tracker"), (1, "target")):
                 thrust, rudder = a["actuators"][:, agent, i, 0], a["actuators"][:, agent, i, 1]
                 rec.send_columns(f"vehicle/thrust/{name}", indexes=sidx, columns=rr.Scalars.columns(scalars=thrust))
-                rec.send_columns(f"vehicle/rudder_deg/{name}", indexes=sidx,
-                                 columns=rr.Scalars.columns(scalars=np.rad2deg(rudder)))  # fmt: skip
+                rec.send_columns(f"vehicle/rudder_deg/{name}", indexes=sidx, columns=rr.Scalars.columns(scalars=np.rad2deg(rudder)))
         st = strategies[group[i]]
         rec.send_columns("decision", indexes=sidx, columns=rr.TextLog.columns(text=[rule_text(st, j) for j in fired[i]]))
         step += steps + 1

@@ -171,7 +171,7 @@ def _write(out: Path, sfile: Path, saved: bytes | None, learned_on: Scenario, be
             **(info or {}),
             **({"learned_on": calibration.info()} if calibration else {}),
             "curve": learner.state.history,
-        },  # fmt: skip
+        },
     )
     record_curves(out / "learn.rrd", learner.state.history)
 

@@ -92,8 +92,7 @@ def _executor(kind: str, workers: int, scheduler: str | None) -> tuple[Executor,
             except (OSError, TimeoutError) as e:
                 raise ConfigError(f"--scheduler {scheduler[:60]!r}: unreachable ({str(e)[:80]})") from None
             return client.get_executor(), (client, None, scratch)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               host="127.0.0.1")  # fmt: skip
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1")
         client = Client(cluster)
     except BaseException:
         shutil.rmtree(scratch, ignore_errors=True)
@@ -309,8 +308,7 @@ def recovery(scenario: Scenario, results: dict, seeds: int) -> list[dict]:
     out = []
     for seg in ac.schedule[1:]:
         b0, b1 = (seg.first - 1) // ac.block, (seg.last - 1) // ac.block  # the segment's blocks
-        entry = {"first_episode": seg.first, "env": _env(seg),
-                 "effects": seg.effects.active() if seg.effects is not None else []}  # fmt: skip
+        entry = {"first_episode": seg.first, "env": _env(seg), "effects": seg.effects.active() if seg.effects is not None else []}
         for c in ac.conditions:
             delays, recov = [], []
             for s in range(seeds):

@@ -32,8 +32,7 @@ def _study(seeds: int, workers: int, executor: str) -> dict:
 
     with tempfile.TemporaryDirectory(prefix="anytime-scale-") as tmp:
         t0 = time.perf_counter()
-        run_study(quick(load("table1")), Path(tmp) / "study", seeds=seeds, workers=workers, executor=executor,
-                  progress=False)  # fmt: skip
+        run_study(quick(load("table1")), Path(tmp) / "study", seeds=seeds, workers=workers, executor=executor, progress=False)
         return {"wall_s": time.perf_counter() - t0}
 
 
