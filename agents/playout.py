@@ -28,7 +28,7 @@ from ..world.model import KinematicModel, step_one
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from .sensors import N_SENSORS, time_value
-from .tables import SCALES, Choice, decide
+from .tables import SCALES, Choice, RuleTables, decide
 
 
 class Draws(NamedTuple):
@@ -50,6 +50,18 @@ class State(NamedTuple):
     prev: np.ndarray
     cmd_h: np.ndarray
     cmd_s: np.ndarray
+
+
+class Decision(NamedTuple):
+    """What the rules' decision needs per step: the compiled strategies (``RuleTables``), each episode's strategy,
+    the time sensor's value per step, each episode's last turn, the bid bias and its draws (steps, N; none at inf)."""
+
+    tables: RuleTables
+    group: np.ndarray
+    t_values: np.ndarray
+    last_turn: np.ndarray
+    bid_bias: float
+    u: np.ndarray
 
 
 class Score(NamedTuple):
@@ -94,13 +106,12 @@ def play(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed,
     c, model, member = T.constants(task), mover.tables, mover.member
     cmd_h, cmd_s = placement.heading.copy(), placement.speed.copy()
     state = (mover.pos, mover.heading, mover.turn_rate, mover.speed, mover.vrel, mover.prev, cmd_h, cmd_s)
-    one = (T.TARGET, first)  # each episode's target, where its first run starts
-    paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, mover.pos[one], mover.heading[one],
-                          mover.turn_rate[one], mover.vrel[one], mover.prev[one], cmd_h[one], cmd_s[one],
-                          model[member[first], T.TARGET])  # fmt: skip
+    one = (T.TARGET, first)
+    start = State(*(a[one] for a in state))  # each episode's target where its first run starts
+    paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, start, model[member[first], T.TARGET])
     args = (
         paths, c, speed.mean, speed.sd, Draws(noise.steps, rows, slot.astype(np.int64)), steps, State(*state),
-        range_bias(mover.effects), model, member, tb, policy.group, t_values, policy.last_turn, policy.bid_bias, u,
+        range_bias(mover.effects), model, member, Decision(tb, policy.group, t_values, policy.last_turn, policy.bid_bias, u),
         Choice(policy.turn_out, policy.speed_out, policy.fired, policy.kind, sensed),
         Score(tracked, np.zeros(n, dtype=bool), detected_at),
     )  # fmt: skip
@@ -135,11 +146,12 @@ def _side_by_side(work: list) -> None:
 
 
 @T.jit
-def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, prev, cmd_h, cmd_s, m):
-    """The undetected target of each episode ``rows[j]``, from its start (``pos[j]``, ...; ``m[j]``
-    the target's row of the episode's member of the model's tables): its state after every step,
+def _target_paths(c, mean, sd, z, rows, steps, start, m):
+    """The undetected target of each episode ``rows[j]``, from its start (``start``, a :class:`State` of one
+    agent; ``m[j]`` the target's row of the episode's member of the model's tables): its state after every step,
     (steps, episodes, 11): x, y, heading, turn rate, vx, vy, speed, the commanded heading and speed
     it walks on, and the (turn, speed) it asked."""
+    pos, heading, turn_rate, _, vrel, prev, cmd_h, cmd_s = start
     out = np.empty((steps, rows.shape[0], 11))
     f = np.empty(4 * WIDTH)
     for j in range(rows.shape[0]):
@@ -157,11 +169,12 @@ def _target_paths(c, mean, sd, z, rows, steps, pos, heading, turn_rate, vrel, pr
 
 
 @T.jit
-def _steps(lo, hi, paths, c, mean, sd, draws, steps, state, bias, m, member, tb, group, t_values, last_turn, bid_bias, u,
-           out, score):  # fmt: skip
+def _steps(lo, hi, paths, c, mean, sd, draws, steps, state, bias, m, member, decision, out, score):
     """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``);
-    episode ``i`` moves with the model's member ``m[member[i]]``. ``out`` is the decision's :class:`Choice`, with the
-    coarse values of every step (steps, 6, N) in place of one step's."""
+    episode ``i`` moves with the model's member ``m[member[i]]`` and decides by ``decision`` (:class:`Decision`).
+    ``out`` is the decision's :class:`Choice`, with the coarse values of every step (steps, 6, N) in place of one
+    step's."""
+    tb, group, t_values, last_turn, bid_bias, u = decision
     z, rows, slot = draws.z, draws.rows, draws.slot
     pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s = state
     out_turn, out_speed, fired, kind, sensed = out.turn, out.speed, out.fired, out.kind, out.values

@@ -100,17 +100,32 @@ def compile_strategies(strategies: list[Strategy], sd_weight: float = 0.1, by_st
     if len(order):
         local = np.arange(len(order)) - starts[group]  # index of each rule within its strategy
         ranked = every.take(order)  # one gather of the rules' storage, in table order
-        _fill(
-            group[order], pos, local[order], ranked.lo, ranked.hi, ranked.turn, ranked.speed, ranked.default,
-            strength[order], SIZES, OFFSETS, len(SPEEDS), tables.masks, tables.valid,
-            tables.default, tables.turn, tables.speed, tables.strength, tables.order, tables.by_action,
-        )  # fmt: skip
+        rules = Ranked(group[order], pos, local[order], ranked.lo, ranked.hi, ranked.turn, ranked.speed, ranked.default,
+                       strength[order])  # fmt: skip
+        _fill(rules, SIZES, OFFSETS, len(SPEEDS), tables)
     return tables
 
 
+class Ranked(NamedTuple):
+    """The rules in table order: each one's strategy, bit position and index within its strategy, its conditions,
+    action, default flag and strength."""
+
+    group: np.ndarray
+    pos: np.ndarray
+    local: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    turn: np.ndarray
+    speed: np.ndarray
+    default: np.ndarray
+    strength: np.ndarray
+
+
 @jit
-def _fill(group, pos, local, lo, hi, turn, speed, deflt, strength, sizes, offsets, n_speeds,
-          masks, valid, default, turn_tab, speed_tab, strength_tab, order_tab, by_action):  # fmt: skip
+def _fill(rules, sizes, offsets, n_speeds, tables):
+    """The rules (:class:`Ranked`) into the bitmask ``tables`` (:class:`RuleTables`, zeroed)."""
+    group, pos, local, lo, hi, turn, speed, deflt, strength = rules
+    masks, valid, default, turn_tab, speed_tab, strength_tab, order_tab, by_action = tables
     for r in range(group.shape[0]):
         g, p = group[r], pos[r]
         bit = np.uint64(1) << np.uint64(p)

@@ -165,7 +165,7 @@ def test_bad_vehicle_and_obstacle_settings_are_one_line_errors(tmp_path, text, k
 def test_a_spatial_current_is_physics_only(tmp_path) -> None:
     f = tmp_path / "m.yaml"
     f.write_text("extends: normal\nworld:\n  model:\n    extensions:\n      current: {velocity: [1, 2], vortex_speed: 50}\n")
-    with pytest.raises(ConfigError, match="world.model.extensions: .current: the model's current is uniform"):
+    with pytest.raises(ConfigError, match="world.model.extensions: current: the model's current is uniform"):
         load(f)
 
 

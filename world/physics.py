@@ -15,6 +15,7 @@ sub-step, with the same results (a test holds the two equal, obstacles and conta
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
@@ -36,6 +37,24 @@ _WRITE = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
 def physics_path() -> str:
     """Which way the sub-steps reach Chipmunk here: ``direct`` (compiled, into its bodies) or ``batch``."""
     return "direct" if CP.layout() is not None else "batch"
+
+
+class Forces(NamedTuple):
+    """What a sub-step's forces are computed from and into: the sub-step, the vehicles' parameter table and drag
+    factors, the water (a flow field's parameters, whether it is uniform, the world's origin), the output
+    (force, torque, actuators per body), the controllers' scratch and the water's velocity at each body."""
+
+    dt: float
+    p: np.ndarray
+    k1: float
+    k2: float
+    flow_f: np.ndarray
+    uniform: bool
+    ideal: bool
+    origin: np.ndarray
+    out: np.ndarray
+    mid: np.ndarray
+    flow: np.ndarray
 
 
 class PhysicsWorld:
@@ -164,14 +183,14 @@ class PhysicsWorld:
         """Advance one decision step in ``substeps`` Pymunk steps."""
         goal = _goal(self._state, cmd_heading, self.heading)
         ideal = self.params.vehicle == "ideal"
-        forces = (self._dt, self._table, self._k1, self._k2, self._flow_f, self._uniform, ideal, self._origin, self._out,
-                  self._mid, self._flow)  # fmt: skip
+        forces = Forces(self._dt, self._table, self._k1, self._k2, self._flow_f, self._uniform, ideal, self._origin,
+                        self._out, self._mid, self._flow)  # fmt: skip
         if self._direct is not None:
             space, step, bodies, offsets = self._direct
-            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, *forces)
+            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, forces)
         else:
             for _ in range(self.params.substeps):
-                _substep_forces(self._state, goal, cmd_speed, *forces)
+                _substep_forces(self._state, goal, cmd_speed, forces)
                 self._force[:] = self._out[..., :3]
                 self._wbuf.clear()
                 self._wbuf.set_float_buf(self._all)
@@ -194,12 +213,13 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _substep_forces(st, goal, cmd_s, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow):
-    """Every body's force, torque and actuators for one sub-step into ``out``, from the state and the water.
+def _substep_forces(st, goal, cmd_s, forces):
+    """Every body's force, torque and actuators for one sub-step into ``forces.out``, from the state and the water.
 
     In three passes over all bodies (the vehicle's frame angle, then every frame's cos and sin, then the forces),
     so the sine and cosine calls do not wait on each body's chain of dependent steps. A uniform ``flow`` is
     filled once per batch; a field is evaluated at every body here."""
+    dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow = forces
     if not uniform:
         flow_into(flow_f, st, origin, flow)
     if ideal:
@@ -217,15 +237,15 @@ def _substep_forces(st, goal, cmd_s, dt, p, k1, k2, flow_f, uniform, ideal, orig
 
 
 @T.jit
-def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, dt, p, k1, k2, flow_f, uniform, ideal, origin, out,
-                 mid, flow):  # fmt: skip
+def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces):
     """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
+    dt, out = forces.dt, forces.out
     for _ in range(substeps):
-        _substep_forces(st, goal, cmd_s, dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow)
+        _substep_forces(st, goal, cmd_s, forces)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]
