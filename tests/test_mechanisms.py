@@ -35,13 +35,13 @@ def test_adoption_takes_a_better_hypothesis_and_refuses_a_worse_one(table1) -> N
     assert system.consider(Hypothesis(pursue, 0.5, 0), episode=7)
     assert system.current_id == 1 and len(system.strategies) == 2
     a = system.log.adoptions[0]
-    assert a["episode"] == 7 and a["hypothesis"] > a["current"]
+    assert a.episode == 7 and a.hypothesis > a.current
     # both were scored on the same episodes: replaying those draws gives the same two numbers
     rng = np.random.default_rng(2)
     from anytime_learning.world.task import draw_noise
 
     pay, _ = learner.play([pursue, bad], draw_noise(rng, table1.anytime.adopt_episodes, table1.world.task.steps))
-    assert pay.mean(axis=1).tolist() == [a["hypothesis"], a["current"]]
+    assert pay.mean(axis=1).tolist() == [a.hypothesis, a.current]
     assert not system.consider(Hypothesis(bad, 0.9, 1), episode=8)  # worse on the model, whatever it claims
     assert system.current_id == 1 and len(system.log.adoptions) == 1
 

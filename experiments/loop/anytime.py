@@ -63,12 +63,12 @@ def run(
         "blocks": block_scores,
         "block_strategy": blocks,
         "block_scored_at": scored_at,
-        "restarts": log.restarts,
-        "adoptions": log.adoptions,
-        "model_fits": [dataclasses.asdict(f) for f in log.model_fits],  # the run record: written as it is
+        "restarts": [dataclasses.asdict(e) for e in log.restarts],  # the run record: plain data, written as it is
+        "adoptions": [dataclasses.asdict(e) for e in log.adoptions],
+        "model_fits": [dataclasses.asdict(f) for f in log.model_fits],
         "disagreements": log.disagreements,
-        "performance_checks": log.performance,
-        "refinements": log.refinements,
+        "performance_checks": [dataclasses.asdict(e) for e in log.performance],
+        "refinements": [dataclasses.asdict(e) for e in log.refinements],
         "model_check_s": model_monitor.seconds if model_monitor is not None else 0.0,
         "episode_payoff": log.payoff,
         "generations": learner.state.generation,

@@ -30,6 +30,7 @@ from ...world.rollout import episodes_of, rollout
 from ...world.task import EpisodeNoise, draw_noise, noise_width
 from ..config.scenario import Scenario
 from ..runtime.build import decision_maker
+from .events import Adoption, PerformanceCheck, Refinement, Restart
 
 
 class LearnerPort(Protocol):
@@ -81,12 +82,12 @@ class RunLog:
     samples: list[np.ndarray] = field(default_factory=list)
     p_mean: list[float] = field(default_factory=list)
     p_var: list[float] = field(default_factory=list)
-    restarts: list[dict] = field(default_factory=list)
-    adoptions: list[dict] = field(default_factory=list)
+    restarts: list[Restart] = field(default_factory=list)
+    adoptions: list[Adoption] = field(default_factory=list)
     model_fits: list[ModelFit] = field(default_factory=list)
     disagreements: list[dict] = field(default_factory=list)
-    performance: list[dict] = field(default_factory=list)  # performance-triggered checks
-    refinements: list[dict] = field(default_factory=list)  # speed-law refinements inside an epoch (no restart)
+    performance: list[PerformanceCheck] = field(default_factory=list)  # performance-triggered checks
+    refinements: list[Refinement] = field(default_factory=list)  # speed-law refinements inside an epoch (no restart)
     model_effects: list[dict] = field(default_factory=list)  # the learner's model, per episode
     statistic: list[float] = field(default_factory=list)  # a sequential detector's statistic, per episode
     generation: list[int] = field(default_factory=list)  # the learner's generations done, per episode
@@ -206,7 +207,7 @@ class ExecutionSystem:
         speed = self.monitor.update(obs, self.learner.task) if self.monitor is not None else None
         if self.monitor is not None and self.monitor.refinement is not None:
             self.learner.refine(self.monitor.refinement)
-            self.log.refinements.append({"episode": obs.episode, "mean": self.learner.target.mean, "sd": self.learner.target.sd})
+            self.log.refinements.append(Refinement(obs.episode, self.learner.target.mean, self.learner.target.sd))
         model, reason = None, None
         mm = self.model_monitor
         if mm is not None:
@@ -216,8 +217,7 @@ class ExecutionSystem:
             if speed is None and model is None and drop:
                 mm.check_now(obs.episode, self.strategies, self.learner.target)
                 model, reason = mm.changed, "performance"
-                self.log.performance.append({"episode": obs.episode, "model_changed": model is not None,
-                                             "disagreement": mm.disagreement is not None})  # fmt: skip
+                self.log.performance.append(PerformanceCheck(obs.episode, model is not None, mm.disagreement is not None))
                 if model is None:  # nothing to fit: restart learning on the model it has
                     model = mm.model
             self._note_model_monitor(mm)
@@ -226,9 +226,8 @@ class ExecutionSystem:
         notice = RestartNotice(obs.episode, speed.target if speed else self.learner.target, speed.task if speed else None,
                                model, "speed" if speed and model is None else (reason or "speed"))  # fmt: skip
         t = notice.task or self.learner.task
-        self.log.restarts.append({"episode": notice.episode, "mean": notice.target.mean, "sd": notice.target.sd,
-                                  "max_turn_deg": t.target_max_turn_deg, "reason": notice.reason,
-                                  "model": effect_summary(model) if model is not None else None})  # fmt: skip
+        self.log.restarts.append(Restart(notice.episode, notice.target.mean, notice.target.sd, t.target_max_turn_deg,
+                                         notice.reason, effect_summary(model) if model is not None else None))  # fmt: skip
         self._since = obs.episode
         return notice
 
@@ -282,6 +281,5 @@ class ExecutionSystem:
         self.current_id = len(self.strategies) - 1
         self._dm = decision_maker(self.scenario, [self.current])
         self._since = episode
-        self.log.adoptions.append({"episode": episode, "generation": self.learner.generation, "strategy": self.current_id,
-                                   "hypothesis": hyp_score, "current": cur_score})  # fmt: skip
+        self.log.adoptions.append(Adoption(episode, self.learner.generation, self.current_id, hyp_score, cur_score))
         return True

@@ -104,7 +104,7 @@ def _execution_series(log: RunLog, style: Callable[..., None], series: Callable[
     style("execution/payoff/payoff", "payoff", BLUE)
     series("execution/payoff/payoff", payoff)
     style("execution/payoff/adoption", "adoption", GREEN, points=True)
-    adopted = [a["episode"] for a in log.adoptions]
+    adopted = [a.episode for a in log.adoptions]
     series("execution/payoff/adoption", np.full(len(adopted), 1.02), adopted)
     style("execution/strategy/id", "strategy id", GREY)
     series("execution/strategy/id", log.strategy_id)
@@ -128,7 +128,7 @@ def _monitor_series(scenario: Scenario, log: RunLog, statistic: bool, style: Cal
                     series: Callable[..., None]) -> None:  # fmt: skip
     """The monitor's test against its threshold (a detector's statistic, else the p-values against alpha), restarts marked."""
     n = len(log.payoff)
-    restarts = [e["episode"] for e in log.restarts]
+    restarts = [e.episode for e in log.restarts]
     if statistic:
         style("monitor/glr/statistic", "log-likelihood ratio", PURPLE)
         series("monitor/glr/statistic", np.minimum(np.asarray(log.statistic), 10 * scenario.monitor.glr_threshold))
@@ -193,19 +193,17 @@ def _effect_series(rec: rr.RecordingStream, log: RunLog, names: list[str], style
 
 
 def _events(rec: rr.RecordingStream, log: RunLog) -> None:
-    events = [(e["episode"], f"restart ({e.get('reason', 'speed')}): model speed -> N({e['mean']:.1f}, {e['sd']:.1f})"
-               + (f", effects {e['model']}" if e.get("model") else ""), "WARN") for e in log.restarts]  # fmt: skip
+    events = [(e.episode, f"restart ({e.reason}): model speed -> N({e.mean:.1f}, {e.sd:.1f})"
+               + (f", effects {e.model}" if e.model else ""), "WARN") for e in log.restarts]  # fmt: skip
     events += [(f.episode, f"model fit ({f.reason}): {f.effects} {f.params}, "
                 f"{'explained' if f.explained else 'not explained'}, RMS {f.one_step_rms:.2f} vs floor {f.floor:.2f}",
                 "INFO") for f in log.model_fits]  # fmt: skip
     events += [(d["episode"], f"disagreement: no model of the catalogue agrees (RMS {d['one_step_rms']:.1f} vs floor "
                 f"{d['floor']:.2f}); discovered {[x['formula'] for x in d['discovered']]}", "ERROR")
                for d in log.disagreements]  # fmt: skip
-    events += [(a["episode"], f"adopted strategy {a['strategy']} (generation {a['generation']}): "
-                f"{a['hypothesis']:.3f} vs {a['current']:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
-    events += [
-        (x["episode"], f"speed law refined: N({x['mean']:.1f}, {x['sd']:.1f}), no restart", "DEBUG") for x in log.refinements
-    ]
+    events += [(a.episode, f"adopted strategy {a.strategy} (generation {a.generation}): "
+                f"{a.hypothesis:.3f} vs {a.current:.3f} on the model", "INFO") for a in log.adoptions]  # fmt: skip
+    events += [(x.episode, f"speed law refined: N({x.mean:.1f}, {x.sd:.1f}), no restart", "DEBUG") for x in log.refinements]
     events.sort(key=lambda e: e[0])
     if events:
         rec.send_columns("events", indexes=[rr.TimeColumn("executed_episode", sequence=[e[0] for e in events])],
