@@ -55,8 +55,12 @@ class OperatorConfig:
     offspring: tuple[str, ...] = one_of(OFFSPRING, OFFSPRING, doc="what makes a child, in order (by name)")
 
     def __post_init__(self) -> None:
-        if "crossover" in self.offspring[1:]:
-            raise ValueError(f"offspring {list(self.offspring)}: crossover pairs the parents, so it can only come first")
+        names = list(self.offspring)
+        if "crossover" in names[1:]:
+            raise ValueError(f"offspring {names}: crossover pairs the parents, so it comes first, and once")
+        if "crossover" in names and "cap" not in names:
+            raise ValueError(f"offspring {names}: a child of crossover can hold both parents' rules; list cap after it "
+                             "so that none has more than max_rules")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from . import operators as op
 from .config import LearnerConfig, Shares
 from .selection import select
 from .strength import profit_share
-from .toolbox import toolbox
+from .toolbox import Toolbox, toolbox
 
 
 @dataclass
@@ -44,7 +44,8 @@ class Hypothesis:
 
 @dataclass
 class LearnerState:
-    """What learning has made so far: the part of a learner that a state file saves (with its generator)."""
+    """What learning has made so far. A state file saves it with the learner's generator and with what the learner
+    learns for (the target's speed law and turn range), which stay on the :class:`Learner`."""
 
     population: list[Strategy] = field(default_factory=list)
     generation: int = 0
@@ -84,7 +85,6 @@ class Learner:
 
     def __post_init__(self) -> None:
         self._world = self._model_world(self.model)
-        self._tools = toolbox(self.config)
         if not self.state.population:
             self.state.population = self.new_population(self.config.initial)
 
@@ -201,6 +201,7 @@ class Learner:
 
     def step(self) -> dict:
         c, o = self.config, self.config.operators
+        tools = toolbox(c)  # built from the settings by name (cached per settings): a learner holds no functions
         pop = self.state.population
         e_n = c.episodes
         pay, policy = self.evaluate(pop, e_n, record=True)
@@ -217,8 +218,8 @@ class Learner:
             exp = op.Experience(flat[rows], policy.fired[rows], policy.kind[rows], values[rows]) if learns else None
             lab = op.clusters(len(st), exp, o.high_payoff) if o.clustering else np.arange(len(st))
             if o.lamarckian:
-                st, lab = self._tools.lamarck(st, exp, lab, self.rng, counts)
-            st, lab = self._tools.tidy(st, lab, counts)
+                st, lab = tools.lamarck(st, exp, lab, self.rng, counts)
+            st, lab = tools.tidy(st, lab, counts)
             st.age = st.age + 1
             pop[g] = st
             labels.append(lab)
@@ -232,13 +233,14 @@ class Learner:
         if (self.state.generation + 1) % c.hypothesis_every == 0:
             self.extract_hypothesis()
         record["hypothesis"] = self.state.hypothesis.score if self.state.hypothesis else None
-        self.state.population = self._reproduce(pop, labels, fitness, counts)
+        self.state.population = self._reproduce(pop, labels, fitness, counts, tools)
         record["operators"] = dict(sorted(counts.items()))
         self.state.history.append(record)
         self.state.generation += 1
         return record
 
-    def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter):
+    def _reproduce(self, pop: list[Strategy], labels: list[np.ndarray], fitness: np.ndarray, counts: Counter,
+                   tools: Toolbox) -> list[Strategy]:  # fmt: skip
         c = self.config
         p = len(pop)
         ranked = np.argsort(-fitness, kind="stable")
@@ -250,7 +252,7 @@ class Learner:
         parents = select(self.rng, fitness, p - len(out), c.selection, c.rank_pressure, c.threshold_share,
                          self.state.baseline if c.baseline_rate > 0 else 0.0)  # fmt: skip
         parents = parents[self.rng.permutation(len(parents))]
-        children, crossed, dropped = self._tools.breed(pop, labels, parents, p - len(out), self.rng)
+        children, crossed, dropped = tools.breed(pop, labels, parents, p - len(out), self.rng)
         if crossed:
             counts["crossover"] += crossed
         if children:

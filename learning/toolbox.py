@@ -4,13 +4,15 @@ operator settings, in the manner of a DEAP toolbox.
 The Lamarckian operators run per strategy, in a fresh random order, each at its rate. A child is made
 by the ``offspring`` operators in the configured order: crossover pairs the parents, then each child
 goes through the rest. The paper's order (``config.OFFSPRING``) runs as one compiled call
-(``learning.breed``); any other order calls the registered operators one by one, with the same draws.
+(``learning.breed``), which makes the children that calling its registered operators one by one makes, with the
+same draws (``tests/test_toolbox.py``); any other order calls the registered operators one by one.
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -58,7 +60,8 @@ class Toolbox:
         c, o = self.config, self.config.operators
         if not (o.delete and o.lamarckian):
             return st, labels
-        keep = delete(st, o.incubation, o.delete_activity, o.delete_strength, c.sd_weight)
+        keep = delete(st, o.incubation, o.delete_activity, o.delete_strength, c.sd_weight)  # the registered DELETE's
+        # own function: the generation needs the rules kept, to keep their cluster labels with them
         if len(keep) == len(st):
             return st, labels
         counts["delete"] += len(st) - len(keep)
@@ -96,6 +99,7 @@ class Toolbox:
         return out, crossed, dropped
 
 
+@lru_cache(maxsize=8)
 def toolbox(config: LearnerConfig) -> Toolbox:
     """The registry's operators that ``config`` switches on: the Lamarckian ones (with ``lamarckian``), in
     the registry's order, and the offspring operators by name."""

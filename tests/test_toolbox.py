@@ -1,7 +1,5 @@
 """The toolbox: the operator registry drives the generation, and the compiled offspring are a fast path of it."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 from test_breed import population, same
@@ -40,29 +38,47 @@ def test_another_order_is_built_from_the_registry_and_changes_the_children() -> 
     labels = [np.arange(len(s)) for s in pop]
     parents = rng.integers(0, len(pop), 20)
     paper = toolbox(_config())
-    no_cap = toolbox(_config(("crossover", "creep", "mutation", "dedupe")))
-    assert not no_cap.fused and [o.name for o in no_cap.offspring] == ["crossover", "creep", "mutation", "dedupe"]
-    kids, _, _ = paper.breed(pop, labels, parents, 20, np.random.default_rng(1))
-    other, _, _ = no_cap.breed(pop, labels, parents, 20, np.random.default_rng(1))
-    assert max(len(s) for s in kids) <= 24 < max(len(s) for s in other)  # without the cap, children keep their size
+    other = toolbox(_config(("crossover", "creep", "mutation", "cap")))  # CREEP before MUTATION, no dedupe
+    assert not other.fused and [o.name for o in other.offspring] == ["crossover", "creep", "mutation", "cap"]
+    kids, _, dropped = paper.breed(pop, labels, parents, 20, np.random.default_rng(1))
+    others, _, capped = other.breed(pop, labels, parents, 20, np.random.default_rng(1))
+    assert max(len(s) for s in kids + others) <= 24  # the cap holds max_rules on both
+    assert 0 < capped < dropped  # without dedupe, only the cap drops rules
+    assert any(len(a) != len(b) or not np.array_equal(a.lo, b.lo) for a, b in zip(kids, others, strict=True))
     copies = toolbox(_config(("mutation",)))  # no crossover: the parents are copied, then mutated
     kids, crossed, dropped = copies.breed(pop, labels, parents, 20, np.random.default_rng(1))
     assert crossed == 0 and dropped == 0 and [len(s) for s in kids] == [len(pop[i]) for i in parents]
 
 
-def test_a_learner_runs_on_a_configured_order(normal) -> None:
-    ops = dataclasses.replace(normal.learning.operators, offspring=("crossover", "mutation", "dedupe"))
-    learner = new_learner(dataclasses.replace(normal, learning=dataclasses.replace(normal.learning, operators=ops)), 3)
+def test_a_learner_runs_on_a_configured_order_read_from_yaml_and_can_be_pickled(tmp_path) -> None:
+    import pickle
+
+    from anytime_learning.experiments.config.scenario import load
+
+    f = tmp_path / "s.yaml"
+    f.write_text("extends: normal\nlearning:\n  operators: {offspring: [crossover, mutation, cap], lamarckian: true,"
+                 " clustering: true}\n")  # fmt: skip
+    sc = load(f)
+    assert sc.learning.operators.offspring == ("crossover", "mutation", "cap")
+    learner = new_learner(sc, 3)
     for _ in range(5):
         learner.step()
-    assert learner.state.generation == 5 and learner.state.history[-1]["operators"].get("crossover", 0) > 0
+        assert max(len(s) for s in learner.state.population) <= sc.learning.max_rules
+    ops = learner.state.history[-1]["operators"]
+    assert learner.generation == 5 and ops.get("crossover", 0) > 0
+    again = pickle.loads(pickle.dumps(learner))  # a learner holds settings and state, no functions
+    assert again.generation == 5 and again.state.history == learner.state.history
 
 
 def test_an_order_that_puts_crossover_after_a_child_operator_is_refused() -> None:
     with pytest.raises(
         ConfigError,
-        match=r"s.yaml: operators: offspring \[.mutation., .crossover.\]: crossover pairs the parents, so it can only come first$",
+        match=r"^s.yaml: operators: offspring \[.mutation., .crossover.\]: crossover pairs the parents, so it comes first, and",
     ):
         build(OperatorConfig, {"offspring": ["mutation", "crossover"]}, "s.yaml", "operators")
     with pytest.raises(ConfigError, match=r"operators.offspring\[1\]: 'shuffle' is not allowed; allowed: crossover"):
         build(OperatorConfig, {"offspring": ["crossover", "shuffle"]}, "s.yaml", "operators")
+    with pytest.raises(ConfigError, match=r"offspring \['crossover', 'crossover', 'cap'\]: .* comes first, and once$"):
+        build(OperatorConfig, {"offspring": ["crossover", "crossover", "cap"]}, "s.yaml", "operators")
+    with pytest.raises(ConfigError, match=r"offspring \['crossover', 'mutation'\]: .* list cap after it so that none "):
+        build(OperatorConfig, {"offspring": ["crossover", "mutation"]}, "s.yaml", "operators")

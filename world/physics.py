@@ -41,8 +41,9 @@ def physics_path() -> str:
 
 class Forces(NamedTuple):
     """What a sub-step's forces are computed from and into: the sub-step, the vehicles' parameter table and drag
-    factors, the water (a flow field's parameters, whether it is uniform, the world's origin), the output
-    (force, torque, actuators per body), the controllers' scratch and the water's velocity at each body."""
+    factors, the water (a flow field's parameters, whether it is uniform), whether the vehicle is the ideal preset
+    (its controller) or the boat, each episode's origin in the space, the output (force, torque, actuators per
+    body), the controllers' scratch and the water's velocity at each body."""
 
     dt: float
     p: np.ndarray
