@@ -112,3 +112,5 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
                               # with / without them: 0.915 / 0.913 at 100 generations, 0.936 / 0.968 at 500 (ablation-*):
                               # no gain early, a loss late, and the rules they add (up to the cap of 64) make every
                               # generation dearer. With clustering on they had gained at 400 (0.945 against 0.930)
+    offspring: [crossover, mutation, creep, dedupe, cap]   # what makes a child, in order: SAMUEL's, which runs as one
+                              # compiled call; another order (cap must follow crossover) calls the operators one by one
