@@ -30,6 +30,7 @@ class RestartConfig:
 
 
 OFFSPRING = ("crossover", "mutation", "creep", "dedupe", "cap")  # the paper's order: the one learning.breed fuses
+LAMARCKIAN = ("specialize", "generalize", "avoid", "merge")  # the registry's order (each drawn in a fresh order anyway)
 
 
 @dataclass(frozen=True)
@@ -53,8 +54,11 @@ class OperatorConfig:
     high_payoff: float = bounded(0.9, 0.0, 1.0)
     low_payoff: float = bounded(0.3, 0.0, 1.0)
     offspring: tuple[str, ...] = one_of(OFFSPRING, OFFSPRING, doc="what makes a child, in order (by name)")
+    lamarckian_operators: tuple[str, ...] = one_of(LAMARCKIAN, LAMARCKIAN, doc="which make new rules (with lamarckian)")
 
     def __post_init__(self) -> None:
+        if len(set(self.lamarckian_operators)) != len(self.lamarckian_operators):
+            raise ValueError(f"lamarckian_operators {list(self.lamarckian_operators)}: list each at most once")
         names = list(self.offspring)
         if "crossover" in names[1:]:
             raise ValueError(f"offspring {names}: crossover pairs the parents, so it comes first, and once")

@@ -101,7 +101,8 @@ class Toolbox:
 
 @lru_cache(maxsize=8)
 def toolbox(config: LearnerConfig) -> Toolbox:
-    """The registry's operators that ``config`` switches on: the Lamarckian ones (with ``lamarckian``), in
-    the registry's order, and the offspring operators by name."""
-    lamarckian = tuple(o for o in OPERATORS.values() if o.kind == "lamarckian") if config.operators.lamarckian else ()
+    """The registry's operators that ``config`` names: the Lamarckian ones (``lamarckian_operators``, with
+    ``lamarckian``) and the offspring operators (``offspring``), each in the order listed."""
+    o = config.operators
+    lamarckian = tuple(OPERATORS[name] for name in o.lamarckian_operators) if o.lamarckian else ()
     return Toolbox(config, lamarckian, tuple(OPERATORS[name] for name in config.operators.offspring))

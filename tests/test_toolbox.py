@@ -1,5 +1,7 @@
 """The toolbox: the operator registry drives the generation, and the compiled offspring are a fast path of it."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from test_breed import population, same
@@ -82,3 +84,23 @@ def test_an_order_that_puts_crossover_after_a_child_operator_is_refused() -> Non
         build(OperatorConfig, {"offspring": ["crossover", "crossover", "cap"]}, "s.yaml", "operators")
     with pytest.raises(ConfigError, match=r"offspring \['crossover', 'mutation'\]: .* list cap after it so that none "):
         build(OperatorConfig, {"offspring": ["crossover", "mutation"]}, "s.yaml", "operators")
+
+
+def test_the_lamarckian_operators_are_chosen_by_name(normal) -> None:
+    from anytime_learning.learning.config import LAMARCKIAN
+    from anytime_learning.learning.operators import OPERATORS
+
+    assert LAMARCKIAN == tuple(o.name for o in OPERATORS.values() if o.kind == "lamarckian")  # the default: all, in order
+    made = {}
+    for names in (LAMARCKIAN, ("merge", "avoid")):
+        ops = dataclasses.replace(normal.learning.operators, lamarckian=True, lamarckian_operators=names)
+        lc = dataclasses.replace(normal.learning, operators=ops, population=10, episodes=5)
+        learner = new_learner(dataclasses.replace(normal, learning=lc), 1)
+        assert [o.name for o in toolbox(lc).lamarckian] == list(names)
+        for _ in range(6):
+            learner.step()
+        made[names] = {k for h in learner.state.history for k, v in h["operators"].items() if k in LAMARCKIAN and v}
+    assert made[("merge", "avoid")] <= {"merge", "avoid"} and made[("merge", "avoid")]
+    assert made[LAMARCKIAN] - {"merge", "avoid"}  # with all four, the others make rules too
+    with pytest.raises(ConfigError, match=r"lamarckian_operators \['merge', 'merge'\]: list each at most once"):
+        build(OperatorConfig, {"lamarckian_operators": ["merge", "merge"]}, "s.yaml", "operators")

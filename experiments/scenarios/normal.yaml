@@ -114,3 +114,4 @@ learning:                     # SAMUEL (learning/config.py holds every setting; 
                               # generation dearer. With clustering on they had gained at 400 (0.945 against 0.930)
     offspring: [crossover, mutation, creep, dedupe, cap]   # what makes a child, in order: SAMUEL's, which runs as one
                               # compiled call; another order (cap must follow crossover) calls the operators one by one
+    lamarckian_operators: [specialize, generalize, avoid, merge]   # which make new rules when lamarckian is on
