@@ -52,6 +52,19 @@ class State(NamedTuple):
     cmd_s: np.ndarray
 
 
+class Setting(NamedTuple):
+    """What the episodes play in: the task's constants, the target's speed law, the steps, the range sensor's bias,
+    the model's tables (member, agent, ...) and each episode's member."""
+
+    c: np.ndarray
+    mean: float
+    sd: float
+    steps: int
+    bias: float
+    m: np.ndarray
+    member: np.ndarray
+
+
 class Decision(NamedTuple):
     """What the rules' decision needs per step: the compiled strategies (``RuleTables``), each episode's strategy,
     the time sensor's value per step, each episode's last turn, the bid bias and its draws (steps, N; none at inf)."""
@@ -110,8 +123,9 @@ def play(mover: Mover, policy: Policy, task: T.TaskParams, speed: T.TargetSpeed,
     start = State(*(a[one] for a in state))  # each episode's target where its first run starts
     paths = _target_paths(c, speed.mean, speed.sd, noise.steps, rows[first], steps, start, model[member[first], T.TARGET])
     args = (
-        paths, c, speed.mean, speed.sd, Draws(noise.steps, rows, slot.astype(np.int64)), steps, State(*state),
-        range_bias(mover.effects), model, member, Decision(tb, policy.group, t_values, policy.last_turn, policy.bid_bias, u),
+        paths, Setting(c, speed.mean, speed.sd, steps, range_bias(mover.effects), model, member),
+        Draws(noise.steps, rows, slot.astype(np.int64)), State(*state),
+        Decision(tb, policy.group, t_values, policy.last_turn, policy.bid_bias, u),
         Choice(policy.turn_out, policy.speed_out, policy.fired, policy.kind, sensed),
         Score(tracked, np.zeros(n, dtype=bool), detected_at),
     )  # fmt: skip
@@ -169,11 +183,12 @@ def _target_paths(c, mean, sd, z, rows, steps, start, m):
 
 
 @T.jit
-def _steps(lo, hi, paths, c, mean, sd, draws, steps, state, bias, m, member, decision, out, score):
-    """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``);
-    episode ``i`` moves with the model's member ``m[member[i]]`` and decides by ``decision`` (:class:`Decision`).
-    ``out`` is the decision's :class:`Choice`, with the coarse values of every step (steps, 6, N) in place of one
-    step's."""
+def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
+    """Every step of episodes ``lo`` to ``hi``, in the generic loop's order (``world.rollout.Episodes.step``), in the
+    :class:`Setting`: episode ``i`` moves with the model's member ``m[member[i]]`` and decides by ``decision``
+    (:class:`Decision`). ``out`` is the decision's :class:`Choice`, with the coarse values of every step (steps, 6, N)
+    in place of one step's."""
+    c, mean, sd, steps, bias, m, member = setting
     tb, group, t_values, last_turn, bid_bias, u = decision
     z, rows, slot = draws.z, draws.rows, draws.slot
     pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s = state
