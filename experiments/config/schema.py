@@ -33,9 +33,13 @@ MAX_RESULT_BYTES = 256 << 20  # nor a results.json of more than 256 MiB (Table 1
 MAX_DEPTH = 32
 
 
+def _cut(text: str, n: int) -> str:
+    """``text`` at most ``n`` characters long, an ellipsis marking a cut."""
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
 def _fail(file: str, key: str, msg: str) -> ConfigError:
-    key = key if len(key) <= 120 else key[:117] + "..."
-    return ConfigError(f"{file}: {key or '<top>'}: {msg}")
+    return ConfigError(f"{file}: {_cut(key, 120) or '<top>'}: {msg}")
 
 
 def short(v: Any, n: int = 40) -> str:
@@ -46,7 +50,7 @@ def short(v: Any, n: int = 40) -> str:
         text = f"<{type(v).__name__} of {len(v)}>"
     else:
         text = repr(v)
-    return text if len(text) <= n else text[: n - 3] + "..."
+    return _cut(text, n)
 
 
 def _type_name(tp: Any) -> str:
@@ -71,8 +75,7 @@ def build(cls: type, data: Any, file: str = "<config>", key: str = "") -> Any:
     try:
         return cls(**kwargs)
     except (ValueError, TypeError) as e:
-        msg = str(e)  # our own words (a class's check), cut as a hostile value would be
-        raise _fail(file, key, msg if len(msg) <= 200 else msg[:197] + "...") from None
+        raise _fail(file, key, _cut(str(e), 200)) from None  # our own words (a class's check), cut, not quoted
 
 
 def _join(key: str, name: str) -> str:
