@@ -24,7 +24,7 @@ import numpy as np
 
 from ..world import task as T
 from ..world.effects import delay_steps, range_bias
-from ..world.model import KinematicModel, step_one
+from ..world.model import KinematicModel, step_kept
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from .sensors import N_SENSORS, time_value
@@ -163,22 +163,25 @@ def _side_by_side(work: list) -> None:
 def _target_paths(c, mean, sd, z, rows, steps, start, m):
     """The undetected target of each episode ``rows[j]``, from its start (``start``, a :class:`State` of one
     agent; ``m[j]`` the target's row of the episode's member of the model's tables): its state after every step,
-    (steps, episodes, 11): x, y, heading, turn rate, vx, vy, speed, the commanded heading and speed
-    it walks on, and the (turn, speed) it asked."""
+    (steps, episodes, 9 + 2 x depth): x, y, heading, turn rate, vx, vy, speed, the commanded heading and speed
+    it walks on, and the (heading, speed) commands it keeps (``world.model.step_kept``), oldest first."""
     pos, heading, turn_rate, _, vrel, prev, cmd_h, cmd_s = start
-    out = np.empty((steps, rows.shape[0], 11))
+    d = prev.shape[1]
+    out = np.empty((steps, rows.shape[0], 9 + 2 * d))
     f = np.empty(4 * WIDTH)
+    kept = np.empty((d, 2))
     for j in range(rows.shape[0]):
         r = rows[j]
         px, py, hd, tr = pos[j, 0], pos[j, 1], heading[j], turn_rate[j]
         vx, vy, ch, cs = vrel[j, 0], vrel[j, 1], cmd_h[j], cmd_s[j]
-        pt, ps = prev[j, 0], prev[j, 1]
+        kept[:, :] = prev[j]
         for t in range(steps):
             ch, cs, _ = T.target_at(c, mean, sd, False, 0.0, 0.0, ch, cs, z, t, r)
-            px, py, hd, tr, vx, vy, v, pt, ps = step_one(px, py, hd, tr, vx, vy, pt, ps, ch, cs, m[j], f)
+            px, py, hd, tr, vx, vy, v = step_kept(px, py, hd, tr, vx, vy, kept, ch, cs, m[j], f)
             o = out[t, j]
             o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8] = px, py, hd, tr, vx, vy, v, ch, cs
-            o[9], o[10] = pt, ps
+            for q in range(d):
+                o[9 + 2 * q], o[10 + 2 * q] = kept[q, 0], kept[q, 1]
     return out
 
 
@@ -195,6 +198,7 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
     out_turn, out_speed, fired, kind, sensed = out.turn, out.speed, out.fired, out.kind, out.values
     tracked, detected, detected_at = score.tracked, score.detected, score.detected_at
     readings = np.empty((4, hi - lo))
+    depth = prev.shape[2]
     me, it = T.TRACKER, T.TARGET
     e = slice(lo, hi)
     drawn = u.shape[1] > 0  # a finite bid bias: one draw per episode and step
@@ -202,11 +206,10 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
     f = np.empty(4 * WIDTH)
 
     def move(a, i):  # a closure: compiled inline, without passing the arrays
-        x, y, h, w, vx, vy, v, pt, ps = step_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
-                                                 vrel[a, i, 1], prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i],
-                                                 m[member[i], a], f)  # fmt: skip
+        x, y, h, w, vx, vy, v = step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
+                                          vrel[a, i, 1], prev[a, i], cmd_h[a, i], cmd_s[a, i], m[member[i], a], f)  # fmt: skip
         pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
-        speed[a, i], prev[a, i, 0], prev[a, i, 1] = v, pt, ps
+        speed[a, i] = v
 
     for t in range(steps):
         T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
@@ -226,6 +229,7 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
                 o = paths[t, slot[i]]
                 pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
                 vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
-                prev[it, i, 0], prev[it, i, 1] = o[9], o[10]
+                for q in range(depth):
+                    prev[it, i, q, 0], prev[it, i, q, 1] = o[9 + 2 * q], o[10 + 2 * q]
             move(me, i)
         T.detect_and_track(c, z, rows[e], t, pos[:, e], speed[me, e], detected[e], detected_at[e], tracked[e])

@@ -33,7 +33,7 @@ from ..agents.rules import Strategy
 from ..agents.settings import DecisionSettings
 from ..world.errors import InputError
 from ..world.params import ModelParams, TargetSpeed, TaskParams
-from ..world.residual_terms import Residual, from_coefficients
+from ..world.residual_terms import LAG, Residual, from_coefficients
 from .config import DiagnosisConfig, heldout_needed
 from .discovery import discover
 from .estimate import observed_k_step, residuals, states
@@ -310,6 +310,9 @@ def _discovered_residual(log_fit: EpisodeLog | ObservedLog, final: ModelParams, 
     # reading minus the model's, so the model's reading gains minus what it misses
     found = {d["variable"]: ({t: -c for t, c in d["coefficients"].items()} if d["variable"].endswith("range_reading")
                              else d["coefficients"]) for d in discovered}  # fmt: skip
+    for d in discovered:  # an agent's terms that read further back than the step before
+        if "lag" in d:
+            found[d["variable"].split(".")[0] + "." + LAG] = {"steps": d["lag"]}
     return fit_residual(log_fit, final, found)
 
 

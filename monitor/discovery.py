@@ -12,6 +12,7 @@ scoring is the test of the remaining gap: a residual that no term predicts on he
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from ..world.model import KinematicModel
 from ..world.params import ModelParams
 from ..world.residual import features_into
 from ..world.residual_terms import LIBRARY as RESIDUAL_LIBRARY
-from ..world.residual_terms import MAX_TERMS, VARIABLES, WIDTH
+from ..world.residual_terms import MAX_LAG, MAX_TERMS, VARIABLES, WIDTH
 from ..world.task import TRACKER
 from .estimate import estimate, observed_residuals, residuals
 from .gap import OBS, episode_gaps, gap, paired_p
@@ -45,13 +46,17 @@ class Residuals:
     library: dict[str, np.ndarray]
     res: np.ndarray  # the (variables, T, N) residuals, for the gap
     heading: np.ndarray  # (T, 2, N) the heading each step starts with: the frame of the position rows
+    states: EpisodeLog  # the states the library is computed from (a deployment's record: the model's estimates)
 
 
-def library(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
+def library(log: EpisodeLog, model: ModelParams, lags: tuple[int, int] = (1, 1)) -> dict[str, np.ndarray]:
     """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms), computed by the very
-    function the model's residual step uses (``world.residual.features_one``)."""
+    function the model's residual step uses (``world.residual.features_one``); each agent's ``*_prev`` terms read
+    the command ``lags[agent]`` steps before."""
     h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
-    prev = previous_commands(log, h_cmd, s_cmd)
+    prev = np.empty((*h_cmd.shape, 2))
+    for a, lag in enumerate(lags):
+        prev[:, a] = previous_commands(log, h_cmd, s_cmd, lag)[:, a, :, 0]
     shape = h_cmd.shape
     flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)
     f = np.empty((int(np.prod(shape)), 4 * WIDTH))
@@ -77,7 +82,7 @@ def misses(log: EpisodeLog | ObservedLog, model: ModelParams) -> Residuals:
         miss[f"{ag}.dx"], miss[f"{ag}.dy"] = -err[:, a, :, 0], -err[:, a, :, 1]
         miss[f"{ag}.heading"], miss[f"{ag}.speed"] = -res[4 * a + 2], -res[4 * a + 3]
     miss["tracker.range_reading"] = -res[OBS]
-    return Residuals(miss, library(states, model), res, states.heading[:-1])
+    return Residuals(miss, library(states, model), res, states.heading[:-1], states)
 
 
 def _corrected(r: Residuals, pred: dict[str, np.ndarray]) -> np.ndarray:
@@ -112,9 +117,35 @@ def _term_name(t: str) -> str:
     return {"const": ""}.get(t, t)
 
 
-def formula(target: str, coef: dict[str, float]) -> str:
-    parts = [f"{c:+.4g}" + (f"·{_term_name(t)}" if t != "const" else "") for t, c in coef.items()]
+def formula(target: str, coef: dict[str, float], lag: int = 1) -> str:
+    """The formula as a person reads it; a term that reads further back than the step before says how far.
+
+    >>> formula("tracker.dx", {"cmd": -0.98, "cmd_prev": 1.01}, lag=3)
+    'missing tracker.dx = -0.98·cmd +1.01·cmd_prev(t-3)'
+    """
+    name = lambda t: _term_name(t) + (f"(t-{lag})" if lag != 1 and t.endswith("_prev") else "")
+    parts = [f"{c:+.4g}" + (f"·{name(t)}" if t != "const" else "") for t, c in coef.items()]
     return f"missing {target} = " + (" ".join(parts).lstrip("+") if parts else "0")
+
+
+def _lags(fit_r: Residuals, model: ModelParams) -> tuple[int, int]:
+    """How far back each agent's ``*_prev`` terms read: the lag whose formulas leave the least of the agent's
+    miss on the fitting episodes, where that buys positive evidence in BIC over the step before (one parameter
+    more, counted over episodes); a command that acts ``k`` steps late reads as the one ``k`` steps before."""
+    n = next(iter(fit_r.miss.values())).shape[1]
+    left = np.zeros((MAX_LAG, 2))
+    for lag in range(1, MAX_LAG + 1):
+        lib = fit_r.library if lag == 1 else library(fit_r.states, model, (lag, lag))
+        for target in TARGETS[:-1]:  # the range reading has a constant only
+            agent, kind = AGENTS.index(target.split(".")[0]), target.split(".")[1]
+            y, x = fit_r.miss[target], lib[kind][:, agent]
+            ok = np.isfinite(y) & np.isfinite(x).all(axis=-1)
+            chosen = _select(x[ok], y[ok], n) if ok.sum() >= 2 * x.shape[-1] else []
+            r = y[ok] - (x[ok][:, chosen] @ np.linalg.lstsq(x[ok][:, chosen], y[ok], rcond=None)[0] if chosen else 0.0)
+            left[lag - 1, agent] += float(r @ r)
+    best = np.argmin(left, axis=0)
+    gain = n * np.log(np.maximum(left[0], 1e-300) / np.maximum(left[best, [0, 1]], 1e-300)) - np.log(max(n, 2))
+    return tuple(int(b) + 1 if g > 2.0 else 1 for b, g in zip(best, gain, strict=True))  # type: ignore[return-value]
 
 
 def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog, model: ModelParams, floor: np.ndarray,
@@ -127,11 +158,15 @@ def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog
       at least ``min_closure`` of what remains;
     - it is predictable: the library's terms close at least ``min_closure`` of it, significantly."""
     fit_r, ho_r = misses(log_fit, model), misses(log_ho, model)
+    lags = _lags(fit_r, model)
+    if lags != (1, 1):
+        fit_r = dataclasses.replace(fit_r, library=library(fit_r.states, model, lags))
+        ho_r = dataclasses.replace(ho_r, library=library(ho_r.states, model, lags))
     agent_of = {t: AGENTS.index(t.split(".")[0]) for t in TARGETS}
     gap0 = gap(ho_r.res)
     entries, preds = [], {}
     for target in TARGETS:
-        found = _formula_of(target, agent_of[target], fit_r, ho_r, gap0, min_closure)
+        found = _formula_of(target, agent_of[target], fit_r, ho_r, gap0, min_closure, lags[agent_of[target]])
         if found is not None:
             entries.append(found[0])
             preds[target] = found[1]
@@ -139,13 +174,15 @@ def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog
     return {"discovered": entries, "remaining_gap": _remaining_gap(log_ho, ho_r, floor, preds, gap0, min_closure, alpha)}
 
 
-def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0: float,
-                min_closure: float) -> tuple[dict, np.ndarray] | None:  # fmt: skip
-    """The formula found for one target on the fitting episodes and its held-out prediction (None: nothing to report)."""
+def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0: float, min_closure: float,
+                lag: int) -> tuple[dict, np.ndarray] | None:  # fmt: skip
+    """The formula found for one target on the fitting episodes and its held-out prediction (None: nothing to report);
+    ``lag``: how far back the libraries' ``*_prev`` terms read."""
     kind = target.split(".")[1]
     yf, yh = fit_r.miss[target], ho_r.miss[target]
     xf, xh = fit_r.library[kind][:, agent], ho_r.library[kind][:, agent]
-    okf, okh = np.isfinite(yf), np.isfinite(yh)
+    okf = np.isfinite(yf) & np.isfinite(xf).all(axis=-1)  # a lagged term reaches back past where the states begin
+    okh = np.isfinite(yh) & np.isfinite(xh).all(axis=-1)
     if okf.sum() < 2 * xf.shape[-1] or okh.sum() < 2:
         return None
     chosen = _select(xf[okf], yf[okf], yf.shape[1])
@@ -163,7 +200,8 @@ def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0
     # positive evidence, or (on few episodes, where BIC's per-term price in episodes is high) any evidence for a
     # formula that closes a material share of its variable's own held-out miss
     if (delta_bic > 2 or (delta_bic > 0 and own >= min_closure)) and closure >= TRACE:
-        return ({"variable": target, "formula": formula(target, coef), "coefficients": coef,
+        lagged = {"lag": lag} if lag != 1 and any(t.endswith("_prev") for t in coef) else {}
+        return ({"variable": target, "formula": formula(target, coef, lag), "coefficients": coef, **lagged,
                  "heldout_closure": float(closure), "variable_closure": float(own),
                  "support": _support(delta_bic, closure, own, min_closure),
                  "delta_bic": float(delta_bic)}, pred)  # fmt: skip

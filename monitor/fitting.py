@@ -16,7 +16,7 @@ from scipy import optimize
 
 from ..world import effects as E
 from ..world.params import ModelParams
-from ..world.residual_terms import TERM_CLASSES, from_coefficients
+from ..world.residual_terms import LAG, TERM_CLASSES, from_coefficients
 from .estimate import residuals
 from .gap import gap, transitions
 from .observation import ObservedLog
@@ -320,7 +320,8 @@ def fit_residual(log: EpisodeLog, model: ModelParams, found: dict[str, dict[str,
     constant world-frame term is a drift of the body (as a current is) and every correction carries into the
     next step's state, so the coefficients that close the one-step gap in the model are not quite the
     regression's."""
-    keys = [(v, t) for v, coef in found.items() for t in coef]
+    held = {v: c for v, c in found.items() if v.endswith("." + LAG)}  # how far back terms read: not refitted
+    keys = [(v, t) for v, coef in found.items() if v not in held for t in coef]
     if not keys:
         return {}
     reading = {"min": -1500.0, "max": 1500.0}  # Residual.range_reading's range
@@ -331,7 +332,7 @@ def fit_residual(log: EpisodeLog, model: ModelParams, found: dict[str, dict[str,
     hi = np.array([meta[k]["max"] for k in keys])
 
     def unpack(x: np.ndarray) -> dict[str, dict[str, float]]:
-        out: dict[str, dict[str, float]] = {}
+        out: dict[str, dict[str, float]] = dict(held)
         for (v, t), c in zip(keys, x, strict=True):
             out.setdefault(v, {})[t] = float(c)
         return out

@@ -62,7 +62,7 @@ def _residual_moved(old: Residual, new: Residual, rel: float = 0.1) -> bool:
     """
     a = np.append(old.weights(), old.range_reading)
     b = np.append(new.weights(), new.range_reading)
-    if not np.array_equal(a != 0, b != 0):
+    if not np.array_equal(a != 0, b != 0) or old.lags() != new.lags():
         return True
     return bool(np.any(np.abs(a - b) > rel * np.maximum(np.abs(a), np.abs(b))))
 

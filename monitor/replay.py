@@ -90,14 +90,18 @@ def applied_commands(log: EpisodeLog, delay: int, current: np.ndarray) -> tuple[
     return h, s
 
 
-def previous_commands(log: EpisodeLog, h: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(T, 2, N, 2): the (heading, speed) each agent was commanded the step before, from the applied commands
-    ``h``, ``s`` (:func:`applied_commands`); at the first step its own heading and speed, as the model starts."""
-    out = np.empty((*h.shape, 2))
-    out[0, ..., 0] = log.heading[0]
-    out[0, ..., 1] = np.hypot(log.vel[0, ..., 0], log.vel[0, ..., 1])
-    out[1:, ..., 0] = h[:-1]
-    out[1:, ..., 1] = s[:-1]
+def previous_commands(log: EpisodeLog, h: np.ndarray, s: np.ndarray, depth: int = 1) -> np.ndarray:
+    """(T, 2, N, depth, 2): the (turn, speed) each agent was commanded ``depth`` steps before to the step before
+    (oldest first, as the model keeps them: ``world.model.step_kept``; the turn from the heading of the time), from
+    the applied commands ``h``, ``s`` (:func:`applied_commands`); before the first step no turn at its own speed,
+    as the model starts."""
+    ground = np.hypot(log.vel[0, ..., 0], log.vel[0, ..., 1])
+    first = np.stack([np.zeros_like(ground), ground], axis=-1)  # (2, N, 2)
+    asked = np.stack([wrap_angle(h - log.heading[:-1]), s], axis=-1)
+    given = np.concatenate([np.broadcast_to(first, (depth, *first.shape)), asked])
+    out = np.empty((*h.shape, depth, 2))
+    for j in range(depth):  # slot j: the command depth - j steps before
+        out[..., j, :] = given[j : j + h.shape[0]]
     return out
 
 
@@ -111,7 +115,7 @@ def one_step(log: EpisodeLog, model: ModelParams) -> dict[str, np.ndarray]:
     # (T, 2, N, ...) -> (2, T*N, ...)
     state = lambda a: np.swapaxes(a, 0, 1).reshape(2, t_n * n, *a.shape[3:])
     h, s = applied_commands(log, delay_steps(model.extensions), world.water[TRACKER])
-    prev = state(previous_commands(log, h, s)) if model.residual.any else None
+    prev = state(previous_commands(log, h, s, world.depth)) if model.residual.any else None
     world.set_state(state(log.pos[:-1]), state(log.heading[:-1]), state(log.vel[:-1]), state(log.turn_rate[:-1]), prev)
     world.move(state(h), state(s))
     back = lambda a: np.swapaxes(a.reshape(2, t_n, n, *a.shape[2:]), 0, 1)
@@ -164,7 +168,7 @@ def open_loop(log: EpisodeLog, model: ModelParams, starts: np.ndarray, k: int) -
     h_all, s_all = applied_commands(log, delay_steps(model.extensions), world.water[TRACKER])
     m = len(starts) * n
     st = lambda a: np.swapaxes(a[starts], 0, 1).reshape(2, m, *a.shape[3:])
-    prev = st(previous_commands(log, h_all, s_all)) if model.residual.any else None
+    prev = st(previous_commands(log, h_all, s_all, world.depth)) if model.residual.any else None
     world.set_state(st(log.pos), st(log.heading), st(log.vel), st(log.turn_rate), prev)
     out = [world.pos.copy()]
     for j in range(k):

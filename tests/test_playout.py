@@ -68,6 +68,18 @@ MODELS = {
             AgentResidual(speed=SpeedTerms(v_v=1e-5)),
         ),
     ),
+    "lagged residual": ModelParams(  # terms that read 3 steps back for the tracker, 2 for the target
+        extensions=CALIBRATED,
+        residual=Residual(
+            AgentResidual(
+                dx=PositionTerms(cmd=-0.2, cmd_prev=0.2),
+                heading=HeadingTerms(v_turn=-0.3, v_turn_prev=0.3),
+                speed=SpeedTerms(v_cmd=-0.4, v_cmd_prev=0.4),
+                lag=3,
+            ),
+            AgentResidual(speed=SpeedTerms(v_cmd_prev=0.05), lag=2),
+        ),
+    ),
 }
 
 

@@ -10,7 +10,7 @@ from anytime_learning.world import effects as E
 from anytime_learning.world.model import KinematicModel
 from anytime_learning.world.params import ModelParams
 from anytime_learning.world.residual_terms import AgentResidual, PositionTerms, Residual, SpeedTerms, from_coefficients
-from anytime_learning.world.rollout import rollout
+from anytime_learning.world.rollout import Policy, rollout
 from anytime_learning.world.task import TRACKER, draw_noise
 from tests.conftest import Constant, replace
 
@@ -39,6 +39,34 @@ def test_a_speed_term_in_proportion_to_speed_is_a_loss_of_speed(normal) -> None:
     v = a["speed"][:, TRACKER]  # the plain model meets the command, then loses a quarter of the speed it started with
     np.testing.assert_allclose(v[1:], 400.0 - 0.25 * v[:-1], rtol=1e-9)
     np.testing.assert_allclose(a["speed"][1:, 1], base["speed"][1:, 1], rtol=1e-12)  # the target's own terms: none
+
+
+class Speeds(Policy):
+    """A policy that asks, at step t, for no turn and ``speeds[t]``: what a delayed command does is then plain."""
+
+    def __init__(self, speeds: list[float]) -> None:
+        self.speeds = speeds
+
+    def reset(self, n: int) -> None:
+        self.n, self.t = n, 0
+
+    def act(self, obs) -> tuple[np.ndarray, np.ndarray]:
+        v = self.speeds[min(self.t, len(self.speeds) - 1)]
+        self.t += 1
+        return np.zeros(self.n), np.full(self.n, v)
+
+
+@pytest.mark.parametrize("lag", [1, 3, 7])
+def test_a_lagged_command_term_is_the_command_that_many_steps_before(normal, lag: int) -> None:
+    """Plain, the model meets each speed at once; less the command now and plus the one ``lag`` steps before, it
+    meets each ``lag`` steps late, as a world with that actuation delay does (before the first, its own speed)."""
+    asked = [100.0 + 25.0 * t for t in range(normal.world.task.steps)]
+    late = Residual(AgentResidual(speed=SpeedTerms(v_cmd=-1.0, v_cmd_prev=1.0), lag=lag))
+    a = play(normal, ModelParams(residual=late), Speeds(asked))
+    delayed = play(normal, ModelParams(extensions=E.Extensions(actuation_delay=E.ActuationDelay(lag))), Speeds(asked))
+    np.testing.assert_allclose(a["speed"][:, TRACKER], delayed["speed"][:, TRACKER], rtol=1e-9, atol=1e-9)
+    met = a["speed"][lag + 1 :, TRACKER]
+    np.testing.assert_allclose(met, np.broadcast_to(np.array(asked[: len(asked) - lag])[:, None], met.shape), rtol=1e-9)
 
 
 def test_no_residual_leaves_the_model_as_it_was_to_the_bit(normal) -> None:

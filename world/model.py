@@ -20,8 +20,8 @@ from .residual_terms import WIDTH
 
 # Columns of the per-agent parameter row that :func:`move_one` reads (one row per agent, :meth:`KinematicModel.table`).
 (M_PLAIN, M_K, M_LAG_KEEP, M_MAX_TURN, M_TURN_C, M_TURN_S, M_DRAG, M_SLIP, M_CX, M_CY, M_ACTUATED, M_TAU, M_TAU_SLOPE,
- M_ACCEL, M_POWER, M_BRAKE, M_TURN_ACC, M_TURN_PER_SPEED, M_RESIDUAL) = range(19)  # fmt: skip
-M_WEIGHTS = 19  # then the residual's 4 x WIDTH weights (world.residual)
+ M_ACCEL, M_POWER, M_BRAKE, M_TURN_ACC, M_TURN_PER_SPEED, M_RESIDUAL, M_LAG) = range(20)  # fmt: skip
+M_WEIGHTS = 20  # then the residual's 4 x WIDTH weights (world.residual)
 COLUMNS = M_WEIGHTS + 4 * WIDTH
 CONTINUOUS = ("speed_lag", "turn_rate_limit", "drag", "lateral_slip", *ACTUATOR)
 
@@ -43,6 +43,7 @@ class KinematicModel:
         if params.residual.any:
             self._current = self._current + params.residual.drift()[:, None, :]
         self._tables = table(params)[None]
+        self.depth = max(params.residual.lags())  # commands the state keeps: as far back as the residual reads
         self.member = np.zeros(0, np.int64)
 
     @classmethod
@@ -59,6 +60,7 @@ class KinematicModel:
             if not same:
                 raise ValueError("an ensemble's members share their delay, sensor bias, current and drift")
         model._tables = np.concatenate([model._tables, *(other._tables for other in rest)])
+        model.depth = max(m.depth for m in (model, *rest))
         return model
 
     def _assign(self, n: int, rows: np.ndarray | None) -> None:
@@ -75,7 +77,7 @@ class KinematicModel:
         d = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=-1)
         self.vrel = d * self.speed[..., None]
         ground = np.hypot(self.vel[..., 0], self.vel[..., 1])
-        self.prev = np.stack([self.heading, ground], axis=-1)  # the last (heading, speed) commanded: none yet
+        self.prev = self._history(ground)  # the (turn, speed) commanded before: none yet
 
     @property
     def water(self) -> np.ndarray:
@@ -90,8 +92,9 @@ class KinematicModel:
 
     def set_state(self, pos: np.ndarray, heading: np.ndarray, vel: np.ndarray, turn_rate: np.ndarray | None = None,
                   prev: np.ndarray | None = None) -> None:  # fmt: skip
-        """Put the model in a given (e.g. observed) state: for replaying logged transitions. ``prev`` (..., 2) is
-        the (heading, speed) commanded the step before (the residual's terms read it; default: as it is)."""
+        """Put the model in a given (e.g. observed) state: for replaying logged transitions. ``prev`` (..., depth, 2)
+        is the (turn, speed) commanded ``depth`` steps before to the step before, oldest first (the residual's
+        ``*_prev`` terms read it; default: as before an episode's first command)."""
         self.pos = np.array(pos, dtype=float)
         self.heading = np.array(heading, dtype=float)
         self._assign(self.heading.shape[-1], None)
@@ -99,7 +102,14 @@ class KinematicModel:
         self.vrel = np.array(vel, dtype=float) - self._current
         self.speed = np.hypot(self.vrel[..., 0], self.vrel[..., 1])
         ground = np.hypot(np.asarray(vel)[..., 0], np.asarray(vel)[..., 1])
-        self.prev = np.stack([self.heading, ground], axis=-1) if prev is None else np.array(prev, dtype=float)
+        self.prev = self._history(ground) if prev is None else np.array(prev, dtype=float)
+        if self.prev.shape != (*self.heading.shape, self.depth, 2):
+            raise ValueError(f"prev: shape {self.prev.shape}; the model keeps {(*self.heading.shape, self.depth, 2)}")
+
+    def _history(self, ground: np.ndarray) -> np.ndarray:
+        """(..., depth, 2): the commands kept before an episode's first, each no turn at the body's ``ground`` speed."""
+        now = np.stack([np.zeros_like(ground), ground], axis=-1)
+        return np.ascontiguousarray(np.repeat(now[..., None, :], self.depth, axis=-2))
 
     def occluded(self) -> None:
         """The model has no obstacles: nothing ever blocks the line of sight."""
@@ -151,39 +161,56 @@ def table(params: ModelParams) -> np.ndarray:
                                     (M_TURN_PER_SPEED, st, "_deg", np.pi / 180.0 / 100.0)):  # fmt: skip
             r[col] = np.inf if e is None else bound(getattr(e, who + name), type(e), who + name) * scale
         r[M_RESIDUAL] = float(weights[a].any())
+        r[M_LAG] = params.residual.lags()[a]
         r[M_WEIGHTS:] = weights[a]
     return out
 
 
 @T.jit
 def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, tables, member):
-    """One decision step of every agent of every episode, in place (see :func:`step_one`); episode ``i`` with
+    """One decision step of every agent of every episode, in place (see :func:`step_kept`); episode ``i`` with
     the rows ``tables[member[i]]``."""
     f = np.empty(4 * WIDTH)
     for a in range(2):
         for i in range(pos.shape[1]):
-            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i], \
-                prev[a, i, 0], prev[a, i, 1] = step_one(
-                    pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
-                    prev[a, i, 0], prev[a, i, 1], cmd_h[a, i], cmd_s[a, i], tables[member[i], a], f,
-                )  # fmt: skip
+            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = \
+                step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
+                          prev[a, i], cmd_h[a, i], cmd_s[a, i], tables[member[i], a], f)  # fmt: skip
 
 
 @T.jit
-def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, h_prev: float,
-             v_cmd_prev: float, cmd_h: float, cmd_s: float, m: np.ndarray,
-             f: np.ndarray) -> tuple[float, float, float, float, float, float, float, float, float]:  # fmt: skip
-    """:func:`move_one`, then the residual's corrections (``world.residual``) from the terms at the step's start
-    (``f`` is scratch space for them). Returns :func:`move_one`'s state and the (heading, speed) just commanded,
-    which the next step's terms read as the previous command."""
+def step_kept(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, kept: np.ndarray, cmd_h: float,
+              cmd_s: float, m: np.ndarray, f: np.ndarray) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """:func:`step_one` with the commands the agent was given before, ``kept`` (depth, 2: the turn asked from the
+    heading of the time, and the speed; oldest first; in place): its ``*_prev`` terms read the one ``m[M_LAG]``
+    steps back, and the command just given joins the end. Without a residual nothing reads them, and they stay.
+    Returns the new (x, y, heading, turn rate, vx, vy, speed)."""
     if m[M_RESIDUAL] == 0.0:
-        px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
-        return px, py, hd, tr, vx, vy, v, cmd_h, cmd_s
+        return move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
+    d = kept.shape[0]
+    j = d - int(m[M_LAG])
+    turn = T.wrap(cmd_h - hd)
+    out = step_one(px, py, hd, turn_rate, vx, vy, kept[j, 0], kept[j, 1], cmd_h, cmd_s, m, f)
+    for q in range(d - 1):
+        kept[q, 0], kept[q, 1] = kept[q + 1, 0], kept[q + 1, 1]
+    kept[d - 1, 0], kept[d - 1, 1] = turn, cmd_s
+    return out
+
+
+@T.jit
+def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: float, turn_prev: float,
+             v_cmd_prev: float, cmd_h: float, cmd_s: float, m: np.ndarray,
+             f: np.ndarray) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """:func:`move_one`, then the residual's corrections (``world.residual``) from the terms at the step's start
+    (``f`` is scratch space for them); (``turn_prev``, ``v_cmd_prev``) is the earlier command its ``*_prev``
+    terms read. Returns :func:`move_one`'s state."""
+    if m[M_RESIDUAL] == 0.0:
+        return move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
     w = m[M_WEIGHTS:]
-    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, h_prev, v_cmd_prev, f)
+    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, f)
     px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
     px, py, hd, vx, vy = correct_one(w, f, px, py, hd, vx, vy)
-    return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy), cmd_h, cmd_s
+    return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy)
 
 
 @T.jit

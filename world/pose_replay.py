@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import task as T
-from .model import step_one
+from .model import M_LAG, step_kept
 from .residual_terms import WIDTH
 
 
@@ -23,8 +23,10 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
     measured poses; ``m`` the agent's row of :attr:`KinematicModel.tables`; (wx, wy) the water's velocity under it."""
     steps, n = act_turn.shape
     f = np.empty(4 * WIDTH)
+    kept = np.empty((int(m[M_LAG]), 2))  # the commands given before (world.model.step_kept)
     for i in range(n):
-        px = py = hd = vx = vy = hp = vp = np.nan
+        px = py = hd = vx = vy = np.nan
+        kept[:, :] = np.nan
         tr = 0.0
         start[i] = -1
         before = -1  # the last measured pose before this step
@@ -38,7 +40,7 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
                     gx, gy = (meas[later, i, 0] - meas[before, i, 0]) / g, (meas[later, i, 1] - meas[before, i, 1]) / g
                     vx, vy = gx - wx, gy - wy
                     tr = T.wrap(meas[later, i, 2] - meas[before, i, 2]) / g
-                    hp, vp = meas[t, i, 2], np.sqrt(gx * gx + gy * gy)
+                    kept[:, 0], kept[:, 1] = 0.0, np.sqrt(gx * gx + gy * gy)  # as before a first command
                     start[i] = t
             if seen[t, i]:
                 px, py, hd = meas[t, i, 0], meas[t, i, 1], meas[t, i, 2]
@@ -53,7 +55,7 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
                 turn, spd = 0.0, np.sqrt(vx * vx + vy * vy)
             ch = T.tracker_heading(hd, turn)
             cmd[t, i, 0], cmd[t, i, 1] = ch, spd
-            px, py, hd, tr, vx, vy, _, hp, vp = step_one(px, py, hd, tr, vx, vy, hp, vp, ch, spd, m, f)
+            px, py, hd, tr, vx, vy, _ = step_kept(px, py, hd, tr, vx, vy, kept, ch, spd, m, f)
             gx, gy = vx + wx, vy + wy
             p = pred[t, i]
             p[0], p[1], p[2], p[3] = px, py, hd, np.sqrt(gx * gx + gy * gy)

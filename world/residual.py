@@ -19,17 +19,17 @@ from .task import jit, wrap
 
 
 @jit
-def features_one(vx: float, vy: float, hd: float, cmd_h: float, cmd_s: float, h_prev: float, v_cmd_prev: float,
+def features_one(vx: float, vy: float, hd: float, cmd_h: float, cmd_s: float, turn_prev: float, v_cmd_prev: float,
                  out: np.ndarray) -> None:  # fmt: skip
     """The library's terms for one agent at the start of a step, into ``out`` (4 x WIDTH, variable-major).
-    ``h_prev`` and ``v_cmd_prev`` are the heading and speed commanded the step before: ``turn_prev`` is the turn
-    that command still asks of the heading now, which is what a delayed command would do."""
+    ``turn_prev`` and ``v_cmd_prev`` are the turn (from the heading it started from) and the speed of a command
+    given before (as far back as the agent's ``lag``): a command that acts late turns the body from where it is
+    now by the turn asked then, and drives it at the speed asked then."""
     v = np.sqrt(vx * vx + vy * vy)
     c, s = np.cos(hd), np.sin(hd)
     lat = -vx * s + vy * c
     turn = wrap(cmd_h - hd)
-    turn_prev = wrap(h_prev - hd)
-    hp = h_prev
+    hp = hd + turn_prev
     cc, cs = np.cos(cmd_h), np.sin(cmd_h)
     out[:] = 0.0
     out[0], out[1], out[2], out[3], out[4], out[5] = 1.0, vx, vx * v, -lat * s, cmd_s * cc, v_cmd_prev * np.cos(hp)
@@ -39,10 +39,10 @@ def features_one(vx: float, vy: float, hd: float, cmd_h: float, cmd_s: float, h_
 
 
 @jit
-def features_into(vx, vy, hd, cmd_h, cmd_s, h_prev, v_cmd_prev, out):
+def features_into(vx, vy, hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, out):
     """:func:`features_one` over flat arrays: ``out`` is (n, 4 x WIDTH)."""
     for i in range(vx.shape[0]):
-        features_one(vx[i], vy[i], hd[i], cmd_h[i], cmd_s[i], h_prev[i], v_cmd_prev[i], out[i])
+        features_one(vx[i], vy[i], hd[i], cmd_h[i], cmd_s[i], turn_prev[i], v_cmd_prev[i], out[i])
 
 
 @jit

@@ -10,6 +10,7 @@ import numpy as np
 from .fields import bounded
 
 MAX_TERMS = 3  # per variable: a formula a person can read and check against a mechanism
+MAX_LAG = 10  # steps back the ``*_prev`` terms may read: as long as the catalogue's actuation delay
 _C = {"min": -1000.0, "max": 1000.0, "doc": "a constant, distance per step"}
 _GAIN = {"min": -2.0, "max": 2.0}
 _SPEED2 = {"min": -0.01, "max": 0.01}
@@ -57,15 +58,20 @@ class SpeedTerms:
 VARIABLES = ("dx", "dy", "heading", "speed")
 TERM_CLASSES = {"dx": PositionTerms, "dy": PositionTerms, "heading": HeadingTerms, "speed": SpeedTerms}
 LIBRARY = {kind: tuple(f.name for f in fields(cls)) for kind, cls in TERM_CLASSES.items()}
+LAG = "lag"  # the key of an agent's lag among discovered formulas: ``{"tracker.lag": {"steps": 3}}``
 WIDTH = 6  # columns per variable in the weight and feature rows (the widest library)
 
 
 @dataclass(frozen=True)
 class AgentResidual:
+    """One agent's terms. ``lag`` is how many steps back the ``*_prev`` terms read the command: 1 the step
+    before; a command that acts ``k`` steps late shows as the command ``k`` steps before, less the one now."""
+
     dx: PositionTerms | None = None
     dy: PositionTerms | None = None
     heading: HeadingTerms | None = None
     speed: SpeedTerms | None = None
+    lag: int = bounded(1, 1, MAX_LAG, doc="steps back the *_prev terms read the command")
 
     def __post_init__(self) -> None:
         for kind in VARIABLES:
@@ -86,6 +92,10 @@ class Residual:
     def any(self) -> bool:
         return bool(self.weights().any())
 
+    def lags(self) -> tuple[int, int]:
+        """Each agent's :attr:`AgentResidual.lag`: how far back its ``*_prev`` terms read."""
+        return self.tracker.lag, self.target.lag
+
     def drift(self) -> np.ndarray:
         """(2, 2) each agent's constant world-frame position terms (dx, dy): a drift, which the model adds to the
         body's ground velocity as it adds a current."""
@@ -105,11 +115,14 @@ class Residual:
 
 
 def from_coefficients(found: dict[str, dict[str, float]]) -> Residual:
-    """A residual from discovered formulas: ``{"tracker.dx": {"const": -11.2, "lat": 0.45}, ...}``."""
+    """A residual from discovered formulas: ``{"tracker.dx": {"const": -11.2, "lat": 0.45}, ...}``, with
+    ``{"tracker.lag": {"steps": 3}}`` where an agent's ``*_prev`` terms read further back than the step before."""
     agents: dict[str, dict] = {"tracker": {}, "target": {}}
     for variable, coef in found.items():
         agent, kind = variable.split(".")
         if kind in TERM_CLASSES and agent in agents:
             agents[agent][kind] = TERM_CLASSES[kind](**coef)
+        elif kind == LAG and agent in agents:
+            agents[agent]["lag"] = int(coef["steps"])
     reading = found.get("tracker.range_reading", {}).get("const", 0.0)
     return Residual(AgentResidual(**agents["tracker"]), AgentResidual(**agents["target"]), float(reading))

@@ -150,7 +150,7 @@ class Calibration:
         v = self.verdict
         kept = self.residual_kept
         rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v.effects,
-               "residual_terms": sum(len(t) for t in v.residual.values()) if kept else 0,
+               "residual_terms": sum(len(t) for k, t in v.residual.items() if not k.endswith(".lag")) if kept else 0,
                "one_step_rms_after": v.one_step_rms_after, "explained": v.explained,
                "residual_kept": kept, "learned_replay": self.learned_replay,
                "wall_s": time.perf_counter() - t0}  # fmt: skip
