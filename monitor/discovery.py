@@ -23,8 +23,8 @@ from ..world.model import KinematicModel
 from ..world.params import ModelParams
 from ..world.residual import features_into
 from ..world.residual_terms import LIBRARY as RESIDUAL_LIBRARY
-from ..world.residual_terms import MAX_LAG, MAX_TERMS, VARIABLES, WIDTH
-from ..world.task import TRACKER
+from ..world.residual_terms import MAX_LAG, MAX_TERMS, VARIABLES, WIDTH, Residual
+from ..world.task import TRACKER, wrap_angle
 from .estimate import estimate, observed_residuals, residuals
 from .gap import OBS, episode_gaps, gap, paired_p
 from .observation import ObservedLog
@@ -58,10 +58,11 @@ def library(log: EpisodeLog, model: ModelParams, lags: tuple[int, int] = (1, 1))
     for a, lag in enumerate(lags):
         prev[:, a] = previous_commands(log, h_cmd, s_cmd, lag)[:, a, :, 0]
     shape = h_cmd.shape
+    turned = wrap_angle(one_step(log, dataclasses.replace(model, residual=Residual()))["heading"] - log.heading[:-1])
     flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)
     f = np.empty((int(np.prod(shape)), 4 * WIDTH))
     features_into(flat(log.vel[:-1, ..., 0]), flat(log.vel[:-1, ..., 1]), flat(log.heading[:-1]), flat(h_cmd), flat(s_cmd),
-                  flat(prev[..., 0]), flat(prev[..., 1]), f)  # fmt: skip
+                  flat(prev[..., 0]), flat(prev[..., 1]), flat(turned), f)  # fmt: skip
     f = f.reshape(*shape, 4 * WIDTH)
     out = {kind: f[..., k * WIDTH : k * WIDTH + len(LIBRARY[kind])] for k, kind in enumerate(VARIABLES)}
     out["range_reading"] = np.ones((*shape, 1))

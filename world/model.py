@@ -15,7 +15,7 @@ import numpy as np
 from . import task as T
 from .effects import ACTUATOR, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias, slip_keep
 from .params import ModelParams
-from .residual import correct_one, features_one
+from .residual import correct_one, features_one, swing_one
 from .residual_terms import WIDTH
 
 # Columns of the per-agent parameter row that :func:`move_one` reads (one row per agent, :meth:`KinematicModel.table`).
@@ -207,8 +207,10 @@ def step_one(px: float, py: float, hd: float, turn_rate: float, vx: float, vy: f
     if m[M_RESIDUAL] == 0.0:
         return move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
     w = m[M_WEIGHTS:]
-    features_one(vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, f)
+    gx, gy, h0 = vx + m[M_CX] + w[0], vy + m[M_CY] + w[WIDTH], hd  # the ground velocity and heading it starts with
+    features_one(gx, gy, h0, cmd_h, cmd_s, turn_prev, v_cmd_prev, f)
     px, py, hd, tr, vx, vy, v = move_one(px, py, hd, turn_rate, vx, vy, cmd_h, cmd_s, m)
+    swing_one(gx, gy, h0, T.wrap(hd - h0), f)
     px, py, hd, vx, vy = correct_one(w, f, px, py, hd, vx, vy)
     return px, py, hd, tr, vx, vy, np.sqrt(vx * vx + vy * vy)
 

@@ -21,28 +21,40 @@ from .task import jit, wrap
 @jit
 def features_one(vx: float, vy: float, hd: float, cmd_h: float, cmd_s: float, turn_prev: float, v_cmd_prev: float,
                  out: np.ndarray) -> None:  # fmt: skip
-    """The library's terms for one agent at the start of a step, into ``out`` (4 x WIDTH, variable-major).
-    ``turn_prev`` and ``v_cmd_prev`` are the turn (from the heading it started from) and the speed of a command
-    given before (as far back as the agent's ``lag``): a command that acts late turns the body from where it is
-    now by the turn asked then, and drives it at the speed asked then."""
+    """The library's terms for one agent at the start of a step, into ``out`` (4 x WIDTH, variable-major), all but
+    the ones the step's own turn makes (:func:`swing_one`). ``turn_prev`` and ``v_cmd_prev`` are the turn (from
+    the heading it started from) and the speed of a command given before (as far back as the agent's ``lag``): a
+    command that acts late turns the body from where it is now by the turn asked then, at the speed asked then."""
     v = np.sqrt(vx * vx + vy * vy)
     c, s = np.cos(hd), np.sin(hd)
     lat = -vx * s + vy * c
     turn = wrap(cmd_h - hd)
     hp = hd + turn_prev
     cc, cs = np.cos(cmd_h), np.sin(cmd_h)
+    x, y, h, sp = 0, WIDTH, 2 * WIDTH, 3 * WIDTH
     out[:] = 0.0
-    out[0], out[1], out[2], out[3], out[4], out[5] = 1.0, vx, vx * v, -lat * s, cmd_s * cc, v_cmd_prev * np.cos(hp)
-    out[6], out[7], out[8], out[9], out[10], out[11] = 1.0, vy, vy * v, lat * c, cmd_s * cs, v_cmd_prev * np.sin(hp)
-    out[12], out[13], out[14], out[15], out[16] = 1.0, v, v * turn, v * turn_prev, v * turn * abs(turn)
-    out[18], out[19], out[20], out[21], out[22] = 1.0, v, v * v, cmd_s, v_cmd_prev
+    out[x], out[x + 1], out[x + 2], out[x + 3] = 1.0, vx, vx * v, -lat * s
+    out[x + 4], out[x + 5] = cmd_s * cc, v_cmd_prev * np.cos(hp)
+    out[y], out[y + 1], out[y + 2], out[y + 3] = 1.0, vy, vy * v, lat * c
+    out[y + 4], out[y + 5] = cmd_s * cs, v_cmd_prev * np.sin(hp)
+    out[h], out[h + 1], out[h + 2], out[h + 3], out[h + 4] = 1.0, v, v * turn, v * turn_prev, v * turn * abs(turn)
+    out[sp], out[sp + 1], out[sp + 2], out[sp + 3], out[sp + 4] = 1.0, v, v * v, cmd_s, v_cmd_prev
 
 
 @jit
-def features_into(vx, vy, hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, out):
-    """:func:`features_one` over flat arrays: ``out`` is (n, 4 x WIDTH)."""
+def swing_one(vx: float, vy: float, hd: float, turned: float, out: np.ndarray) -> None:
+    """The ``swing`` terms into ``out``: the speed the step starts with times the turn the model made in it
+    (``turned``), across the heading it starts with, in the world frame. Known only once the model has moved."""
+    v = np.sqrt(vx * vx + vy * vy)
+    out[6], out[WIDTH + 6] = -v * turned * np.sin(hd), v * turned * np.cos(hd)
+
+
+@jit
+def features_into(vx, vy, hd, cmd_h, cmd_s, turn_prev, v_cmd_prev, turned, out):
+    """:func:`features_one` and :func:`swing_one` over flat arrays: ``out`` is (n, 4 x WIDTH)."""
     for i in range(vx.shape[0]):
         features_one(vx[i], vy[i], hd[i], cmd_h[i], cmd_s[i], turn_prev[i], v_cmd_prev[i], out[i])
+        swing_one(vx[i], vy[i], hd[i], turned[i], out[i])
 
 
 @jit

@@ -20,8 +20,9 @@ _TURN = {"min": -10.0, "max": 10.0}
 @dataclass(frozen=True)
 class PositionTerms:
     """What one step moves the body (x or y, world frame) beyond the model: ``vel`` the axis's ground velocity
-    (drag), ``vel_v`` that times the speed, ``lat`` the sideways velocity's share of the axis (slip), ``cmd`` and
-    ``cmd_prev`` the commanded velocity on the axis now and a step before (a delay)."""
+    (drag), ``vel_v`` that times the speed, ``lat`` the sideways velocity's share of the axis and ``swing`` the
+    speed times the step's turn across the heading (slip: sideways velocity kept, and made by a turn the velocity
+    lags), ``cmd`` and ``cmd_prev`` the commanded velocity on the axis now and ``lag`` steps before (a delay)."""
 
     const: float = field(default=0.0, metadata=_C)
     vel: float = field(default=0.0, metadata=_GAIN)
@@ -29,6 +30,7 @@ class PositionTerms:
     lat: float = field(default=0.0, metadata=_GAIN)
     cmd: float = field(default=0.0, metadata=_GAIN)
     cmd_prev: float = field(default=0.0, metadata=_GAIN)
+    swing: float = field(default=0.0, metadata=_GAIN)
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ VARIABLES = ("dx", "dy", "heading", "speed")
 TERM_CLASSES = {"dx": PositionTerms, "dy": PositionTerms, "heading": HeadingTerms, "speed": SpeedTerms}
 LIBRARY = {kind: tuple(f.name for f in fields(cls)) for kind, cls in TERM_CLASSES.items()}
 LAG = "lag"  # the key of an agent's lag among discovered formulas: ``{"tracker.lag": {"steps": 3}}``
-WIDTH = 6  # columns per variable in the weight and feature rows (the widest library)
+WIDTH = 7  # columns per variable in the weight and feature rows (the widest library)
 
 
 @dataclass(frozen=True)
