@@ -15,7 +15,7 @@ MAG = {
     "sensor_bias": [-90.0, 150.0, 320.0],
 }
 if __name__ == "__main__":
-    jobs = [({n: m}, seed, True) for n, ms in MAG.items() for m in ms for seed in (51, 52, 53)]
+    jobs = [({n: m}, seed, True, None) for n, ms in MAG.items() for m in ms for seed in (51, 52, 53)]  # privileged
     t = time.time()
     with ProcessPoolExecutor(2) as pool:
         rows = list(pool.map(one, jobs))
