@@ -37,24 +37,24 @@ def test_every_effect_withheld_is_unexplained_and_discovered(withheld) -> None:
             assert sum(d["heldout_closure"] for d in r["discovered"]) >= 0.5, (r["spec"], r["discovered"])
 
 
-def _terms(r: dict, variable: str) -> dict[str, float]:
-    return next((d["coefficients"] for d in r["discovered"] if d["variable"] == variable), {})
-
-
 def _form(name: str, value: object, r: dict) -> bool:
-    """Does what was discovered for a withheld ``name`` of ``value`` have the effect's own form?"""
+    """Does the residual made of what was discovered for a withheld ``name`` of ``value`` (its terms refitted through
+    the model's step, as the model applies them) have the effect's own form?"""
+    res = r["residual"]
+    term = lambda variable, t: res.get(variable, {}).get(t, 0.0)
     if name == "current":  # a constant world-frame velocity of both agents, about the current's
-        return all(abs(_terms(r, f"{a}.{ax}").get("const", 0.0) - value[k]) <= 0.15 * np.hypot(*value) + 2.0
+        return all(abs(term(f"{a}.{ax}", "const") - value[k]) <= 0.05 * np.hypot(*value) + 1.0
                    for a in ("tracker", "target") for k, ax in enumerate(("dx", "dy")))  # fmt: skip
-    if name == "drag":  # a loss in proportion to the velocity
-        return any(_terms(r, f"{a}.speed").get("v", 0.0) < 0.0 for a in ("tracker", "target"))
+    if name == "drag":  # a loss in proportion to the speed
+        return any(term(f"{a}.speed", "v") < 0.0 for a in ("tracker", "target"))
     if name == "actuation_delay":  # the tracker's command as many steps before as the delay
-        lagged = [d for d in r["discovered"] if d["variable"].startswith("tracker.") and d.get("lag") == value]
-        return any(c > 0.0 for d in lagged for t, c in d["coefficients"].items() if t.endswith("_prev"))
+        prev = [term(f"tracker.{v}", t) for v, t in (("dx", "cmd_prev"), ("dy", "cmd_prev"), ("heading", "v_turn_prev"),
+                                                      ("speed", "v_cmd_prev"))]  # fmt: skip
+        return res.get("tracker.lag", {}).get("steps") == value and max(prev) > 0.0
     if name == "lateral_slip":  # sideways velocity kept, on both axes
-        return all(_terms(r, f"tracker.{ax}").get("lat", 0.0) > 0.0 for ax in ("dx", "dy"))
-    if name == "sensor_bias":  # a constant on the range reading: what the model's reading misses is minus the bias
-        return abs(-_terms(r, "tracker.range_reading").get("const", 0.0) - value) <= 0.05 * abs(value) + 2.0
+        return all(term(f"tracker.{ax}", "lat") > 0.0 for ax in ("dx", "dy"))
+    if name == "sensor_bias":  # a constant on the range reading, about the bias
+        return abs(term("tracker.range_reading", "const") - value) <= 0.05 * abs(value) + 2.0
     raise AssertionError(name)
 
 
@@ -63,7 +63,7 @@ def test_each_effect_withheld_comes_back_in_its_own_form_in_at_most_three_terms(
     rows = [r for r in withheld if name in r["spec"]]
     for r in rows:
         assert all(len(d["coefficients"]) <= 3 for d in r["discovered"]), r["discovered"]
-    wrong = [(r["spec"], r["seed"], [d["formula"] for d in r["discovered"]]) for r in rows if not _form(name, r["spec"][name], r)]
+    wrong = [(r["spec"], r["seed"], r["residual"]) for r in rows if not _form(name, r["spec"][name], r)]
     assert not wrong, wrong
 
 
