@@ -7,6 +7,7 @@ import pytest
 
 from anytime_learning.experiments.config.scenario import load
 from anytime_learning.experiments.studies import learning as ls
+from anytime_learning.experiments.studies.learn import with_model
 
 pytestmark = pytest.mark.slow
 
@@ -21,6 +22,14 @@ def test_normal_case_reaches_075_within_100_generations_and_beats_the_defaults()
 
 @pytest.fixture(scope="module")
 def specialisation() -> dict:
+    """Learned as ``anytime study-learning specialisation`` learns by default: on the model calibrated to the physics
+    world (the boat needs way to turn, which the plain model does not know), played in physics."""
+    scenario, _, _ = with_model(load("normal"), "calibrate", seed=0)
+    return ls.specialisation_study(scenario, seeds=5, generations=100, workers=2)["played_in"]
+
+
+@pytest.fixture(scope="module")
+def specialisation_plain() -> dict:
     return ls.specialisation_study(load("normal"), seeds=5, generations=100, workers=2)["played_in"]
 
 
@@ -29,11 +38,16 @@ def test_a_strategy_learned_fast_beats_the_normal_one_in_the_fast_case(specialis
     assert fast["fast"]["mean"] >= fast["normal"]["mean"] + 0.1, fast
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not yet on the boat: in the slow case the slow-trained strategy scores 0.906 against "
-    "0.916 for the normal one (5 seeds, 100 generations); the recalibration is open (issue 22)",
-)
 def test_the_slow_case_rewards_its_own_strategy(specialisation) -> None:
     slow = specialisation["slow"]
+    assert slow["slow"]["mean"] > max(slow["normal"]["mean"], slow["fast"]["mean"]), slow
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="learned on the plain model, the slow strategy is a slow one that the boat cannot steer: in the slow case "
+    "it scores 0.906 against 0.916 for the normal one (5 seeds, 100 generations)",
+)
+def test_on_the_plain_model_the_slow_case_rewards_its_own_strategy_too(specialisation_plain) -> None:
+    slow = specialisation_plain["slow"]
     assert slow["slow"]["mean"] > max(slow["normal"]["mean"], slow["fast"]["mean"]), slow
