@@ -164,7 +164,7 @@ def _target_paths(c, mean, sd, z, rows, steps, start, m):
     """The undetected target of each episode ``rows[j]``, from its start (``start``, a :class:`State` of one
     agent; ``m[j]`` the target's row of the episode's member of the model's tables): its state after every step,
     (steps, episodes, 9 + 2 x depth): x, y, heading, turn rate, vx, vy, speed, the commanded heading and speed
-    it walks on, and the (heading, speed) commands it keeps (``world.model.step_kept``), oldest first."""
+    it walks on, and the (turn, speed) commands it keeps (``world.model.step_kept``), oldest first."""
     pos, heading, turn_rate, _, vrel, prev, cmd_h, cmd_s = start
     d = prev.shape[1]
     out = np.empty((steps, rows.shape[0], 9 + 2 * d))

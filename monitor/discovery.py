@@ -134,13 +134,16 @@ def _lags(fit_r: Residuals, model: ModelParams) -> tuple[int, int]:
     miss on the fitting episodes, where that buys positive evidence in BIC over the step before (one parameter
     more, counted over episodes); a command that acts ``k`` steps late reads as the one ``k`` steps before."""
     n = next(iter(fit_r.miss.values())).shape[1]
+    libs = [fit_r.library, *(library(fit_r.states, model, (lag, lag)) for lag in range(2, MAX_LAG + 1))]
     left = np.zeros((MAX_LAG, 2))
-    for lag in range(1, MAX_LAG + 1):
-        lib = fit_r.library if lag == 1 else library(fit_r.states, model, (lag, lag))
-        for target in TARGETS[:-1]:  # the range reading has a constant only
-            agent, kind = AGENTS.index(target.split(".")[0]), target.split(".")[1]
-            y, x = fit_r.miss[target], lib[kind][:, agent]
-            ok = np.isfinite(y) & np.isfinite(x).all(axis=-1)
+    for target in TARGETS[:-1]:  # the range reading has a constant only
+        agent, kind = AGENTS.index(target.split(".")[0]), target.split(".")[1]
+        y = fit_r.miss[target]
+        ok = np.isfinite(y)  # the same steps for every lag: a longer one reaches back past where the states begin
+        for lib in libs:
+            ok &= np.isfinite(lib[kind][:, agent]).all(axis=-1)
+        for lag, lib in enumerate(libs, start=1):
+            x = lib[kind][:, agent]
             chosen = _select(x[ok], y[ok], n) if ok.sum() >= 2 * x.shape[-1] else []
             r = y[ok] - (x[ok][:, chosen] @ np.linalg.lstsq(x[ok][:, chosen], y[ok], rcond=None)[0] if chosen else 0.0)
             left[lag - 1, agent] += float(r @ r)
@@ -183,11 +186,14 @@ def _formula_of(target: str, agent: int, fit_r: Residuals, ho_r: Residuals, gap0
     yf, yh = fit_r.miss[target], ho_r.miss[target]
     xf, xh = fit_r.library[kind][:, agent], ho_r.library[kind][:, agent]
     okf = np.isfinite(yf) & np.isfinite(xf).all(axis=-1)  # a lagged term reaches back past where the states begin
-    okh = np.isfinite(yh) & np.isfinite(xh).all(axis=-1)
-    if okf.sum() < 2 * xf.shape[-1] or okh.sum() < 2:
+    if okf.sum() < 2 * xf.shape[-1] or np.isfinite(yh).sum() < 2:
         return None
     chosen = _select(xf[okf], yf[okf], yf.shape[1])
     if not chosen:
+        return None
+    okf = np.isfinite(yf) & np.isfinite(xf[..., chosen]).all(axis=-1)  # the formula's own terms decide from here
+    okh = np.isfinite(yh) & np.isfinite(xh[..., chosen]).all(axis=-1)
+    if okh.sum() < 2:
         return None
     beta, *_ = np.linalg.lstsq(xf[okf][:, chosen], yf[okf], rcond=None)
     pred = np.where(okh, xh[:, :, chosen] @ beta, 0.0)

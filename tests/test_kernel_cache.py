@@ -55,7 +55,7 @@ def test_a_stale_inlined_function_is_not_loaded_from_the_cache(tmp_path) -> None
         from anytime_learning.world.effects import Extensions, SpeedLag
         from anytime_learning.world.model import KinematicModel, ModelParams, step_one
         m = KinematicModel(ModelParams(Extensions(speed_lag=SpeedLag(1.0, 0.5)))).tables[0, 0]
-        print(step_one(0.0, 0.0, 3.0, 0.0, 1.0, 0.0, 3.0, 1.0, 3.1, 100.0, m, np.empty(24))[2])
+        print(step_one(0.0, 0.0, 3.0, 0.0, 1.0, 0.0, 0.0, 1.0, 3.1, 100.0, m, np.empty(28))[2])
     """)
     env = {"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"}
     first = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True).stdout

@@ -84,7 +84,16 @@ BAD = {
     "absurd": ("residual: {tracker: {heading: {v_turn: 1.0e6}}}", "residual.tracker.heading.v_turn"),
     "too many terms": ("residual: {tracker: {dx: {const: 1.0, vel: 0.1, lat: 0.2, cmd: 0.1}}}", "at most 3"),
     "not a mapping": ("residual: [1, 2]", "residual"),
+    "lag below one": ("residual: {tracker: {lag: 0, speed: {v_cmd_prev: 0.5}}}", "residual.tracker.lag"),
+    "lag too long": ("residual: {target: {lag: 11}}", "residual.target.lag"),
+    "lag not whole": ("residual: {tracker: {lag: 2.5}}", "residual.tracker.lag"),
 }
+
+
+@pytest.mark.parametrize("lag", [0, 11, 2.0])
+def test_a_lag_the_model_cannot_index_its_history_by_is_refused_in_code_too(lag) -> None:
+    with pytest.raises(ValueError, match="lag"):
+        AgentResidual(speed=SpeedTerms(v_cmd_prev=0.5), lag=lag)
 
 
 @pytest.mark.parametrize("case", list(BAD))

@@ -76,6 +76,8 @@ class AgentResidual:
     lag: int = bounded(1, 1, MAX_LAG, doc="steps back the *_prev terms read the command")
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.lag, int) and 1 <= self.lag <= MAX_LAG):  # the model's kernels index their history by it
+            raise ValueError(f"lag: {self.lag!r}; allowed: an integer in [1, {MAX_LAG}]")
         for kind in VARIABLES:
             terms = getattr(self, kind)
             if terms is not None and (n := sum(getattr(terms, t) != 0.0 for t in LIBRARY[kind])) > MAX_TERMS:
