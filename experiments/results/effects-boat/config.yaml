@@ -107,11 +107,13 @@ world:
         dy: null
         heading: null
         speed: null
+        lag: 1
       target:
         dx: null
         dy: null
         heading: null
         speed: null
+        lag: 1
       range_reading: 0.0
 evaluation:
   episodes: 1000
@@ -166,6 +168,20 @@ learning:
     delete_strength: 0.15
     high_payoff: 0.9
     low_payoff: 0.3
+    offspring:
+    - crossover
+    - mutation
+    - creep
+    - dedupe
+    - cap
+    lamarckian_operators:
+    - specialize
+    - generalize
+    - avoid
+    - merge
+  robust:
+    models: 1
+    spread: 0.0
   hypothesis_every: 10
   hypothesis_top: 0.2
   hypothesis_episodes: 100
@@ -197,6 +213,14 @@ monitor:
     - lag_by_speed
     performance_window: 30
     performance_alpha: 0.01
+  calibration:
+    refit_first: 100
+    refit_factor: 4
+  observation:
+    position_sd: 5.0
+    heading_sd_deg: 1.0
+    pose_every: 1
+    dropout: 0.05
 diagnosis:
   candidates:
   - speed_lag
@@ -216,6 +240,7 @@ diagnosis:
   alpha: 0.01
   bootstrap: 200
   k: 5
+  privileged: false
 anytime:
   episodes: 500
   block: 10
