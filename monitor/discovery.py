@@ -4,8 +4,9 @@ Per variable, a formula of at most three terms for what the model misses (the ne
 small library in the frame where each effect lives (``LIBRARY``), chosen by forward selection with BIC
 over episodes, refitted by least squares and scored on held-out episodes. A current the catalogue was
 not allowed to name comes back as constant world-frame position corrections ``tracker.dx``,
-``tracker.dy``; drag as a loss in proportion to the velocity; slip as sideways velocity kept; a delay
-as the command of the step before; a sensor bias as a constant on the range reading. The same held-out
+``tracker.dy``; drag as a loss in proportion to the velocity; slip as sideways velocity kept and the sideways
+drift of a turn (``swing``); a delay as the command ``lag`` steps before, each agent's lag chosen by BIC; a
+sensor bias as a constant on the range reading. The same held-out
 scoring is the test of the remaining gap: a residual that no term predicts on held-out episodes is noise
 (the model's floor).
 """
