@@ -40,6 +40,20 @@ TARGETS = tuple(f"{a}.{v}" for a in AGENTS for v in ("dx", "dy", "heading", "spe
 
 
 @dataclass(frozen=True)
+class Steps:
+    """What the library is computed from, per step (T, 2, N, ...), whatever the lag: the states each step starts with,
+    the commands the model applies, the turn it makes, and the commands given before (``MAX_LAG`` deep, oldest
+    first, as :func:`monitor.replay.previous_commands` keeps them)."""
+
+    vel: np.ndarray
+    heading: np.ndarray
+    h_cmd: np.ndarray
+    s_cmd: np.ndarray
+    turned: np.ndarray
+    before: np.ndarray
+
+
+@dataclass(frozen=True)
 class Residuals:
     """What the model misses on one set of episodes, per target (T, N), and the library of each kind of target."""
 
@@ -47,23 +61,27 @@ class Residuals:
     library: dict[str, np.ndarray]
     res: np.ndarray  # the (variables, T, N) residuals, for the gap
     heading: np.ndarray  # (T, 2, N) the heading each step starts with: the frame of the position rows
-    states: EpisodeLog  # the states the library is computed from (a deployment's record: the model's estimates)
+    steps: Steps  # what the library is computed from (a deployment's record: the model's estimates)
 
 
-def library(log: EpisodeLog, model: ModelParams, lags: tuple[int, int] = (1, 1)) -> dict[str, np.ndarray]:
+def steps_of(log: EpisodeLog, model: ModelParams) -> Steps:
+    """The library's inputs from ``log``'s states, once for every lag: only which earlier command is read depends on it."""
+    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
+    turned = wrap_angle(one_step(log, dataclasses.replace(model, residual=Residual()))["heading"] - log.heading[:-1])
+    before = previous_commands(log, h_cmd, s_cmd, MAX_LAG)
+    return Steps(log.vel[:-1], log.heading[:-1], h_cmd, s_cmd, turned, before)
+
+
+def library(steps: Steps, lags: tuple[int, int] = (1, 1)) -> dict[str, np.ndarray]:
     """Per kind of variable (``LIBRARY``'s keys), its terms' columns (T, 2, N, terms), computed by the very
     function the model's residual step uses (``world.residual.features_one``); each agent's ``*_prev`` terms read
     the command ``lags[agent]`` steps before."""
-    h_cmd, s_cmd = applied_commands(log, delay_steps(model.extensions), KinematicModel(model).water[TRACKER])
-    prev = np.empty((*h_cmd.shape, 2))
-    for a, lag in enumerate(lags):
-        prev[:, a] = previous_commands(log, h_cmd, s_cmd, lag)[:, a, :, 0]
-    shape = h_cmd.shape
-    turned = wrap_angle(one_step(log, dataclasses.replace(model, residual=Residual()))["heading"] - log.heading[:-1])
+    shape = steps.h_cmd.shape
+    prev = np.stack([steps.before[:, a, :, MAX_LAG - lag] for a, lag in enumerate(lags)], axis=1)  # (T, 2, N, 2)
     flat = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1)
     f = np.empty((int(np.prod(shape)), 4 * WIDTH))
-    features_into(flat(log.vel[:-1, ..., 0]), flat(log.vel[:-1, ..., 1]), flat(log.heading[:-1]), flat(h_cmd), flat(s_cmd),
-                  flat(prev[..., 0]), flat(prev[..., 1]), flat(turned), f)  # fmt: skip
+    features_into(flat(steps.vel[..., 0]), flat(steps.vel[..., 1]), flat(steps.heading), flat(steps.h_cmd),
+                  flat(steps.s_cmd), flat(prev[..., 0]), flat(prev[..., 1]), flat(steps.turned), f)  # fmt: skip
     f = f.reshape(*shape, 4 * WIDTH)
     out = {kind: f[..., k * WIDTH : k * WIDTH + len(LIBRARY[kind])] for k, kind in enumerate(VARIABLES)}
     out["range_reading"] = np.ones((*shape, 1))
@@ -84,7 +102,8 @@ def misses(log: EpisodeLog | ObservedLog, model: ModelParams) -> Residuals:
         miss[f"{ag}.dx"], miss[f"{ag}.dy"] = -err[:, a, :, 0], -err[:, a, :, 1]
         miss[f"{ag}.heading"], miss[f"{ag}.speed"] = -res[4 * a + 2], -res[4 * a + 3]
     miss["tracker.range_reading"] = -res[OBS]
-    return Residuals(miss, library(states, model), res, states.heading[:-1], states)
+    steps = steps_of(states, model)
+    return Residuals(miss, library(steps), res, states.heading[:-1], steps)
 
 
 def _corrected(r: Residuals, pred: dict[str, np.ndarray]) -> np.ndarray:
@@ -130,12 +149,12 @@ def formula(target: str, coef: dict[str, float], lag: int = 1) -> str:
     return f"missing {target} = " + (" ".join(parts).lstrip("+") if parts else "0")
 
 
-def _lags(fit_r: Residuals, model: ModelParams) -> tuple[int, int]:
+def _lags(fit_r: Residuals) -> tuple[int, int]:
     """How far back each agent's ``*_prev`` terms read: the lag whose formulas leave the least of the agent's
     miss on the fitting episodes, where that buys positive evidence in BIC over the step before (one parameter
     more, counted over episodes); a command that acts ``k`` steps late reads as the one ``k`` steps before."""
     n = next(iter(fit_r.miss.values())).shape[1]
-    libs = [fit_r.library, *(library(fit_r.states, model, (lag, lag)) for lag in range(2, MAX_LAG + 1))]
+    libs = [fit_r.library, *(library(fit_r.steps, (lag, lag)) for lag in range(2, MAX_LAG + 1))]
     left = np.zeros((MAX_LAG, 2))
     for target in TARGETS[:-1]:  # the range reading has a constant only
         agent, kind = AGENTS.index(target.split(".")[0]), target.split(".")[1]
@@ -163,10 +182,10 @@ def discover(log_fit: EpisodeLog | ObservedLog, log_ho: EpisodeLog | ObservedLog
       at least ``min_closure`` of what remains;
     - it is predictable: the library's terms close at least ``min_closure`` of it, significantly."""
     fit_r, ho_r = misses(log_fit, model), misses(log_ho, model)
-    lags = _lags(fit_r, model)
+    lags = _lags(fit_r)
     if lags != (1, 1):
-        fit_r = dataclasses.replace(fit_r, library=library(fit_r.states, model, lags))
-        ho_r = dataclasses.replace(ho_r, library=library(ho_r.states, model, lags))
+        fit_r = dataclasses.replace(fit_r, library=library(fit_r.steps, lags))
+        ho_r = dataclasses.replace(ho_r, library=library(ho_r.steps, lags))
     agent_of = {t: AGENTS.index(t.split(".")[0]) for t in TARGETS}
     gap0 = gap(ho_r.res)
     entries, preds = [], {}

@@ -24,7 +24,7 @@ from ...monitor.replay import EpisodeLog
 from ...monitor.verdict import Verdict
 from ...world.errors import InputError
 from ...world.params import ModelParams
-from ...world.residual_terms import Residual
+from ...world.residual_terms import LAG, Residual
 from ..config.scenario import Scenario
 from ..config.schema import read_json
 from ..runtime.files import write_json_atomic
@@ -150,7 +150,7 @@ class Calibration:
         v = self.verdict
         kept = self.residual_kept
         rec = {"generation": generation, "episodes": int(sum(lg.n for lg in self._logs)), "effects": v.effects,
-               "residual_terms": sum(len(t) for k, t in v.residual.items() if not k.endswith(".lag")) if kept else 0,
+               "residual_terms": sum(len(t) for k, t in v.residual.items() if not k.endswith("." + LAG)) if kept else 0,
                "one_step_rms_after": v.one_step_rms_after, "explained": v.explained,
                "residual_kept": kept, "learned_replay": self.learned_replay,
                "wall_s": time.perf_counter() - t0}  # fmt: skip
