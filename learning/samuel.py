@@ -1,7 +1,8 @@
 """The SAMUEL learner: a population of rule strategies evolving on the kinematic model.
 
-It never touches the physics world: it is given the task, the target's speed parameters and
-the model's parameters, and the execution system changes them through :meth:`Learner.restart`.
+The anytime system never lets it touch the physics world: it is given the task, the target's speed
+parameters and the model's parameters, and the execution system changes them through
+:meth:`Learner.restart`. Only the ceiling study hands it another world (:meth:`Learner.practise_in`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from ..agents.rules import Strategy
 from ..world.ensemble import members
 from ..world.model import KinematicModel
 from ..world.params import ModelParams, TargetSpeed, TaskParams
-from ..world.rollout import rollout
+from ..world.rollout import Mover, rollout
 from ..world.task import EpisodeNoise, draw_noise
 from . import operators as op
 from .config import LearnerConfig, Shares
@@ -146,6 +147,12 @@ class Learner:
         far stay (the adoption rule replays the best on the new model); only the episodes change."""
         self.model = model
         self._world = self._model_world(model)
+
+    def practise_in(self, world: Mover) -> None:
+        """Play every episode in ``world`` from now on, in place of the model: the ceiling study's arm that
+        practises in the physics world itself, to measure what the model costs the learner there. Nothing of
+        the anytime system calls it; a refit or a restart goes back to the model."""
+        self._world = world
 
     def _model_world(self, model: ModelParams) -> KinematicModel:
         """The model the episodes are played on: ``model``, or with robust learning an ensemble around it."""

@@ -143,3 +143,43 @@ def test_learn_resumed_to_more_generations_is_the_run_made_to_them_at_once(tmp_p
     assert main([*base, "--generations", "12", "--out", str(tmp_path / "twice"), "--resume"]) == 0
     for f in ("best.yaml", "state.npz", "curve.csv"):
         assert (tmp_path / "once" / f).read_bytes() == (tmp_path / "twice" / f).read_bytes(), f
+
+
+def test_a_learner_practising_in_physics_scores_its_strategies_there(normal) -> None:
+    """The ceiling study's physics arm: a fitness is the strategy's payoff in the physics world on the
+    generation's episodes, and not the model's (which differs on the boat)."""
+    from anytime_learning.agents.decision import DecisionMaker
+    from anytime_learning.world.physics import PhysicsWorld
+    from anytime_learning.world.rollout import rollout
+    from anytime_learning.world.task import draw_noise
+
+    world = PhysicsWorld(normal.world.physics)
+    learner = new_learner(normal, seed=3)
+    pop = [s.copy() for s in learner.state.population[:6]]
+    twin = np.random.Generator(np.random.PCG64())
+    twin.bit_generator.state = learner.rng.bit_generator.state
+    on_model, _ = learner.evaluate(pop, 20)
+    learner.rng.bit_generator.state = twin.bit_generator.state
+    learner.practise_in(world)
+    practised, _ = learner.evaluate(pop, 20)
+    noise = draw_noise(twin, 20, normal.world.task.steps)
+    policy = DecisionMaker(pop, normal.learning.decision).policy(np.repeat(np.arange(6), 20), normal.world.task.steps, twin)
+    expected = rollout(world, policy, normal.world.task, normal.world.target, noise.repeat(6)).payoff.reshape(6, 20)
+    assert np.array_equal(practised, expected)
+    assert not np.array_equal(practised, on_model)
+
+
+def test_the_ceiling_study_runs_both_arms_on_the_same_seeds(capsys, tmp_path) -> None:
+    """`anytime study-learning ceiling` on a tiny budget: both arms at every checkpoint, and the model's cost is
+    the physics arm's physics score less the model arm's, seed by seed."""
+    out = tmp_path / "ceiling"
+    assert main(["study-learning", "ceiling", "--seeds", "2", "--generations", "3,6", "--workers", "1",
+                 "--model", "plain", "--out", str(out)]) == 0  # fmt: skip
+    res = json.loads((out / "ceiling.json").read_text())
+    assert set(res["physics_score_at"]) == {"3", "6"}
+    for g in ("3", "6"):
+        arms = res["physics_score_at"][g]
+        cost = [p - m for p, m in zip(arms["physics"]["runs"], arms["model"]["runs"], strict=True)]
+        assert res["model_cost_at"][g]["runs"] == pytest.approx(cost)
+        assert len(cost) == 2 and all(0 <= x <= 1 for a in arms.values() for x in a["runs"])
+    assert res["physics_score_at"]["6"]["model"]["runs"] != res["physics_score_at"]["6"]["physics"]["runs"]

@@ -157,6 +157,8 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
     if a.kind == "curve":
         res = ls.curve_study(scenario, a.seeds, gens, a.workers, calibration)
+    elif a.kind == "ceiling":
+        res = ls.ceiling_study(scenario, a.seeds, gens, a.workers, calibration)
     elif a.kind == "ablation":
         res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
     else:
@@ -326,7 +328,12 @@ def parser() -> argparse.ArgumentParser:
     _evaluate_parser(sub.add_parser("evaluate", help="score a strategy in the physics world or the model"))
     _run_parser(sub.add_parser("run", help="the lesion study: anytime vs baseline (default: table1.yaml)"))
     _learn_parser(sub.add_parser("learn", help="run SAMUEL on the kinematic model"))
-    _study_learning_parser(sub.add_parser("study-learning", help="learner studies over seeds: curve, ablation, specialisation"))
+    _study_learning_parser(
+        sub.add_parser(
+            "study-learning",
+            help="learner studies over seeds: curve, ablation, specialisation, ceiling (on the model and in physics)",
+        )
+    )
     _study_diagnosis_parser(sub.add_parser("study-diagnosis", help="the diagnosis's blind, control, withheld and pair matrices"))
     _diagnose_parser(sub.add_parser("diagnose", help="where the sim-to-real gap lies, which effect causes it, how far it shrinks"))
     _bench_parser(sub.add_parser("bench", help="throughput of strategy evaluation"))
@@ -395,10 +402,10 @@ def _learn_parser(p: argparse.ArgumentParser) -> None:
 
 def _study_learning_parser(p: argparse.ArgumentParser) -> None:
     """The ``study-learning`` sub-command's arguments."""
-    p.add_argument("kind", choices=("curve", "ablation", "specialisation"))
+    p.add_argument("kind", choices=("curve", "ablation", "specialisation", "ceiling"))
     p.add_argument("--scenario", default="normal")
     p.add_argument("--seeds", type=_positive, default=5)
-    p.add_argument("--generations", default="100", help="N, or N1,N2,... for curve")
+    p.add_argument("--generations", default="100", help="N, or N1,N2,... for curve and ceiling")
     p.add_argument("--workers", type=_positive, default=2)
     _writes(p, None)
     p.add_argument("--model", default="calibrate", help="calibrate, plain or MODEL.yaml (as for learn)")

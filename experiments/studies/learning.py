@@ -1,4 +1,5 @@
-"""Studies of the learner alone: learning curves over seeds, the ablation table and specialisation.
+"""Studies of the learner alone: learning curves over seeds, the ablation table, specialisation, and the
+ceiling (the learner on its model beside the learner practising in the physics world itself).
 
 ``anytime study-learning KIND`` runs one over seeds in worker processes and writes a JSON summary.
 """
@@ -17,6 +18,7 @@ from ...agents.defaults import default_strategies
 from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
+from ..runtime.build import new_learner
 from ..runtime.files import write_json_atomic
 from ..runtime.progress import bar
 from .calibration import Calibration
@@ -46,13 +48,20 @@ def ablated(scenario: Scenario, name: str) -> Scenario:
 
 def _learn_one(args: tuple) -> dict:
     scenario, generations, seed, checkpoints, *rest = args
-    calibration = copy.deepcopy(rest[0]) if rest else None  # each seed refits on its own strategies
+    calibration = copy.deepcopy(rest[0]) if rest and rest[0] is not None else None  # each seed refits on its own
+    practise = len(rest) > 1 and rest[1]  # the ceiling's arm: every episode played in the physics world
     marks: dict[int, float] = {}
     physics: dict[int, float] = {}
     seconds: dict[int, float] = {}
     r, spent = None, 0.0
+    first = None
+    if practise:
+        from ...world.physics import PhysicsWorld  # lazy: the other studies' workers need no engine for it
+
+        first = new_learner(scenario, seed)
+        first.practise_in(PhysicsWorld(scenario.world.physics))
     for g in checkpoints:
-        r = learn(scenario, g, seed, score_episodes=1000, learner=None if r is None else r.learner, calibration=calibration)
+        r = learn(scenario, g, seed, score_episodes=1000, learner=first if r is None else r.learner, calibration=calibration)
         spent += r.learn_s
         marks[g], physics[g], seconds[g] = r.model_score, r.physics_score, spent
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
@@ -96,6 +105,32 @@ def curve_study(
         "physics_score": summary([r["physics_score"] for r in res]),
         **({"refits": [r["refits"] for r in res]} if calibration else {}),
     }
+
+
+def ceiling_study(
+    scenario: Scenario, seeds: int, generations: list[int], workers: int, calibration: Calibration | None = None
+) -> dict:
+    """SAMUEL as ``anytime learn`` runs it (on its model: ``scenario``'s, or ``calibration``'s with refits) beside
+    SAMUEL practising in the physics world itself, on the same seeds and generations, both scored in physics.
+    The difference is what the model costs the learner; what the physics arm lacks is the learner's own limit.
+    A diagnosis, not the system: the anytime system never learns in the physics world."""
+    checks = sorted(generations)
+    jobs = [(scenario, checks[-1], s, checks, calibration) for s in range(seeds)]
+    jobs += [(scenario, checks[-1], s, checks, None, True) for s in range(seeds)]
+    res = run_many(jobs, workers)
+    arms = {"model": res[:seeds], "physics": res[seeds:]}
+    out: dict = {"physics_score_at": {}, "learn_s_at": {}, "model_cost_at": {}}
+    for g in map(str, checks):
+        at_g = {a: [r["physics_at"][int(g)] for r in rows] for a, rows in arms.items()}
+        out["physics_score_at"][g] = {a: summary(v) for a, v in at_g.items()}
+        out["learn_s_at"][g] = {a: summary([r["learn_s_at"][int(g)] for r in rows]) for a, rows in arms.items()}
+        out["model_cost_at"][g] = summary([p - m for p, m in zip(at_g["physics"], at_g["model"], strict=True)])
+    # the model's own score of each arm's strategies: where the physics arm's are rated below the model arm's,
+    # the model misranks what works in physics
+    out["model_score_at"] = {str(g): {a: summary([r["at"][g] for r in rows]) for a, rows in arms.items()} for g in checks}
+    if calibration:
+        out["refits"] = [r["refits"] for r in arms["model"]]
+    return out
 
 
 def ablation_study(scenario: Scenario, seeds: int, generations: int, workers: int) -> dict:
