@@ -91,6 +91,24 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
     assert main(["peer", "--move-to", "450", "--out", str(tmp_path)]) == 2
 
 
+def test_the_ceiling_race_lets_both_learners_practise_in_physics(tmp_path, capsys) -> None:
+    """``anytime peer --model physics``: no model is made, PPO steps the physics env, and SAMUEL's fitness is
+    its physics payoff (the learner's side is held by test_learning's practise_in test)."""
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    from anytime_learning.experiments.cli.commands import main
+    from anytime_learning.experiments.peer import ppo
+
+    argv = ["peer", "--budget-s", "3", "--eval-every-s", "1", "--recover-s", "0", "--envs", "8", "--model", "physics"]
+    assert main([*argv, "--out", str(tmp_path), "--json"]) == 0
+    peer = json.loads((tmp_path / "peer.json").read_text())
+    assert peer["model"] == "physics" and peer["learned_on"] == {"model": "physics"} and peer["calibration_s"] < 0.5
+    assert all(0 <= peer[w]["final"]["physics"] <= 1 for w in ("ppo", "samuel"))
+    net = ppo.make(load("normal"), ppo.PeerConfig(num_envs=4, world="physics"), 0)
+    assert net.get_env().get_attr("world") == ["physics"] * 4
+
+
 def test_scoring_samuel_during_the_race_leaves_its_learning_untouched() -> None:
     from anytime_learning.experiments.peer.race import samuel_phase
     from anytime_learning.experiments.runtime.build import new_learner

@@ -473,7 +473,8 @@ def _peer_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--move-to", default="450,10", help="MEAN,SD of the target's speed after the budget")
     p.add_argument("--threads", type=_threads, default=1, help="threads for each learner: PPO's torch, SAMUEL's playout")
     p.add_argument("--model", default="calibrate", help="the model both learn on: calibrate (its seconds count in "
-                                                        "each budget), plain or MODEL.yaml (as for learn)")  # fmt: skip
+                                                        "each budget), plain or MODEL.yaml (as for learn); physics: both "
+                                                        "practise in the physics world itself (a ceiling)")  # fmt: skip
     p.add_argument("--seed", type=_nonneg, default=0)
     _writes(p, "out/peer")
     p.add_argument("--json", action="store_true")
@@ -525,7 +526,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
         raise ConfigError(f"--recover-s {a.recover_s}: out of range; allowed: 0 (no recovery) to 86,400 seconds")
     move = _pair(a.move_to, "--move-to")
     scenario = sc.load(a.scenario)
-    if a.model not in ("calibrate", "plain"):
+    if a.model not in ("calibrate", "plain", "physics"):
         from ..studies.diagnose import load_model
 
         load_model(a.model)  # a bad model file is refused before --out is claimed

@@ -35,6 +35,7 @@ class PeerConfig:
     eval_every_s: float = 5.0
     eval_episodes: int = 1000
     torch_threads: int = 1
+    world: str = "model"  # where PPO practises: the model, or the physics world itself (the race's ceiling)
 
 
 class GreedyPolicy(Policy):
@@ -109,7 +110,7 @@ def sb3_env(env: TrackingVecEnv) -> Any:
 
 
 def make(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
-    """An untrained PPO on the model world's vector env."""
+    """An untrained PPO on the vector env of ``config.world``."""
     import torch
     from stable_baselines3 import PPO
 
@@ -126,7 +127,7 @@ def retarget(model: Any, scenario: Scenario, config: PeerConfig, seed: int) -> N
 
 
 def _venv(scenario: Scenario, config: PeerConfig, seed: int) -> Any:
-    venv = sb3_env(TrackingVecEnv(scenario, "model", config.num_envs))
+    venv = sb3_env(TrackingVecEnv(scenario, config.world, config.num_envs))
     venv.seed(seed)
     return venv
 

@@ -3,7 +3,8 @@
 Each learner runs alone, one after the other, on one core by default (PPO with one torch thread, SAMUEL in
 one thread); ``--threads N`` gives both N (torch's threads; SAMUEL's playout of model episodes). Both learn on
 the same model (``--model``: ``calibrate``, the default, fits the scenario's model to 30 logged physics
-episodes with the gap diagnosis; ``plain``; or a MODEL.yaml). The calibration is done once and its seconds
+episodes with the gap diagnosis; ``plain``; or a MODEL.yaml; or ``physics``, the ceiling, where both practise in
+the physics world itself, as the anytime system never does). The calibration is done once and its seconds
 count against each learner's budget: the race is over one wall-time budget per learner, calibration
 included. At fixed steps of its own learning time each one's current answer is scored on ``anytime
 evaluate``'s episodes in both worlds; scoring is not counted as learning time. After the budget the target
@@ -13,6 +14,7 @@ for ``recover_s`` seconds.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from typing import Any
@@ -21,7 +23,7 @@ from ...learning.samuel import Learner
 from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
-from ..runtime.build import new_learner
+from ..runtime.build import make_world, new_learner
 from ..studies.learn import advance, with_model
 from ..studies.learning import at
 
@@ -64,11 +66,15 @@ def samuel_phase(learner: Learner, scenario: Scenario, budget_s: float, every_s:
 
 
 def samuel(learned_on: Scenario, budget_s: float, every_s: float, episodes: int, seed: int, calib_s: float = 0.0,
-           report: Callable[[dict], None] | None = None, threads: int = 1) -> tuple[Learner, dict]:  # fmt: skip
-    """SAMUEL with the defaults of ``anytime learn`` on ``learned_on``'s model, until ``budget_s`` seconds
-    (the ``calib_s`` spent making that model included)."""
+           report: Callable[[dict], None] | None = None, threads: int = 1,
+           world: str = "model") -> tuple[Learner, dict]:  # fmt: skip
+    """SAMUEL with the defaults of ``anytime learn`` on ``learned_on``'s model (or, with ``world="physics"``,
+    practising in the physics world itself), until ``budget_s`` seconds (the ``calib_s`` spent making that model
+    included)."""
     learner = new_learner(learned_on, seed)
     learner.threads = threads
+    if world == "physics":
+        learner.practise_in(make_world(learned_on, "physics"))
     curve = samuel_phase(learner, learned_on, budget_s, every_s, episodes, seed, calib_s, report)
     return learner, {"curve": curve, **summary(curve)}
 
@@ -113,7 +119,10 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
         return lambda r: say(f"{who:>16}: {r['train_s']:6.1f} s {r['timesteps']:>11,} steps  model {r['model']:.3f}  "
                              f"physics {r['physics']:.3f}")  # fmt: skip
 
-    learned_on, info, _ = with_model(scenario, model, seed=seed)  # both learn on the first fit: no refits
+    if model == "physics":  # the ceiling: both practise in the world they are scored in
+        learned_on, info, config = scenario, {"model": "physics"}, dataclasses.replace(config, world="physics")
+    else:
+        learned_on, info, _ = with_model(scenario, model, seed=seed)  # both learn on the first fit: no refits
     calib_s = time.perf_counter() - t0
     say(f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")
     out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS), "model": model,
@@ -122,7 +131,7 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
     curve = ppo.phase(net, learned_on, config, config.budget_s, seed, reporter("PPO"), start_s=calib_s)
     out["ppo"] = {"curve": curve, **summary(curve)}
     learner, out["samuel"] = samuel(learned_on, config.budget_s, config.eval_every_s, config.eval_episodes, seed,
-                                    calib_s, reporter("SAMUEL"), config.torch_threads)  # fmt: skip
+                                    calib_s, reporter("SAMUEL"), config.torch_threads, config.world)  # fmt: skip
     if recover_s > 0:
         after = at(learned_on, move_to.mean, move_to.sd)
         ppo.retarget(net, after, config, seed)

@@ -50,12 +50,14 @@ def figure(result: dict, path: Path) -> None:
         ax.set_ylabel("physics payoff (1000 episodes)")
         if ax.get_legend_handles_labels()[0]:  # the recovery panel is empty with --recover-s 0
             ax.legend(loc="lower right", fontsize=8)
-    axes[0].set_xlabel(f"learning seconds (both include making the {result.get('model', 'calibrate')} model)")
+    made = result.get("model", "calibrate")
+    axes[0].set_xlabel("learning seconds, in the physics world itself" if made == "physics"
+                       else f"learning seconds (both include making the {made} model)")  # fmt: skip
     axes[1].set_xlabel("model env-steps played (log)")
     axes[1].set_xscale("log")
     rec = result.get("recovery")
     axes[2].set_xlabel(f"seconds after the target moves to ({rec['target'][0]:g}, {rec['target'][1]:g})" if rec else "")
-    axes[0].set_title(f"learning on the model, {result['budget_s']:g} s each")
+    axes[0].set_title(f"learning {'in physics' if made == 'physics' else 'on the model'}, {result['budget_s']:g} s each")
     axes[1].set_title("the same, against steps")
     axes[2].set_title("recovery" if rec else "recovery: not run")
     fig.tight_layout()
