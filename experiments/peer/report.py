@@ -53,7 +53,7 @@ def figure(result: dict, path: Path) -> None:
     made = result.get("model", "calibrate")
     axes[0].set_xlabel("learning seconds, in the physics world itself" if made == "physics"
                        else f"learning seconds (both include making the {made} model)")  # fmt: skip
-    axes[1].set_xlabel("model env-steps played (log)")
+    axes[1].set_xlabel(f"{'physics' if made == 'physics' else 'model'} env-steps played (log)")
     axes[1].set_xscale("log")
     rec = result.get("recovery")
     axes[2].set_xlabel(f"seconds after the target moves to ({rec['target'][0]:g}, {rec['target'][1]:g})" if rec else "")
