@@ -151,7 +151,8 @@ class Learner:
     def practise_in(self, world: Mover) -> None:
         """Play every episode in ``world`` from now on, in place of the model: the ceiling study's arm that
         practises in the physics world itself, to measure what the model costs the learner there. Nothing of
-        the anytime system calls it; a refit or a restart goes back to the model."""
+        the anytime system calls it. A restart on a new target stays in ``world`` (the ceiling race's recovery);
+        only a new model (:meth:`use_model`, or a restart given one) goes back to a model."""
         self._world = world
 
     def _model_world(self, model: ModelParams) -> KinematicModel:

@@ -262,6 +262,18 @@ def test_a_second_process_on_the_same_out_stops_naming_the_holder(tmp_path) -> N
     assert json.loads((out / "results.json").read_text())["blocks"]
 
 
+def test_a_refused_command_leaves_no_folder_it_made_and_keeps_the_users(tmp_path) -> None:
+    """A bad --model is found after --out is claimed: the folder the command made goes again, lock and all; a
+    folder the user made stays, with nothing of the run in it but the lock."""
+    new, mine = tmp_path / "new" / "run", tmp_path / "mine"
+    mine.mkdir()
+    for out in (new, mine):
+        refused(cli("learn", "--generations", "2", "--out", out, "--model", str(tmp_path / "no.yaml")), "no.yaml")
+        refused(cli("learn", "--generations", "2", "--out", out, "--model", "physics"), "--model physics", "calibrate")
+    assert not new.exists() and new.parent.is_dir()
+    assert [p.name for p in mine.iterdir()] == [".anytime.lock"]
+
+
 def test_a_folder_with_a_users_files_is_refused_unless_forced(tmp_path) -> None:
     out = tmp_path / "mine"
     out.mkdir()

@@ -167,6 +167,14 @@ def test_a_learner_practising_in_physics_scores_its_strategies_there(normal) -> 
     expected = rollout(world, policy, normal.world.task, normal.world.target, noise.repeat(6)).payoff.reshape(6, 20)
     assert np.array_equal(practised, expected)
     assert not np.array_equal(practised, on_model)
+    # a restart on a new target (the ceiling race's recovery) goes on practising in physics
+    learner.restart(TargetSpeed(450.0, 10.0))
+    twin.bit_generator.state = learner.rng.bit_generator.state
+    after, _ = learner.evaluate(pop, 20)
+    noise = draw_noise(twin, 20, normal.world.task.steps)
+    policy = DecisionMaker(pop, normal.learning.decision).policy(np.repeat(np.arange(6), 20), normal.world.task.steps, twin)
+    expected = rollout(world, policy, normal.world.task, TargetSpeed(450.0, 10.0), noise.repeat(6)).payoff.reshape(6, 20)
+    assert np.array_equal(after, expected)
 
 
 def test_the_ceiling_study_runs_both_arms_on_the_same_seeds(capsys, tmp_path) -> None:

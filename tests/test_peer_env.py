@@ -92,19 +92,21 @@ def test_peer_command_runs_on_a_tiny_budget_where_the_rl_extra_is_installed(tmp_
 
 
 def test_the_ceiling_race_lets_both_learners_practise_in_physics(tmp_path, capsys) -> None:
-    """``anytime peer --model physics``: no model is made, PPO steps the physics env, and SAMUEL's fitness is
-    its physics payoff (the learner's side is held by test_learning's practise_in test)."""
+    """``anytime peer --model physics``: no model is made, both practise in physics before and after the move (the
+    written config says so), and PPO steps the physics env (SAMUEL's side: test_learning's practise_in test)."""
     pytest.importorskip("stable_baselines3")
     import json
 
     from anytime_learning.experiments.cli.commands import main
     from anytime_learning.experiments.peer import ppo
 
-    argv = ["peer", "--budget-s", "3", "--eval-every-s", "1", "--recover-s", "0", "--envs", "8", "--model", "physics"]
+    argv = ["peer", "--budget-s", "3", "--eval-every-s", "1", "--recover-s", "1", "--envs", "8", "--model", "physics"]
     assert main([*argv, "--out", str(tmp_path), "--json"]) == 0
     peer = json.loads((tmp_path / "peer.json").read_text())
     assert peer["model"] == "physics" and peer["learned_on"] == {"model": "physics"} and peer["calibration_s"] < 0.5
+    assert peer["config"]["world"] == "physics"
     assert all(0 <= peer[w]["final"]["physics"] <= 1 for w in ("ppo", "samuel"))
+    assert all(0 <= peer["recovery"][w]["final"]["physics"] <= 1 for w in ("ppo", "samuel"))
     net = ppo.make(load("normal"), ppo.PeerConfig(num_envs=4, world="physics"), 0)
     assert net.get_env().get_attr("world") == ["physics"] * 4
 

@@ -31,7 +31,7 @@ def test_the_boat_learning_curve_holds_its_physics_figures_and_the_model_costs_i
     """`anytime study-learning ceiling --seeds 5 --generations 100,400,1600` on the boat. Its model arm is the
     learning curve, calibrated and refitted as ``anytime learn`` is: the README's physics scores less 0.03, and no
     seed's model flattering it by over 0.05. Its physics arm (SAMUEL practising in the physics world itself) gains
-    over the model arm no more than 0.03 at 1600 generations, on the mean: the README's "the model costs SAMUEL
+    over the model arm, or loses to it, no more than 0.03 at 1600 generations, on the mean: the README's "the model costs SAMUEL
     nothing material on the boat" (it measured +0.004)."""
     from anytime_learning.experiments.config.scenario import load
     from anytime_learning.experiments.studies import learning as ls
@@ -44,4 +44,5 @@ def test_the_boat_learning_curve_holds_its_physics_figures_and_the_model_costs_i
         assert score[g]["mean"] >= readme - 0.03, (g, score[g])
     gaps = [m - p for m, p in zip(res["model_score_at"]["1600"]["model"]["runs"], score["1600"]["runs"], strict=True)]
     assert max(gaps) <= 0.05, gaps
-    assert res["model_cost_at"]["1600"]["mean"] <= 0.03, res["model_cost_at"]["1600"]
+    assert abs(res["model_cost_at"]["1600"]["mean"]) <= 0.03, res["model_cost_at"]["1600"]
+    assert res["physics_score_at"]["1600"]["physics"]["runs"] != score["1600"]["runs"]  # two arms, not one twice

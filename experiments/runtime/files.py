@@ -146,6 +146,7 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out: {out} is a file, not a folder")
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
@@ -183,7 +184,13 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
     finally:
         _claimed.pop(root, None)
         _locks.pop(root, None)
-        os.close(fd)  # releases the lock
+        if created and [p.name for p in root.iterdir()] == [LOCK]:  # a command that wrote nothing leaves no folder
+            (root / LOCK).unlink(missing_ok=True)
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                root.rmdir()
+        else:
+            os.close(fd)  # releases the lock
 
 
 def _alive(pid: int) -> bool:

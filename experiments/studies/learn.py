@@ -15,6 +15,7 @@ from ...learning.samuel import Learner
 from ...monitor.config import CALIBRATION_EPISODES
 from ..config.scenario import Scenario, config_hash
 from ..config.scenario import dump as dump_scenario
+from ..config.schema import ConfigError
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
 from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
@@ -48,6 +49,9 @@ def with_model(
     diagnose`` writes it). The calibration, if any, is what ``learn`` refits with."""
     if spec == "plain":
         return scenario, {"model": "plain"}, None
+    if spec == "physics":
+        raise ConfigError("--model physics: only for anytime peer (its ceiling race); allowed here: calibrate, plain "
+                          "or MODEL.yaml")  # fmt: skip
     cal = None
     if spec == "calibrate":
         cal = Calibration(scenario, CALIBRATION_EPISODES if episodes is None else episodes, seed)

@@ -125,8 +125,8 @@ def ceiling_study(
         out["physics_score_at"][g] = {a: summary(v) for a, v in at_g.items()}
         out["learn_s_at"][g] = {a: summary([r["learn_s_at"][int(g)] for r in rows]) for a, rows in arms.items()}
         out["model_cost_at"][g] = summary([p - m for p, m in zip(at_g["physics"], at_g["model"], strict=True)])
-    # the model's own score of each arm's strategies: where the physics arm's are rated below the model arm's,
-    # the model misranks what works in physics
+    # each arm's strategies scored on its own last model: the model arm's on its last refit, the physics arm's on
+    # the scenario's model (with a calibration, its first fit: that arm never refits)
     out["model_score_at"] = {str(g): {a: summary([r["at"][g] for r in rows]) for a, rows in arms.items()} for g in checks}
     if calibration:
         out["refits"] = [r["refits"] for r in arms["model"]]

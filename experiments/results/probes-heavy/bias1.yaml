@@ -1,0 +1,3 @@
+extends: ../robust-ablation/heavy.yaml
+learning:
+  bid_bias: 1.0

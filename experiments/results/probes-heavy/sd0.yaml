@@ -1,0 +1,3 @@
+extends: ../robust-ablation/heavy.yaml
+learning:
+  sd_weight: 0.0
