@@ -1,0 +1,109 @@
+name: ppo-tree-16
+rules:
+- if:
+    last_turn: [-90, -45]
+    range: [0, 750]
+  then: {turn: -90, speed: 0}
+  strength: 0.5
+  sd: 0.0
+- if:
+    last_turn: [-20, 90]
+    range: [0, 750]
+  then: {turn: 90, speed: 0}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [0, 0]
+    range: [1000, 1000]
+  then: {turn: -20, speed: 150}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [45, 180]
+    range: [1000, 1000]
+  then: {turn: 90, speed: 150}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [225, 270]
+    range: [1000, 1000]
+  then: {turn: -90, speed: 150}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [315, 315]
+    range: [1000, 1000]
+  then: {turn: -20, speed: 150}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [0, 0]
+    range: [1250, 1250]
+  then: {turn: 0, speed: 300}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [45, 180]
+    range: [1250, 1250]
+  then: {turn: 20, speed: 300}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    heading: [225, 315]
+    range: [1250, 1250]
+  then: {turn: -20, speed: 300}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [45, 45]
+    range: [1000, 1250]
+  then: {turn: 90, speed: 300}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [90, 135]
+    range: [1000, 1250]
+  then: {turn: 90, speed: 450}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    speed: [0, 800]
+    range: [1500, 3000]
+  then: {turn: 0, speed: 600}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [0, 0]
+    speed: [850, 1000]
+    range: [1500, 3000]
+  then: {turn: 20, speed: 600}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [45, 135]
+    range: [1500, 3000]
+  then: {turn: 90, speed: 450}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [180, 315]
+    heading: [0, 135]
+    range: [1000, 3000]
+  then: {turn: 90, speed: 0}
+  strength: 0.5
+  sd: 0.0
+- if:
+    bearing: [180, 315]
+    heading: [180, 315]
+    range: [1000, 3000]
+  then: {turn: -90, speed: 450}
+  strength: 0.5
+  sd: 0.0
