@@ -1,0 +1,3 @@
+extends: ../robust-ablation/heavy.yaml
+learning:
+  episodes: 100
