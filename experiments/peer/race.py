@@ -124,7 +124,8 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
     else:
         learned_on, info, _ = with_model(scenario, model, seed=seed)  # both learn on the first fit: no refits
     calib_s = time.perf_counter() - t0
-    say(f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")
+    say("model: none, both practise in the physics world itself (the ceiling)" if model == "physics"
+        else f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")  # fmt: skip
     out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS), "model": model,
                  "calibration_s": calib_s, "learned_on": info}  # fmt: skip
     net = ppo.make(learned_on, config, seed)
