@@ -156,25 +156,28 @@ def test_a_learner_practising_in_physics_scores_its_strategies_there(normal) -> 
     world = PhysicsWorld(normal.world.physics)
     learner = new_learner(normal, seed=3)
     pop = [s.copy() for s in learner.state.population[:6]]
-    twin = np.random.Generator(np.random.PCG64())
-    twin.bit_generator.state = learner.rng.bit_generator.state
+    steps = normal.world.task.steps
+
+    def in_physics(state: dict, target: TargetSpeed) -> np.ndarray:
+        """What ``learner.evaluate(pop, 20)`` plays from generator state ``state``, played in physics here."""
+        twin = np.random.Generator(np.random.PCG64())
+        twin.bit_generator.state = state
+        noise = draw_noise(twin, 20, steps)
+        policy = DecisionMaker(pop, normal.learning.decision).policy(np.repeat(np.arange(6), 20), steps, twin)
+        return rollout(world, policy, normal.world.task, target, noise.repeat(6)).payoff.reshape(6, 20)
+
+    start = learner.rng.bit_generator.state
     on_model, _ = learner.evaluate(pop, 20)
-    learner.rng.bit_generator.state = twin.bit_generator.state
+    learner.rng.bit_generator.state = start
     learner.practise_in(world)
     practised, _ = learner.evaluate(pop, 20)
-    noise = draw_noise(twin, 20, normal.world.task.steps)
-    policy = DecisionMaker(pop, normal.learning.decision).policy(np.repeat(np.arange(6), 20), normal.world.task.steps, twin)
-    expected = rollout(world, policy, normal.world.task, normal.world.target, noise.repeat(6)).payoff.reshape(6, 20)
-    assert np.array_equal(practised, expected)
+    assert np.array_equal(practised, in_physics(start, normal.world.target))
     assert not np.array_equal(practised, on_model)
     # a restart on a new target (the ceiling race's recovery) goes on practising in physics
     learner.restart(TargetSpeed(450.0, 10.0))
-    twin.bit_generator.state = learner.rng.bit_generator.state
+    start = learner.rng.bit_generator.state
     after, _ = learner.evaluate(pop, 20)
-    noise = draw_noise(twin, 20, normal.world.task.steps)
-    policy = DecisionMaker(pop, normal.learning.decision).policy(np.repeat(np.arange(6), 20), normal.world.task.steps, twin)
-    expected = rollout(world, policy, normal.world.task, TargetSpeed(450.0, 10.0), noise.repeat(6)).payoff.reshape(6, 20)
-    assert np.array_equal(after, expected)
+    assert np.array_equal(after, in_physics(start, TargetSpeed(450.0, 10.0)))
 
 
 def test_the_ceiling_study_runs_both_arms_on_the_same_seeds(capsys, tmp_path) -> None:

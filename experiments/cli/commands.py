@@ -532,12 +532,11 @@ def cmd_peer(a: argparse.Namespace) -> int:
         load_model(a.model)  # a bad model file is refused before --out is claimed
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
-                        eval_every_s=a.eval_every_s, torch_threads=a.threads,
-                        world="physics" if a.model == "physics" else "model")  # fmt: skip
+                        eval_every_s=a.eval_every_s, torch_threads=a.threads)  # fmt: skip
     say = None if a.json else (lambda line: print(f"peer: {line}", flush=True))
     with claim(out, a.force):
         result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say, a.model)
-        write(out, result, scenario, config)
+        write(out, result, scenario)
     brief = {k: {"final": result[k]["final"], "time_to": result[k]["time_to"]} for k in ("ppo", "samuel")}
     if "recovery" in result:
         brief["recovery"] = {k: {f: result["recovery"][k][f] for f in ("at_change", "recovered_s", "final")}

@@ -109,7 +109,8 @@ def recovered(curve: list[dict]) -> dict:
 def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: TargetSpeed,
          progress: Callable[[str], None] | None = None, model: str = "calibrate") -> dict:  # fmt: skip
     """The model both learn on (timed), then PPO and SAMUEL, each until ``config.budget_s`` seconds
-    with that time included; then each recovers from ``move_to``."""
+    with that time included; then each recovers from ``move_to``. The result holds the config as it ran
+    (``world`` follows ``model``)."""
     from . import ppo
 
     t0 = time.perf_counter()
@@ -119,15 +120,16 @@ def race(scenario: Scenario, config: Any, seed: int, recover_s: float, move_to: 
         return lambda r: say(f"{who:>16}: {r['train_s']:6.1f} s {r['timesteps']:>11,} steps  model {r['model']:.3f}  "
                              f"physics {r['physics']:.3f}")  # fmt: skip
 
+    config = dataclasses.replace(config, world="physics" if model == "physics" else "model")  # the one place it is set
     if model == "physics":  # the ceiling: both practise in the world they are scored in
-        learned_on, info, config = scenario, {"model": "physics"}, dataclasses.replace(config, world="physics")
+        learned_on, info = scenario, {"model": "physics"}
     else:
         learned_on, info, _ = with_model(scenario, model, seed=seed)  # both learn on the first fit: no refits
     calib_s = time.perf_counter() - t0
     say("model: none, both practise in the physics world itself (the ceiling)" if model == "physics"
         else f"model: {model} ({calib_s:.1f} s, counted in each learner's budget)")  # fmt: skip
-    out: dict = {"seed": seed, "budget_s": config.budget_s, "levels": list(LEVELS), "model": model,
-                 "calibration_s": calib_s, "learned_on": info}  # fmt: skip
+    out: dict = {"config": dataclasses.asdict(config), "seed": seed, "budget_s": config.budget_s,
+                 "levels": list(LEVELS), "model": model, "calibration_s": calib_s, "learned_on": info}  # fmt: skip
     net = ppo.make(learned_on, config, seed)
     curve = ppo.phase(net, learned_on, config, config.budget_s, seed, reporter("PPO"), start_s=calib_s)
     out["ppo"] = {"curve": curve, **summary(curve)}

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import io
-from dataclasses import asdict
 from pathlib import Path
-from typing import Any
 
 from matplotlib.figure import Figure
 
@@ -51,13 +49,14 @@ def figure(result: dict, path: Path) -> None:
         if ax.get_legend_handles_labels()[0]:  # the recovery panel is empty with --recover-s 0
             ax.legend(loc="lower right", fontsize=8)
     made = result.get("model", "calibrate")
-    axes[0].set_xlabel("learning seconds, in the physics world itself" if made == "physics"
+    world = "physics" if made == "physics" else "model"
+    axes[0].set_xlabel("learning seconds, in the physics world itself" if world == "physics"
                        else f"learning seconds (both include making the {made} model)")  # fmt: skip
-    axes[1].set_xlabel(f"{'physics' if made == 'physics' else 'model'} env-steps played (log)")
+    axes[1].set_xlabel(f"{world} env-steps played (log)")
     axes[1].set_xscale("log")
     rec = result.get("recovery")
     axes[2].set_xlabel(f"seconds after the target moves to ({rec['target'][0]:g}, {rec['target'][1]:g})" if rec else "")
-    axes[0].set_title(f"learning {'in physics' if made == 'physics' else 'on the model'}, {result['budget_s']:g} s each")
+    axes[0].set_title(f"learning {'in physics' if world == 'physics' else 'on the model'}, {result['budget_s']:g} s each")
     axes[1].set_title("the same, against steps")
     axes[2].set_title("recovery" if rec else "recovery: not run")
     fig.tight_layout()
@@ -66,9 +65,9 @@ def figure(result: dict, path: Path) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
-def write(out: Path, result: dict, scenario: Scenario, config: Any) -> None:
+def write(out: Path, result: dict, scenario: Scenario) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "config.yaml", dump(scenario))
     write_text_atomic(out / "curve.csv", csv_text(result))
     figure(result, out / "peer.png")
-    write_json_atomic(out / "peer.json", {"config": asdict(config), **result})  # last: its presence means complete
+    write_json_atomic(out / "peer.json", result)  # last: its presence means complete

@@ -10,6 +10,7 @@ import copy
 import dataclasses
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from ...agents.defaults import default_strategies
 from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
-from ..runtime.build import new_learner
+from ..runtime.build import make_world, new_learner
 from ..runtime.files import write_json_atomic
 from ..runtime.progress import bar
 from .calibration import Calibration
@@ -46,22 +47,31 @@ def ablated(scenario: Scenario, name: str) -> Scenario:
     return dataclasses.replace(scenario, learning=lc)
 
 
-def _learn_one(args: tuple) -> dict:
-    scenario, generations, seed, checkpoints, *rest = args
-    calibration = copy.deepcopy(rest[0]) if rest and rest[0] is not None else None  # each seed refits on its own
-    practise = len(rest) > 1 and rest[1]  # the ceiling's arm: every episode played in the physics world
+@dataclass(frozen=True)
+class Job:
+    """One learner run of a study: learned to each of ``checkpoints`` (ascending) and scored there in both worlds;
+    with a ``calibration``, refitted as ``anytime learn`` does; ``in_physics``, practising in the physics world."""
+
+    scenario: Scenario
+    seed: int
+    checkpoints: list[int]
+    calibration: Calibration | None = None
+    in_physics: bool = False
+
+
+def _learn_one(job: Job) -> dict:
+    scenario, seed = job.scenario, job.seed
+    calibration = copy.deepcopy(job.calibration)  # each seed refits on its own strategies
     marks: dict[int, float] = {}
     physics: dict[int, float] = {}
     seconds: dict[int, float] = {}
     r, spent = None, 0.0
-    first = None
-    if practise:
-        from ...world.physics import PhysicsWorld  # lazy: the other studies' workers need no engine for it
-
-        first = new_learner(scenario, seed)
-        first.practise_in(PhysicsWorld(scenario.world.physics))
-    for g in checkpoints:
-        r = learn(scenario, g, seed, score_episodes=1000, learner=first if r is None else r.learner, calibration=calibration)
+    learner = None
+    if job.in_physics:
+        learner = new_learner(scenario, seed)
+        learner.practise_in(make_world(scenario, "physics"))
+    for g in job.checkpoints:
+        r = learn(scenario, g, seed, score_episodes=1000, learner=learner if r is None else r.learner, calibration=calibration)
         spent += r.learn_s
         marks[g], physics[g], seconds[g] = r.model_score, r.physics_score, spent
     return {"seed": seed, "model_score": r.model_score, "physics_score": r.physics_score, "at": marks,
@@ -69,7 +79,7 @@ def _learn_one(args: tuple) -> dict:
             "refits": calibration.refits if calibration else []}  # fmt: skip
 
 
-def run_many(jobs: list[tuple], workers: int, progress: bool = True) -> list[dict]:
+def run_many(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]:
     """Every job's result, in the order of ``jobs``; one live display over the runs."""
     out: list[dict | None] = [None] * len(jobs)
     with bar(len(jobs), "runs", "run", progress) as display:
@@ -95,7 +105,7 @@ def curve_study(
     scenario: Scenario, seeds: int, generations: list[int], workers: int, calibration: Calibration | None = None
 ) -> dict:
     """Learning curves over seeds; with a ``calibration``, each seed refits its model as ``anytime learn`` does."""
-    res = run_many([(scenario, max(generations), s, sorted(generations), calibration) for s in range(seeds)], workers)
+    res = run_many([Job(scenario, s, sorted(generations), calibration) for s in range(seeds)], workers)
     defaults = ev.evaluate(default_strategies(), scenario, "model", 1000, 0).per_strategy()
     return {
         "defaults_model": {d.name: m for d, (m, _) in zip(default_strategies(), defaults, strict=True)},
@@ -115,8 +125,8 @@ def ceiling_study(
     The difference is what the model costs the learner; what the physics arm lacks is the learner's own limit.
     A diagnosis, not the system: the anytime system never learns in the physics world."""
     checks = sorted(generations)
-    jobs = [(scenario, checks[-1], s, checks, calibration) for s in range(seeds)]
-    jobs += [(scenario, checks[-1], s, checks, None, True) for s in range(seeds)]
+    jobs = [Job(scenario, s, checks, calibration) for s in range(seeds)]
+    jobs += [Job(scenario, s, checks, in_physics=True) for s in range(seeds)]
     res = run_many(jobs, workers)
     arms = {"model": res[:seeds], "physics": res[seeds:]}
     out: dict = {"physics_score_at": {}, "learn_s_at": {}, "model_cost_at": {}}
@@ -134,7 +144,7 @@ def ceiling_study(
 
 
 def ablation_study(scenario: Scenario, seeds: int, generations: int, workers: int) -> dict:
-    jobs = [(ablated(scenario, a), generations, s, [generations]) for a in ABLATIONS for s in range(seeds)]
+    jobs = [Job(ablated(scenario, a), s, [generations]) for a in ABLATIONS for s in range(seeds)]
     res = run_many(jobs, workers)
     out = {}
     for k, a in enumerate(ABLATIONS):
@@ -146,7 +156,7 @@ def ablation_study(scenario: Scenario, seeds: int, generations: int, workers: in
 
 def specialisation_study(scenario: Scenario, seeds: int, generations: int, workers: int) -> dict:
     """Learn in each environment; score every learned strategy in every environment, in physics."""
-    jobs = [(at(scenario, *ENVIRONMENTS[e]), generations, s, [generations]) for e in ENVIRONMENTS for s in range(seeds)]
+    jobs = [Job(at(scenario, *ENVIRONMENTS[e]), s, [generations]) for e in ENVIRONMENTS for s in range(seeds)]
     res = run_many(jobs, workers)
     learned = {e: [r["strategy"] for r in res[k * seeds : (k + 1) * seeds]] for k, e in enumerate(ENVIRONMENTS)}
     table: dict[str, dict] = {}
