@@ -274,6 +274,23 @@ def test_a_refused_command_leaves_no_folder_it_made_and_keeps_the_users(tmp_path
     assert [p.name for p in mine.iterdir()] == [".anytime.lock"]
 
 
+def test_a_second_learner_study_on_the_same_out_stops_while_the_first_runs(tmp_path) -> None:
+    """``study-learning`` holds its --out for the whole study, not only while it writes: the second one stops at once
+    and the first one's results are what the folder holds."""
+    out = tmp_path / "study"
+    first = subprocess.Popen([EXE, "study-learning", "curve", "--seeds", "1", "--generations", "400", "--workers", "1",
+                              "--model", "plain", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)  # fmt: skip
+    deadline = time.time() + 60
+    while not (out / ".anytime.lock").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    second = cli("study-learning", "curve", "--seeds", "1", "--generations", "2", "--model", "plain", "--out", out)
+    first.communicate(timeout=600)
+    assert first.returncode == 0
+    refused(second, "in use by another anytime process", f"pid {first.pid}")
+    assert list(json.loads((out / "curve.json").read_text())["model_score"]) == ["400"]
+
+
 def test_a_folder_with_a_users_files_is_refused_unless_forced(tmp_path) -> None:
     out = tmp_path / "mine"
     out.mkdir()

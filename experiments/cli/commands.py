@@ -148,23 +148,24 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     from ..studies.learn import with_model
 
     scenario = sc.load(a.scenario)
-    scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
     try:
         gens = [int(g) for g in a.generations.split(",")]
     except ValueError:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)") from None
     if not gens or min(gens) < 1:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
-    if a.kind == "curve":
-        res = ls.curve_study(scenario, a.seeds, gens, a.workers, calibration)
-    elif a.kind == "ceiling":
-        res = ls.ceiling_study(scenario, a.seeds, gens, a.workers, calibration)
-    elif a.kind == "ablation":
-        res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
-    else:
-        res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
-    res["learned_on"] = {k: v for k, v in model_info.items() if k != "refits"}  # each seed's are under "refits"
+    # held for the whole study, as the other commands hold theirs: a second study on the same --out stops at once
     with claim(Path(a.out), a.force) if a.out else contextlib.nullcontext():
+        scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
+        if a.kind == "curve":
+            res = ls.curve_study(scenario, a.seeds, gens, a.workers, calibration)
+        elif a.kind == "ceiling":
+            res = ls.ceiling_study(scenario, a.seeds, gens, a.workers, calibration)
+        elif a.kind == "ablation":
+            res = ls.ablation_study(scenario, a.seeds, gens[0], a.workers)
+        else:
+            res = ls.specialisation_study(scenario, a.seeds, gens[0], a.workers)
+        res["learned_on"] = {k: v for k, v in model_info.items() if k != "refits"}  # each seed's are under "refits"
         ls.write(Path(a.out) if a.out else None, a.kind, res)
     print(dumps(res, indent=1))
     return 0
