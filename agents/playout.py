@@ -23,8 +23,9 @@ from typing import NamedTuple
 import numpy as np
 
 from ..world import task as T
+from ..world.borrowed import borrowed
 from ..world.effects import delay_steps, range_bias
-from ..world.model import KinematicModel, step_kept
+from ..world.model import M_RESIDUAL, KinematicModel, move_one, step_kept
 from ..world.residual_terms import WIDTH
 from ..world.rollout import Mover, Outcome, Policy
 from .sensors import N_SENSORS, time_value
@@ -205,9 +206,17 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
 
     f = np.empty(4 * WIDTH)
 
-    def move(a, i):  # a closure: compiled inline, without passing the arrays
-        x, y, h, w, vx, vy, v = step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
-                                          vrel[a, i, 1], prev[a, i], cmd_h[a, i], cmd_s[a, i], m[member[i], a], f)  # fmt: skip
+    # Episodes member by member, each member's tables borrowed once per step (``world.borrowed``): a view per
+    # episode costs two atomic reference counts, and they were half the time of this loop.
+    by_member = lo + np.argsort(member[lo:hi], kind="mergesort")
+
+    def move(a, i, mr):  # a closure: compiled inline, without passing the arrays
+        if mr[M_RESIDUAL] == 0.0:  # nothing reads the kept commands: no view of them
+            x, y, h, w, vx, vy, v = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
+                                             vrel[a, i, 1], cmd_h[a, i], cmd_s[a, i], mr)  # fmt: skip
+        else:
+            x, y, h, w, vx, vy, v = step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0],
+                                              vrel[a, i, 1], prev[a, i], cmd_h[a, i], cmd_s[a, i], mr, f)  # fmt: skip
         pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1] = x, y, h, w, vx, vy
         speed[a, i] = v
 
@@ -215,7 +224,13 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
         T.read_sensors(c, z, rows[e], t, pos[:, e], heading[:, e], speed[it, e], bias, readings)
         decide(tb, SCALES, group[e], readings, t, t_values[t], last_turn[e], bid_bias, u[t, e] if drawn else u[t],
                Choice(out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e]))  # fmt: skip
-        for i in range(lo, hi):
+        j = -1
+        m_me, m_it = borrowed(m[0, me]), borrowed(m[0, it])
+        for k in range(hi - lo):
+            i = by_member[k]
+            if member[i] != j:
+                j = member[i]
+                m_me, m_it = borrowed(m[j, me]), borrowed(m[j, it])
             r = rows[i]
             cmd_h[me, i] = T.tracker_heading(heading[me, i], out_turn[i])
             cmd_s[me, i] = out_speed[i]
@@ -224,12 +239,14 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
                     c, mean, sd, True, pos[it, i, 0] - pos[me, i, 0], pos[it, i, 1] - pos[me, i, 1], cmd_h[it, i],
                     cmd_s[it, i], z, t, r,
                 )  # fmt: skip
-                move(it, i)
+                move(it, i, m_it)
             else:  # the shared path
-                o = paths[t, slot[i]]
-                pos[it, i, 0], pos[it, i, 1], heading[it, i], turn_rate[it, i] = o[0], o[1], o[2], o[3]
-                vrel[it, i, 0], vrel[it, i, 1], speed[it, i], cmd_h[it, i], cmd_s[it, i] = o[4], o[5], o[6], o[7], o[8]
+                w = slot[i]  # indexed in place: a view of the row would cost its reference counts per episode
+                pos[it, i, 0], pos[it, i, 1] = paths[t, w, 0], paths[t, w, 1]
+                heading[it, i], turn_rate[it, i] = paths[t, w, 2], paths[t, w, 3]
+                vrel[it, i, 0], vrel[it, i, 1], speed[it, i] = paths[t, w, 4], paths[t, w, 5], paths[t, w, 6]
+                cmd_h[it, i], cmd_s[it, i] = paths[t, w, 7], paths[t, w, 8]
                 for q in range(depth):
-                    prev[it, i, q, 0], prev[it, i, q, 1] = o[9 + 2 * q], o[10 + 2 * q]
-            move(me, i)
+                    prev[it, i, q, 0], prev[it, i, q, 1] = paths[t, w, 9 + 2 * q], paths[t, w, 10 + 2 * q]
+            move(me, i, m_me)
         T.detect_and_track(c, z, rows[e], t, pos[:, e], speed[me, e], detected[e], detected_at[e], tracked[e])

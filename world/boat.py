@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .borrowed import borrowed
 from .params import BoatPair
 from .task import jit
 
@@ -94,8 +95,9 @@ def forces(st, goal, cmd_s, dt, p, extra, sway_keep, flow, out, mid):
     """Last pass: forces ``out`` (2, N, 5: fx, fy, torque, thrust, rudder) of every boat, from its state (2, N, 6),
     its frame's (cos, sin) in ``mid[..., 1:3]`` and the water's velocity ``flow`` (2, N, 2) at it."""
     for a in range(2):
+        pa = borrowed(p[a])  # one view per agent: a view per body would cost its reference counts on every call
         for i in range(st.shape[1]):
             out[a, i, 0], out[a, i, 1], out[a, i, 2], out[a, i, 3], out[a, i, 4] = force_one(
-                p[a], st[a, i, 0], st[a, i, 5], st[a, i, 3] - flow[a, i, 0], st[a, i, 4] - flow[a, i, 1], mid[a, i, 1],
+                pa, st[a, i, 0], st[a, i, 5], st[a, i, 3] - flow[a, i, 0], st[a, i, 4] - flow[a, i, 1], mid[a, i, 1],
                 mid[a, i, 2], goal[a, i], cmd_s[a, i], extra, sway_keep, dt,
             )  # fmt: skip

@@ -92,6 +92,36 @@ def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
     return Layout(step=step, **offsets)
 
 
+@cache
+def rotation_kept() -> bool:
+    """Whether a body's transform after ``cpSpaceStep`` holds the cosine and sine of its angle exactly as the
+    compiled kernels compute them (Chipmunk sets it from the new angle with the same libm): then a sub-step
+    reads its frame from the transform instead of computing it again. Checked on a few bodies and angles."""
+    if layout() is None:
+        return False
+    from pymunk._chipmunk import ffi
+
+    space = pymunk.Space()
+    bodies = [pymunk.Body(1.0, 1.0) for _ in range(6)]
+    space.add(*bodies)
+    for k, b in enumerate(bodies):
+        b.angle, b.angular_velocity = (k - 2.5) * 17.3 + 0.1, (k - 3) * 1.7
+    off = CHIPMUNK7_OFFSETS["transform"]
+    for _ in range(4):
+        space.step(0.37)
+        for b in bodies:
+            tr = np.frombuffer(ffi.buffer(ffi.cast("char *", b._body), off + 16), dtype=np.float64)[off // 8 :]
+            if tuple(tr) != cos_sin(b.angle):
+                return False
+    return True
+
+
+@jit
+def cos_sin(a: float) -> tuple[float, float]:
+    """The frame of angle ``a``, as every kernel computes it."""
+    return np.cos(a), np.sin(a)
+
+
 @jit
 def position(a: float, c: float, tx: float) -> float:
     """One coordinate of ``cpBodyGetPosition``: the origin through the body's transform, as Chipmunk computes it."""

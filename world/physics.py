@@ -142,8 +142,9 @@ class PhysicsWorld:
         self._flow[:] = self._flow_f[:2]  # a uniform current, once; a field is evaluated every sub-step
         self._wbuf = pb.Buffer()
 
-    def _direct_access(self, bodies: list[pymunk.Body]) -> tuple[int, int, np.ndarray, np.ndarray] | None:
-        """(space, cpSpaceStep, body addresses, field offsets) for ``_move_direct``, or ``None`` for the batch path.
+    def _direct_access(self, bodies: list[pymunk.Body]) -> tuple[int, int, np.ndarray, np.ndarray, bool] | None:
+        """(space, cpSpaceStep, body addresses, field offsets, whether a sub-step may read its frame from the
+        bodies' transforms) for ``_move_direct``, or ``None`` for the batch path.
 
         The batch path's order is the space's iteration order; the direct path must see the same."""
         lay = CP.layout()
@@ -155,7 +156,8 @@ class PhysicsWorld:
             return None  # the static body (obstacles) comes after the agents; nothing moves it
         addr = np.array([CP.address(b._body) for b in bodies], dtype=np.int64).reshape(2, -1)
         offsets = np.array([lay.transform, lay.v, lay.f, lay.a, lay.w, lay.t], dtype=np.int64)
-        return CP.address(self.space._space), lay.step, addr, offsets
+        framed = self.params.vehicle == "boat" and CP.rotation_kept()  # the boat's frame is its angle's (cos, sin)
+        return CP.address(self.space._space), lay.step, addr, offsets, framed
 
     def _read(self) -> None:
         self._rbuf.clear()
@@ -187,11 +189,11 @@ class PhysicsWorld:
         forces = Forces(self._dt, self._table, self._k1, self._k2, self._flow_f, self._uniform, ideal, self._origin,
                         self._out, self._mid, self._flow)  # fmt: skip
         if self._direct is not None:
-            space, step, bodies, offsets = self._direct
-            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, forces)
+            space, step, bodies, offsets, framed = self._direct
+            _move_direct(space, step, bodies, offsets, self._state, goal, cmd_speed, self.params.substeps, forces, framed)
         else:
             for _ in range(self.params.substeps):
-                _substep_forces(self._state, goal, cmd_speed, forces)
+                _substep_forces(self._state, goal, cmd_speed, forces, False)
                 self._force[:] = self._out[..., :3]
                 self._wbuf.clear()
                 self._wbuf.set_float_buf(self._all)
@@ -214,23 +216,24 @@ def _goal(st, cmd_h, heading):
 
 
 @T.jit
-def _substep_forces(st, goal, cmd_s, forces):
+def _substep_forces(st, goal, cmd_s, forces, framed):
     """Every body's force, torque and actuators for one sub-step into ``forces.out``, from the state and the water.
 
     In three passes over all bodies (the vehicle's frame angle, then every frame's cos and sin, then the forces),
     so the sine and cosine calls do not wait on each body's chain of dependent steps. A uniform ``flow`` is
-    filled once per batch; a field is evaluated at every body here."""
+    filled once per batch; a field is evaluated at every body here. ``framed``: the boat's frames are in ``mid``
+    already (``_move_direct`` read them from Chipmunk's transforms)."""
     dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow = forces
     if not uniform:
         flow_into(flow_f, st, origin, flow)
     if ideal:
         I.frames(st, goal, dt, p, out, mid)
-    else:
+    elif not framed:
         B.frames(st, mid)
-    for a in range(2):
-        for i in range(st.shape[1]):
-            mid[a, i, 1] = np.cos(mid[a, i, 0])
-            mid[a, i, 2] = np.sin(mid[a, i, 0])
+    if not framed:
+        for a in range(2):
+            for i in range(st.shape[1]):
+                mid[a, i, 1], mid[a, i, 2] = CP.cos_sin(mid[a, i, 0])
     if ideal:
         I.forces(st, cmd_s, dt, p, k1, k2, flow, out, mid)
     else:
@@ -238,15 +241,18 @@ def _substep_forces(st, goal, cmd_s, forces):
 
 
 @T.jit
-def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces):
-    """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out.
+def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces, framed):
+    """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out. With ``framed``
+    (the boat, where ``rotation_kept``), the frame of every sub-step after the first is read from the body's
+    transform, which Chipmunk has just set from the same angle with the same cosine and sine.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     dt, out = forces.dt, forces.out
-    for _ in range(substeps):
-        _substep_forces(st, goal, cmd_s, forces)
+    mid = forces.mid
+    for k in range(substeps):
+        _substep_forces(st, goal, cmd_s, forces, framed and k > 0)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]
@@ -263,3 +269,5 @@ def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces):
                 st[a, i, 3] = CP.load(b + v)
                 st[a, i, 4] = CP.load(b + v + 8)
                 st[a, i, 5] = CP.load(b + w)
+                if framed:
+                    mid[a, i, 0], mid[a, i, 1], mid[a, i, 2] = st[a, i, 0], CP.load(b + tr), CP.load(b + tr + 8)
