@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import task as T
+from .borrowed import borrowed
 from .effects import ACTUATOR, SensorBias, bound, current_velocity, delay_steps, drag_keep, range_bias, slip_keep
 from .params import ModelParams
 from .residual import correct_one, features_one, swing_one
@@ -172,10 +173,17 @@ def _move(pos, heading, turn_rate, speed, vrel, prev, cmd_h, cmd_s, tables, memb
     the rows ``tables[member[i]]``."""
     f = np.empty(4 * WIDTH)
     for a in range(2):
+        j, m = -1, borrowed(tables[0, a])
         for i in range(pos.shape[1]):
-            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = \
-                step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
-                          prev[a, i], cmd_h[a, i], cmd_s[a, i], tables[member[i], a], f)  # fmt: skip
+            if member[i] != j:  # a member's row borrowed once, not viewed per episode (``world.borrowed``)
+                j, m = member[i], borrowed(tables[member[i], a])
+            if m[M_RESIDUAL] == 0.0:  # nothing reads the kept commands: no view of them (step_kept's own first test)
+                out = move_one(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
+                               cmd_h[a, i], cmd_s[a, i], m)  # fmt: skip
+            else:
+                out = step_kept(pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1],
+                                prev[a, i], cmd_h[a, i], cmd_s[a, i], m, f)  # fmt: skip
+            pos[a, i, 0], pos[a, i, 1], heading[a, i], turn_rate[a, i], vrel[a, i, 0], vrel[a, i, 1], speed[a, i] = out
 
 
 @T.jit

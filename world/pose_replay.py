@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import task as T
-from .model import M_LAG, step_kept
+from .borrowed import borrowed
+from .model import M_LAG, M_RESIDUAL, move_one, step_kept
 from .residual_terms import WIDTH
 
 
@@ -24,6 +25,7 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
     steps, n = act_turn.shape
     f = np.empty(4 * WIDTH)
     kept = np.empty((int(m[M_LAG]), 2))  # the commands given before (world.model.step_kept)
+    mb, plain = borrowed(m), m[M_RESIDUAL] == 0.0  # the row borrowed: each call costs no reference counts
     for i in range(n):
         px = py = hd = vx = vy = np.nan
         kept[:, :] = np.nan
@@ -45,8 +47,8 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
             if seen[t, i]:
                 px, py, hd = meas[t, i, 0], meas[t, i, 1], meas[t, i, 2]
                 before = t
-            s = states[t, i]
-            s[0], s[1], s[2], s[3], s[4], s[5] = px, py, hd, vx + wx, vy + wy, tr
+            states[t, i, 0], states[t, i, 1], states[t, i, 2] = px, py, hd  # in place: a view costs reference counts
+            states[t, i, 3], states[t, i, 4], states[t, i, 5] = vx + wx, vy + wy, tr
             if t == steps:
                 break
             if t >= delay:
@@ -55,10 +57,12 @@ def replay_poses(meas, seen, act_turn, act_speed, delay, wx, wy, m, states, pred
                 turn, spd = 0.0, np.sqrt(vx * vx + vy * vy)
             ch = T.tracker_heading(hd, turn)
             cmd[t, i, 0], cmd[t, i, 1] = ch, spd
-            px, py, hd, tr, vx, vy, _ = step_kept(px, py, hd, tr, vx, vy, kept, ch, spd, m, f)
+            if plain:  # no residual reads the kept commands (step_kept's own first test)
+                px, py, hd, tr, vx, vy, _ = move_one(px, py, hd, tr, vx, vy, ch, spd, mb)
+            else:
+                px, py, hd, tr, vx, vy, _ = step_kept(px, py, hd, tr, vx, vy, kept, ch, spd, mb, f)
             gx, gy = vx + wx, vy + wy
-            p = pred[t, i]
-            p[0], p[1], p[2], p[3] = px, py, hd, np.sqrt(gx * gx + gy * gy)
+            pred[t, i, 0], pred[t, i, 1], pred[t, i, 2], pred[t, i, 3] = px, py, hd, np.sqrt(gx * gx + gy * gy)
 
 
 @T.jit
