@@ -17,7 +17,7 @@ import numpy as np
 
 from .borrowed import borrowed
 from .params import BoatPair
-from .task import jit
+from .task import inline, jit
 
 # Columns of the per-agent parameter table the kernels read.
 (B_MASS, B_MOMENT, B_THRUST, B_POWER, B_REVERSE, B_SURGE1, B_SURGE2, B_SWAY1, B_SWAY2, B_YAW1, B_YAW2, B_RUDDER,
@@ -32,7 +32,7 @@ def table(pair: BoatPair) -> np.ndarray:
     return np.array([row(pair.tracker), row(pair.target)], dtype=float)
 
 
-@jit
+@inline
 def damp(vel, k1, k2, inertia, dt):
     """A drag force on ``vel`` (linear plus quadratic), at most what stops that motion within one sub-step:
     drag never reverses a motion, which keeps stiff hulls stable at any sub-step."""
@@ -41,7 +41,7 @@ def damp(vel, k1, k2, inertia, dt):
     return -min(max(f, -cap), cap)
 
 
-@jit
+@inline
 def thrust_one(p, u, cmd_s):
     """The autopilot's thrust for forward water speed ``u``, within the force, power and reverse limits."""
     want = p[B_SURGE1] * cmd_s + p[B_SURGE2] * cmd_s * abs(cmd_s) + p[B_MASS] * p[B_KV] * (cmd_s - u)
@@ -53,7 +53,7 @@ def thrust_one(p, u, cmd_s):
     return min(max(want, lo), hi)
 
 
-@jit
+@inline
 def rudder_one(p, ang, w, goal, u):
     """The autopilot's rudder angle and the torque it makes: a PD heading loop asks for a torque, the rudder
     gives it as far as its angle and the flow past it (``u``) allow."""
@@ -67,7 +67,7 @@ def rudder_one(p, ang, w, goal, u):
     return delta, auth * delta
 
 
-@jit
+@inline
 def force_one(p, ang, w, vx, vy, c, s, goal, cmd_s, extra, sway_keep, dt):
     """Force (x, y), torque, thrust and rudder angle of one boat heading (c, s) with water-relative velocity
     (vx, vy). ``extra`` is added hull drag per unit speed (the drag effect), ``sway_keep`` the share of the

@@ -102,6 +102,7 @@ def draw_noise(rng: np.random.Generator, n: int, steps: int) -> EpisodeNoise:
 _TWO_PI = 2.0 * np.pi
 kernel_cache.register()  # before the first kernel: a cached kernel is keyed on every kernel source, not its own file
 jit = numba.njit(cache=True, nogil=True, fastmath=False)
+inline = numba.njit(cache=True, nogil=True, fastmath=False, inline="always")  # small kernels in hot loops
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
