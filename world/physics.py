@@ -166,11 +166,16 @@ class PhysicsWorld:
 
     def _publish(self) -> None:
         s = self._state
+        if self._uniform:  # one compiled pass (seven numpy calls cost about a tenth of a decision step)
+            self.heading, self.turn_rate, self.pos, self.vel, self.speed, self.actuators = _published(
+                s, self._origin, self._flow_f[0], self._flow_f[1], self._out
+            )
+            return
         self.heading = T.wrap_angle(s[..., 0])
         self.turn_rate = s[..., 5].copy()  # rad per step
         self.pos = s[..., 1:3] - self._origin[None]
         self.vel = s[..., 3:5].copy()
-        vrel = self.vel - (self._flow_f[:2] if self._uniform else flow_at(self._flow_f, self.pos))
+        vrel = self.vel - flow_at(self._flow_f, self.pos)
         self.speed = np.hypot(vrel[..., 0], vrel[..., 1])
         self.actuators = self._out[..., 3:5].copy()  # thrust and rudder angle (ideal: torque) of the last sub-step
 
@@ -201,6 +206,24 @@ class PhysicsWorld:
                 self.space.step(self._dt)
                 self._read()
         self._publish()
+
+
+@T.jit
+def _published(st, origin, wx, wy, out):
+    """What ``_publish`` shows, from the state (2, N, 6) in a uniform current (wx, wy): heading (wrapped), turn
+    rate, position (less the episode's origin), ground velocity, speed through the water, actuators."""
+    n = st.shape[1]
+    heading, turn_rate, speed = np.empty((2, n)), np.empty((2, n)), np.empty((2, n))
+    pos, vel, act = np.empty((2, n, 2)), np.empty((2, n, 2)), np.empty((2, n, 2))
+    for a in range(2):
+        for i in range(n):
+            heading[a, i] = T.wrap_round(st[a, i, 0])
+            turn_rate[a, i] = st[a, i, 5]
+            pos[a, i, 0], pos[a, i, 1] = st[a, i, 1] - origin[i, 0], st[a, i, 2] - origin[i, 1]
+            vel[a, i, 0], vel[a, i, 1] = st[a, i, 3], st[a, i, 4]
+            speed[a, i] = np.hypot(st[a, i, 3] - wx, st[a, i, 4] - wy)
+            act[a, i, 0], act[a, i, 1] = out[a, i, 3], out[a, i, 4]
+    return heading, turn_rate, pos, vel, speed, act
 
 
 @T.jit
