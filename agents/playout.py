@@ -209,6 +209,7 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
     # Episodes member by member, each member's tables borrowed once per step (``world.borrowed``): a view per
     # episode costs two atomic reference counts, and they were half the time of this loop.
     by_member = lo + np.argsort(member[lo:hi], kind="mergesort")
+    m_me, m_it = borrowed(m[0, me]), borrowed(m[0, it])  # typed here; each step borrows its members' rows below
 
     def move(a, i, mr):  # a closure: compiled inline, without passing the arrays
         if mr[M_RESIDUAL] == 0.0:  # nothing reads the kept commands: no view of them
@@ -225,7 +226,6 @@ def _steps(lo, hi, paths, setting, draws, state, decision, out, score):
         decide(tb, SCALES, group[e], readings, t, t_values[t], last_turn[e], bid_bias, u[t, e] if drawn else u[t],
                Choice(out_turn[e], out_speed[e], fired[e], kind[e], sensed[t][:, e]))  # fmt: skip
         j = -1
-        m_me, m_it = borrowed(m[0, me]), borrowed(m[0, it])
         for k in range(hi - lo):
             i = by_member[k]
             if member[i] != j:

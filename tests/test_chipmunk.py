@@ -49,6 +49,9 @@ def test_direct_and_batch_paths_give_the_same_episodes(normal, case, n) -> None:
     batch_world, batch = _traces(normal, CASES[case], direct=False, n=n)
     direct_world, direct = _traces(normal, CASES[case], direct=True, n=n)
     assert batch_world._direct is None and direct_world._direct is not None
+    # the boat's sub-steps read their frames from Chipmunk's transforms (world.chipmunk.rotation_kept), so the
+    # batch path, which computes every frame, holds that shortcut too
+    assert direct_world._direct[4] == (CASES[case][0] == "boat")
     for key, value in batch.items():
         assert np.array_equal(direct[key], value), key
     assert direct["pos"].std() > 0  # the episodes moved
@@ -62,6 +65,23 @@ def _touched(pos: np.ndarray, obstacles: Obstacles) -> bool:
     """Whether a body was in contact with a rock at some step (``pos`` (T+1, agent, N, 2))."""
     d = [np.hypot(pos[..., 0] - r.x, pos[..., 1] - r.y) - r.radius - obstacles.agent_radius for r in obstacles.rocks]
     return bool((np.stack(d) < 1.0).any())
+
+
+def test_this_pymunk_keeps_the_rotation_the_boat_reads() -> None:
+    assert CP.rotation_kept(), "the boat's sub-steps would compute their frames (slower, same results)"
+
+
+def test_a_borrowed_array_refuses_a_strided_view() -> None:
+    from numba import njit
+    from numba.core.errors import TypingError
+
+    from anytime_learning.world.borrowed import borrowed
+
+    first = njit(lambda m: borrowed(m[1])[0])
+    m = np.arange(12.0).reshape(3, 4)
+    assert first(m) == 4.0
+    with pytest.raises(TypingError, match="C-contiguous"):
+        first(np.asfortranarray(m))  # its rows are strided: read as contiguous they would be wrong
 
 
 def test_a_wrong_offset_is_refused() -> None:

@@ -96,16 +96,19 @@ def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
 def rotation_kept() -> bool:
     """Whether a body's transform after ``cpSpaceStep`` holds the cosine and sine of its angle exactly as the
     compiled kernels compute them (Chipmunk sets it from the new angle with the same libm): then a sub-step
-    reads its frame from the transform instead of computing it again. Checked on a few bodies and angles."""
+    reads its frame from the transform instead of computing it again. Checked on angles across a turn, near 0
+    and the quarter turns, and far out (a body's angle is not wrapped), each stepped a few times."""
     if layout() is None:
         return False
     from pymunk._chipmunk import ffi
 
+    start = np.concatenate([np.linspace(-np.pi, np.pi, 49), [1e-9, -1e-9, 1e-3, np.pi / 2, -np.pi / 2, 3 * np.pi / 2],
+                            [-7.5, 40.0, -1e3, 1e3 + 0.3, 1e5, -1e5 - 0.7, 1e6]])  # fmt: skip
     space = pymunk.Space()
-    bodies = [pymunk.Body(1.0, 1.0) for _ in range(6)]
+    bodies = [pymunk.Body(1.0, 1.0) for _ in start]
     space.add(*bodies)
-    for k, b in enumerate(bodies):
-        b.angle, b.angular_velocity = (k - 2.5) * 17.3 + 0.1, (k - 3) * 1.7
+    for k, (b, a) in enumerate(zip(bodies, start, strict=True)):
+        b.angle, b.angular_velocity = float(a), (k % 7 - 3) * 0.61
     off = CHIPMUNK7_OFFSETS["transform"]
     for _ in range(4):
         space.step(0.37)

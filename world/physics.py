@@ -247,6 +247,7 @@ def _substep_forces(st, goal, cmd_s, forces, framed):
     filled once per batch; a field is evaluated at every body here. ``framed``: the boat's frames are in ``mid``
     already (``_move_direct`` read them from Chipmunk's transforms)."""
     dt, p, k1, k2, flow_f, uniform, ideal, origin, out, mid, flow = forces
+    framed = framed and not ideal  # only the boat's frame is its angle's
     if not uniform:
         flow_into(flow_f, st, origin, flow)
     if ideal:
