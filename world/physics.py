@@ -165,19 +165,9 @@ class PhysicsWorld:
         self._state = np.frombuffer(self._rbuf.float_buf(), dtype=np.float64)[: 12 * self._n].reshape(2, self._n, 6)
 
     def _publish(self) -> None:
-        s = self._state
-        if self._uniform:  # one compiled pass (seven numpy calls cost about a tenth of a decision step)
-            self.heading, self.turn_rate, self.pos, self.vel, self.speed, self.actuators = _published(
-                s, self._origin, self._flow_f[0], self._flow_f[1], self._out
-            )
-            return
-        self.heading = T.wrap_angle(s[..., 0])
-        self.turn_rate = s[..., 5].copy()  # rad per step
-        self.pos = s[..., 1:3] - self._origin[None]
-        self.vel = s[..., 3:5].copy()
-        vrel = self.vel - flow_at(self._flow_f, self.pos)
-        self.speed = np.hypot(vrel[..., 0], vrel[..., 1])
-        self.actuators = self._out[..., 3:5].copy()  # thrust and rudder angle (ideal: torque) of the last sub-step
+        self.heading, self.turn_rate, self.pos, self.vel, self.speed, self.actuators = _published(
+            self._state, self._origin, self._flow_f, self._uniform, self._flow, self._out
+        )
 
     # --- what the episode loop asks -----------------------------------------------------------------------
 
@@ -209,9 +199,12 @@ class PhysicsWorld:
 
 
 @T.jit
-def _published(st, origin, wx, wy, out):
-    """What ``_publish`` shows, from the state (2, N, 6) in a uniform current (wx, wy): heading (wrapped), turn
-    rate, position (less the episode's origin), ground velocity, speed through the water, actuators."""
+def _published(st, origin, flow_f, uniform, flow, out):
+    """What ``_publish`` shows, in one pass over the state (2, N, 6): heading (wrapped), turn rate, position (less the
+    episode's origin), ground velocity, speed through the water and the actuators. ``flow`` (2, N, 2) holds a
+    uniform current at every body; a field is evaluated into it here first, as a sub-step does."""
+    if not uniform:
+        flow_into(flow_f, st, origin, flow)
     n = st.shape[1]
     heading, turn_rate, speed = np.empty((2, n)), np.empty((2, n)), np.empty((2, n))
     pos, vel, act = np.empty((2, n, 2)), np.empty((2, n, 2)), np.empty((2, n, 2))
@@ -221,7 +214,7 @@ def _published(st, origin, wx, wy, out):
             turn_rate[a, i] = st[a, i, 5]
             pos[a, i, 0], pos[a, i, 1] = st[a, i, 1] - origin[i, 0], st[a, i, 2] - origin[i, 1]
             vel[a, i, 0], vel[a, i, 1] = st[a, i, 3], st[a, i, 4]
-            speed[a, i] = np.hypot(st[a, i, 3] - wx, st[a, i, 4] - wy)
+            speed[a, i] = np.hypot(st[a, i, 3] - flow[a, i, 0], st[a, i, 4] - flow[a, i, 1])
             act[a, i, 0], act[a, i, 1] = out[a, i, 3], out[a, i, 4]
     return heading, turn_rate, pos, vel, speed, act
 
@@ -293,5 +286,5 @@ def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces, fr
                 st[a, i, 3] = CP.load(b + v)
                 st[a, i, 4] = CP.load(b + v + 8)
                 st[a, i, 5] = CP.load(b + w)
-                if framed:
-                    mid[a, i, 0], mid[a, i, 1], mid[a, i, 2] = st[a, i, 0], CP.load(b + tr), CP.load(b + tr + 8)
+                if framed:  # the next sub-step's frame (the boat reads no angle from mid)
+                    mid[a, i, 1], mid[a, i, 2] = CP.load(b + tr), CP.load(b + tr + 8)
