@@ -68,13 +68,11 @@ def layout() -> Layout | None:
 def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
     """``Layout(**offsets)`` if the fields read here are what Pymunk's getters return, and the fields written
     here are what its getters then see; else ``None``."""
-    from pymunk._chipmunk import ffi
 
     if set(offsets) != set(CHIPMUNK7_OFFSETS) or any(off < 0 or off % 8 for off in offsets.values()):
         return None
     body = pymunk.Body(2.0, 3.0)
-    size = max(off + WIDTHS[k] for k, off in offsets.items())
-    raw = np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), size), dtype=np.uint8)
+    raw = _raw(body, max(off + WIDTHS[k] for k, off in offsets.items()))
     at = lambda k: raw[offsets[k] : offsets[k] + WIDTHS[k]].view(np.float64)
     body.position, body.velocity, body.angle, body.angular_velocity = (1.5, -2.25), (3.125, -4.5), 0.875, -7.25
     tr = at("transform")
@@ -92,6 +90,13 @@ def layout_checked(offsets: dict[str, int], step: int) -> Layout | None:
     return Layout(step=step, **offsets)
 
 
+def _raw(body: pymunk.Body, size: int) -> np.ndarray:
+    """The first ``size`` bytes of a body's ``cpBody``, in place."""
+    from pymunk._chipmunk import ffi
+
+    return np.frombuffer(ffi.buffer(ffi.cast("char *", body._body), size), dtype=np.uint8)
+
+
 @cache
 def rotation_kept() -> bool:
     """Whether a body's transform after ``cpSpaceStep`` holds the cosine and sine of its angle exactly as the
@@ -100,8 +105,6 @@ def rotation_kept() -> bool:
     and the quarter turns, and far out (a body's angle is not wrapped), each stepped a few times."""
     if layout() is None:
         return False
-    from pymunk._chipmunk import ffi
-
     start = np.concatenate([np.linspace(-np.pi, np.pi, 49), [1e-9, -1e-9, 1e-3, np.pi / 2, -np.pi / 2, 3 * np.pi / 2],
                             [-7.5, 40.0, -1e3, 1e3 + 0.3, 1e5, -1e5 - 0.7, 1e6]])  # fmt: skip
     space = pymunk.Space()
@@ -113,8 +116,7 @@ def rotation_kept() -> bool:
     for _ in range(4):
         space.step(0.37)
         for b in bodies:
-            tr = np.frombuffer(ffi.buffer(ffi.cast("char *", b._body), off + 16), dtype=np.float64)[off // 8 :]
-            if tuple(tr) != cos_sin(b.angle):
+            if tuple(_raw(b, off + 16)[off:].view(np.float64)) != cos_sin(b.angle):
                 return False
     return True
 
