@@ -107,6 +107,8 @@ class PhysicsWorld:
         self._read()
         if self._direct is not None:
             self._state = self._state.copy()  # the direct path writes the state in place
+            if self._direct[4]:  # the first sub-step's frames; every later one reads Chipmunk's transforms
+                _frames(self._state, self._mid)
         self._out[:] = 0.0
         self._publish()
 
@@ -245,12 +247,9 @@ def _substep_forces(st, goal, cmd_s, forces, framed):
         flow_into(flow_f, st, origin, flow)
     if ideal:
         I.frames(st, goal, dt, p, out, mid)
+        _cos_sin(mid)
     elif not framed:
-        B.frames(st, mid)
-    if not framed:
-        for a in range(2):
-            for i in range(st.shape[1]):
-                mid[a, i, 1], mid[a, i, 2] = CP.cos_sin(mid[a, i, 0])
+        _frames(st, mid)
     if ideal:
         I.forces(st, cmd_s, dt, p, k1, k2, flow, out, mid)
     else:
@@ -258,10 +257,26 @@ def _substep_forces(st, goal, cmd_s, forces, framed):
 
 
 @T.jit
+def _frames(st, mid):
+    """The boat's frames at the state (2, N, 6): its angle in ``mid[..., 0]``, their cos and sin in ``mid[..., 1:3]``."""
+    B.frames(st, mid)
+    _cos_sin(mid)
+
+
+@T.jit
+def _cos_sin(mid):
+    """Every frame's cos and sin, from its angle, in a pass of their own (no wait on a body's chain of steps)."""
+    for a in range(2):
+        for i in range(mid.shape[1]):
+            mid[a, i, 1], mid[a, i, 2] = CP.cos_sin(mid[a, i, 0])
+
+
+@T.jit
 def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces, framed):
     """``substeps`` sub-steps in one call: forces into the bodies, ``cpSpaceStep``, state back out. With ``framed``
-    (the boat, where ``rotation_kept``), the frame of every sub-step after the first is read from the body's
-    transform, which Chipmunk has just set from the same angle with the same cosine and sine.
+    (the boat, where ``rotation_kept``), every sub-step's frame is in ``mid`` already: the reset computed the
+    first, and each sub-step reads the next from the body's transform, which Chipmunk has just set from the
+    same angle with the same cosine and sine.
 
     ``bodies`` (2, N) are ``cpBody`` addresses in the space's own order; ``off`` is (transform, v, f, a, w, t).
     Each field is read as Pymunk's getters read it (``chipmunk.position`` for the position)."""
@@ -269,7 +284,7 @@ def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces, fr
     dt, out = forces.dt, forces.out
     mid = forces.mid
     for k in range(substeps):
-        _substep_forces(st, goal, cmd_s, forces, framed and k > 0)
+        _substep_forces(st, goal, cmd_s, forces, framed)
         for a in range(2):
             for i in range(st.shape[1]):
                 b = bodies[a, i]
