@@ -283,7 +283,7 @@ def _move_direct(space, step, bodies, off, st, goal, cmd_s, substeps, forces, fr
     tr, v, f, a_, w, t = off[0], off[1], off[2], off[3], off[4], off[5]
     dt, out = forces.dt, forces.out
     mid = forces.mid
-    for k in range(substeps):
+    for _ in range(substeps):
         _substep_forces(st, goal, cmd_s, forces, framed)
         for a in range(2):
             for i in range(st.shape[1]):
