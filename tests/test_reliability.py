@@ -136,6 +136,28 @@ def test_compare_out_follows_the_folder_rules(tmp_path, capsys) -> None:
     one_line_error(capsys, "user.txt")
 
 
+def test_an_out_folder_holds_one_command_with_its_settings(tmp_path, capsys) -> None:
+    """A folder's results are replaced or mixed only by the same command with the same settings; another command or
+    other settings need --force (a learn once overwrote a study's config.yaml beside the study's results)."""
+    (tmp_path / "a.json").write_text(json.dumps(_study()))
+    args = ["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json")]
+    out = tmp_path / "out"
+    assert main([*args, "--out", str(out)]) == 0
+    before = (out / "compare.json").read_bytes()
+    assert main([*args, "--tolerance", "0.1", "--out", str(out)]) == 2
+    one_line_error(capsys, "`anytime compare` with tolerance 0.05, not 0.1", "--force")
+    assert main(["learn", "--model", "plain", "--generations", "1", "--quiet", "--out", str(out)]) == 2
+    one_line_error(capsys, "`anytime compare`, not `anytime learn`")
+    assert (out / "compare.json").read_bytes() == before and not (out / "best.yaml").exists()
+    assert main([*args, "--out", str(out)]) == 0  # the same command and settings again: its own results
+    assert main([*args, "--tolerance", "0.1", "--out", str(out), "--force"]) == 0
+    capsys.readouterr()
+    assert json.loads((out / ".anytime-owner.json").read_text())["settings"]["tolerance"] == 0.1
+    with pytest.raises(SystemExit) as e:  # argparse's own exit, with its one line
+        main([*args, "--out", ""])
+    assert e.value.code == 2 and "empty folder name" in capsys.readouterr().err
+
+
 # ---------------------------------------------------------------- special files
 
 

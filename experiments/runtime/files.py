@@ -4,6 +4,10 @@ file that looks complete), as strict JSON, and only into an output folder it hol
 An output folder is claimed with :func:`claim`: a lock makes a second process on the same folder
 stop at once, naming the holder; a manifest records what the project wrote there, so a folder
 holding anyone else's files (even under the same names) is refused unless ``--force`` is given.
+An owner file records which command, with which settings, wrote those results: another command, or the
+same one with other settings, would mix its results with theirs or replace them, and is refused too
+unless ``--force`` is given. The same command with the same settings may write again (it resumes or
+replaces its own results).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from ..config.schema import ConfigError
 LOCK = ".anytime.lock"
 MANIFEST = ".anytime-manifest.json"
 MANIFEST_LOCK = ".anytime-manifest.lock"
+OWNER = ".anytime-owner.json"
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
@@ -92,6 +97,7 @@ def finish(tmp: Path, dest: Path) -> None:
 
 _claimed: dict[Path, set[str]] = {}  # folder -> names in its manifest (this process holds the lock)
 _locks: dict[Path, int] = {}  # folder -> the descriptor holding its lock
+_wrote: set[Path] = set()  # claimed folders this command has written a result into
 
 
 def release_inherited() -> None:
@@ -113,6 +119,7 @@ def _note(path: Path) -> None:
     path = Path(path).resolve()
     for root, names in _claimed.items():
         if root == path.parent or root in path.parents:
+            _wrote.add(root)
             rel = str(path.relative_to(root))
             if rel not in names:
                 names.add(rel)
@@ -141,8 +148,10 @@ def _save_manifest(root: Path, names: set[str]) -> None:
 
 
 @contextlib.contextmanager
-def claim(out: Path, force: bool = False) -> Iterator[Path]:
-    """Hold ``out`` for one command: create it, lock it, refuse foreign files (unless ``force``)."""
+def claim(out: Path, force: bool = False, owner: dict[str, Any] | None = None) -> Iterator[Path]:
+    """Hold ``out`` for one command: create it, lock it, refuse foreign files and the results of another command or
+    other settings (unless ``force``). ``owner`` ({"command": ..., "settings": {...}}, JSON) is recorded once the
+    command writes a result there."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out: {out} is a file, not a folder")
@@ -178,12 +187,17 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
         if foreign and not force:
             raise ConfigError(f"--out: {out} holds files this project did not write ({', '.join(foreign[:3])}"
                               f"{', ...' if len(foreign) > 3 else ''}); choose an empty folder or pass --force")  # fmt: skip
+        if owner is not None and names and not force:
+            _check_owner(out, _owner_of(root), owner)
         _claimed[root] = names | set(foreign)  # with --force the user has handed them over
         _locks[root] = fd
         yield out
     finally:
         _claimed.pop(root, None)
         _locks.pop(root, None)
+        if owner is not None and root in _wrote:
+            _save_owner(root, owner)
+        _wrote.discard(root)
         if created and [p.name for p in root.iterdir()] == [LOCK]:  # a command that wrote nothing leaves no folder
             (root / LOCK).unlink(missing_ok=True)
             os.close(fd)
@@ -191,6 +205,50 @@ def claim(out: Path, force: bool = False) -> Iterator[Path]:
                 root.rmdir()
         else:
             os.close(fd)  # releases the lock
+
+
+def _owner_of(root: Path) -> dict[str, Any] | None:
+    """Who wrote the results in ``root`` (``None``: unknown, e.g. results from before owners were recorded)."""
+    try:
+        data = json.loads((root / OWNER).read_text())
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(data, dict) and isinstance(data.get("command"), str) and isinstance(data.get("settings"), dict)
+    return data if ok else None
+
+
+def _check_owner(out: Path, held: dict[str, Any] | None, owner: dict[str, Any]) -> None:
+    """Refuse to write ``owner``'s results beside (or over) those of another command or other settings."""
+    if held is None or held == json.loads(json.dumps(owner)):
+        return
+    hint = "; choose another folder or pass --force to write there anyway"
+    if held["command"] != owner["command"]:
+        raise ConfigError(f"--out: {out} holds the results of `anytime {held['command']}`, not "
+                          f"`anytime {owner['command']}`{hint}")  # fmt: skip
+    old, new = held["settings"], json.loads(json.dumps(owner["settings"]))
+    key = next((k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)), "settings")
+    what = ("another scenario (its resolved content differs)" if key == "scenario_digest" else
+            f"{key} {_shown(old.get(key))}, not {_shown(new.get(key))}")  # fmt: skip
+    raise ConfigError(f"--out: {out} holds the results of `anytime {owner['command']}` with {what}{hint}")
+
+
+def _shown(v: Any) -> str:
+    return "unset" if v is None else (repr(v) if isinstance(v, str) else json.dumps(v))
+
+
+def _save_owner(root: Path, owner: dict[str, Any]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=root, prefix=f"{OWNER}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(owner, f, sort_keys=True)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, root / OWNER)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(root / OWNER)) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _alive(pid: int) -> bool:
@@ -235,7 +293,7 @@ def _foreign(root: Path, names: set[str]) -> list[str]:
         dirs[:] = [d for d in dirs if d not in nested]
         for f in filenames:
             rel = str((Path(dirpath) / f).relative_to(root))
-            if rel in (LOCK, MANIFEST, MANIFEST_LOCK) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
+            if rel in (LOCK, MANIFEST, MANIFEST_LOCK, OWNER) or (f.startswith(".") and f.endswith(".tmp")) or rel in names:
                 continue
             out.append(rel)
         if len(out) > 50:
