@@ -340,3 +340,67 @@ def test_fuzz_5000_examples() -> None:
     res = _fuzz(5000, 2)
     assert res["examples"] >= 5000, res
     print(res)
+
+
+# ---------------------------------------------------------------- a second hostile pass
+
+
+def test_a_block_that_would_cross_a_change_is_refused(tmp_path) -> None:
+    text = ("extends: table1\nanytime: {episodes: 20, block: 7, seeds: 1, schedule: [{first: 1, last: 10, mean: 250.0, "
+            "sd: 33.3}, {first: 11, last: 20, mean: 400.0, sd: 10.0}]}\n")  # fmt: skip
+    refused(cli("run", scenario(tmp_path, text), "--out", tmp_path / "o"), "anytime.block: 7 does not divide schedule[0]")
+    assert not (tmp_path / "o").exists()
+    refused(cli("run", scenario(tmp_path, "extends: table1\nanytime: {conditions: []}\n"), "--out", tmp_path / "o"),
+            "anytime.conditions: []")  # fmt: skip
+
+
+def test_quick_moves_a_schedules_changes_to_whole_blocks() -> None:
+    from anytime_learning.experiments.config.scenario import load
+    from anytime_learning.experiments.studies.lesion import quick
+
+    for name in ("table1", "recurring", "effects", "turns"):
+        ac = quick(load(name)).anytime
+        assert ac.check() is None and ac.episodes == ac.schedule[-1].last
+        assert all((s.last - s.first + 1) % ac.block == 0 for s in ac.schedule), name
+    assert [s.last for s in quick(load("table1")).anytime.schedule] == [10, 50, 90, 130, 140]  # a fifth, as before
+
+
+def test_numbers_in_exponent_form_are_numbers(tmp_path) -> None:
+    assert parse_yaml("a: 2.2e5\nb: 1e6\nc: -3E-2\nd: 1.5e3\ne: 2.5e+2\nf: x1e5\ng: 7\n") == {
+        "a": 220000.0, "b": 1e6, "c": -0.03, "d": 1500.0, "e": 250.0, "f": "x1e5", "g": 7}  # fmt: skip
+    refused(cli("evaluate", "--scenario", scenario(tmp_path, "extends: normal\nworld: {physics: {substeps: 1e400}}\n"),
+                "--episodes", 5), "world.physics.substeps")  # fmt: skip
+
+
+def test_lists_on_the_command_line_name_each_entry_once(tmp_path) -> None:
+    refused(cli("diagnose", "normal", "--candidates", "drag,drag", "--episodes", 8), "'drag' is listed twice")
+    refused(cli("study-diagnosis", "--matrices", "blind,blind", "--out", tmp_path / "m"), "at most once")
+    refused(cli("run", "--conditions", "", "--quick", "--out", tmp_path / "r"), "--conditions: ''")
+    refused(cli("evaluate", "--record-episodes", 3, "--episodes", 5), "--record-episodes", "--record")
+    refused(cli("learn", "--model", "calibrat", "--generations", 1), "--model: 'calibrat'", "calibrate, plain")
+    refused(cli("evaluate", "--strategy", "bogus", "--episodes", 5), "--strategy: 'bogus'", "default:NAME")
+
+
+def test_resume_to_fewer_generations_than_the_state_has_is_refused(learned, tmp_path) -> None:
+    import shutil
+
+    out = tmp_path / "again"
+    shutil.copytree(learned, out)
+    before = (out / "best.yaml").read_bytes()
+    refused(cli("learn", "--generations", 3, "--resume", "--out", out, "--quiet", "--model", "plain"),
+            "--generations: 3", "generation 6")  # fmt: skip
+    assert (out / "best.yaml").read_bytes() == before
+
+
+def test_an_interrupted_study_says_so_in_one_line(tmp_path) -> None:
+    out = tmp_path / "cut"
+    run = subprocess.Popen([EXE, "run", "--seeds", "1", "--no-record", "--out", str(out)],  # 10 s or more
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    deadline = time.time() + 60
+    while not (out / "config.yaml").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)
+    os.killpg(run.pid, 2)  # Ctrl-C: SIGINT to the whole process group, the workers included
+    _, err = run.communicate(timeout=120)
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == "anytime: interrupted", err[-800:]
+    assert not (out / "results.json").exists()

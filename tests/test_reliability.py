@@ -300,7 +300,7 @@ def test_elitism_that_fills_the_population_is_refused_at_load(tmp_path, capsys) 
 
 
 def test_quick_on_a_schedule_too_short_for_it_is_refused(tmp_path, capsys) -> None:
-    f = _scenario(tmp_path, "s", "extends: table1\nname: s\nanytime:\n  episodes: 14\n  schedule:\n"
+    f = _scenario(tmp_path, "s", "extends: table1\nname: s\nanytime:\n  episodes: 14\n  block: 2\n  schedule:\n"
                                  "    - {first: 1, last: 10, mean: 250.0, sd: 33.3}\n"
                                  "    - {first: 11, last: 14, mean: 400.0, sd: 10.0}\n")  # fmt: skip
     out = tmp_path / "o"

@@ -53,6 +53,9 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
         if not chosen:
             raise ConfigError(f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}")
         return chosen, False
+    if not os.path.lexists(spec):
+        raise ConfigError(f"--strategy: {spec!r} is no file, and not a name; allowed: default, default:NAME, random or "
+                          "FILE.yaml")  # fmt: skip
     return [load_strategy(spec)], False
 
 
@@ -60,6 +63,8 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
     from ..config import scenario as sc  # lazy: see the module's docstring
     from ..runtime import evaluate as ev  # lazy: see the module's docstring
 
+    if a.record_episodes is not None and not a.record:
+        raise ConfigError("--record-episodes: records nothing without --record OUT.rrd; allowed: both, or neither")
     scenario = sc.load(a.scenario)
     episodes = a.episodes or scenario.evaluation.episodes
     seed = scenario.seed if a.seed is None else a.seed
@@ -71,7 +76,7 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
             strategies,
             scenario,
             world=a.world,
-            episodes=min(a.record_episodes, episodes),
+            episodes=min(10 if a.record_episodes is None else a.record_episodes, episodes),
             seed=seed,
             one_per_episode=one_each,
         )
@@ -180,9 +185,9 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
     from ..studies.diagnosis_matrix import MATRICES, run, summary
 
     kinds = [k.strip() for k in a.matrices.split(",")]
-    bad = [k for k in kinds if k not in MATRICES]
+    bad = [k for k in kinds if k not in MATRICES] or [k for i, k in enumerate(kinds) if k in kinds[:i]]
     if bad or not kinds:
-        raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: {', '.join(MATRICES)}")
+        raise ConfigError(f"--matrices: {','.join(bad)[:60]!r}; allowed: each of {', '.join(MATRICES)} at most once")
     from ...monitor.config import ObservationConfig
     from ..config import scenario as sc  # lazy: see the module's docstring
     from ..config.schema import build, to_dict
@@ -218,7 +223,7 @@ def cmd_run(a: argparse.Namespace) -> int:
 
     scenario = sc.load(a.scenario)
     ac = sc.require_anytime(scenario, a.scenario)
-    if a.conditions:
+    if a.conditions is not None:
         conds = tuple(c.strip() for c in a.conditions.split(","))
         bad = [c for c in conds if c not in CONDITIONS] or ([] if len(set(conds)) == len(conds) else [conds[0]])
         if bad or not conds:
@@ -262,6 +267,8 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
     bad = [c for c in cands if c not in CANDIDATES]
     if bad:
         raise ConfigError(f"--candidates: {bad[0]!r} is not an effect; allowed: {', '.join(CANDIDATES)}")
+    if twice := next((c for k, c in enumerate(cands) if c in cands[:k]), None):  # it would count twice in the tests
+        raise ConfigError(f"--candidates: {twice!r} is listed twice; allowed: each of {', '.join(CANDIDATES)} at most once")
     seed = scenario.seed if a.seed is None else a.seed
     extra = [load_strategy(f) for f in a.strategy]
     with claim(Path(a.out), a.force, _owner(a, scenario, seed=seed)) if a.out else contextlib.nullcontext():
@@ -388,7 +395,7 @@ def _evaluate_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=_nonneg, default=None)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--record", metavar="OUT.rrd", help="write a Rerun recording of the first episodes")
-    p.add_argument("--record-episodes", type=_positive, default=10)
+    p.add_argument("--record-episodes", type=_positive, default=None, help="how many to record (default 10)")
     p.set_defaults(fn=cmd_evaluate)
 
 
@@ -559,6 +566,9 @@ def cmd_peer(a: argparse.Namespace) -> int:
     if a.model not in ("calibrate", "plain", "physics"):
         from ..studies.diagnose import load_model
 
+        if not os.path.lexists(a.model):
+            raise ConfigError(f"--model: {a.model!r} is no file, and not a name; allowed: calibrate, plain, physics or "
+                              "MODEL.yaml")  # fmt: skip
         load_model(a.model)  # a bad model file is refused before --out is claimed
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),

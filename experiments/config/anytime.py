@@ -59,18 +59,22 @@ class AnytimeConfig:
         raise ValueError(f"episode {episode} is outside the schedule")
 
     def check(self) -> str | None:
-        """Why the schedule is inconsistent, or None."""
+        """Why the schedule is inconsistent, starting with the key it is about (under ``anytime.``), or None."""
         if not self.schedule:
-            return "empty schedule: list the segments {first, last, mean, sd}"
+            return "schedule: empty; list the segments {first, last, mean, sd}"
         expect = 1
         for k, s in enumerate(self.schedule):
             if s.first != expect:
-                return f"schedule[{k}].first is {s.first}, expected {expect} (segments must be contiguous from 1)"
+                return f"schedule[{k}].first: {s.first}, expected {expect} (segments must be contiguous from 1)"
             if s.last < s.first:
-                return f"schedule[{k}].last {s.last} is before first {s.first}"
+                return f"schedule[{k}].last: {s.last} is before first {s.first}"
+            if (s.last - s.first + 1) % self.block:  # a block is scored as one strategy in one setting
+                return (f"block: {self.block} does not divide schedule[{k}] (episodes {s.first}-{s.last}, "
+                        f"{s.last - s.first + 1} episodes), so a block would cross the change; allowed: a block that "
+                        "divides every segment's length")  # fmt: skip
             expect = s.last + 1
         if expect - 1 != self.episodes:
-            return f"the schedule ends at episode {expect - 1}, but episodes is {self.episodes}"
+            return f"episodes: {self.episodes}, but the schedule ends at episode {expect - 1}"
         if not self.conditions or len(set(self.conditions)) != len(self.conditions):
-            return f"conditions {list(self.conditions)}: list each of {', '.join(CONDITIONS)} at most once"
+            return f"conditions: {list(self.conditions)}; allowed: each of {', '.join(CONDITIONS)} at most once"
         return None

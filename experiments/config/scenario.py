@@ -121,7 +121,7 @@ def load(path: str | Path) -> Scenario:
     if ph.obstacles.any and (why := _room(ph.obstacles, t.placement_min, t.placement_max)):
         raise ConfigError(f"{path}: world.physics.obstacles: {why}")
     if scenario.anytime is not None and (why := scenario.anytime.check()):
-        raise ConfigError(f"{path}: anytime.schedule: {why}")
+        raise ConfigError(f"{path}: anytime.{why}")
     check_model_monitor(scenario, path)
     if (every := scenario.monitor.observation.pose_every) > t.steps:
         raise ConfigError(f"{path}: monitor.observation.pose_every: {every} steps is more than an episode's "

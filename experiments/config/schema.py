@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -189,6 +190,13 @@ def _int(loader: _Loader, node: Any) -> int:
 
 
 _Loader.add_constructor("tag:yaml.org,2002:int", _int)
+# Numbers in exponent form without a dot or an exponent sign (2.2e5, 1e6, 3E-2) are floats, as in YAML 1.2, JSON
+# and Python; YAML 1.1, which PyYAML follows, would read them as strings, and a number would be refused as not one.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
 
 
 def parse_yaml(text: str, source: str = "<yaml>") -> Any:

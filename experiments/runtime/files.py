@@ -263,15 +263,21 @@ def _alive(pid: int) -> bool:
 
 def tie_to_parent(parent: int) -> None:
     """A worker process's initializer: die when ``parent`` does (Linux's parent-death signal), and let go
-    of the parent's folder locks. A worker whose parent is already gone exits at once."""
+    of the parent's folder locks. A worker whose parent is already gone exits at once. An interrupt (Ctrl-C
+    reaches the whole process group) ends a worker without a traceback: the parent says it in one line."""
     import ctypes
     import signal
 
+    signal.signal(signal.SIGINT, _interrupted)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     if os.getppid() != parent:
         os._exit(1)
     release_inherited()
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    os._exit(128 + signum)  # nothing half-written stays: results are renamed into place, and a claim clears temporaries
 
 
 def _manifest(root: Path) -> set[str]:

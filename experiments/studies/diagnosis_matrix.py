@@ -10,6 +10,7 @@ The magnitudes appear in no table of DESIGN.md and in no fast test. Each matrix 
 from __future__ import annotations
 
 import dataclasses
+import os
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -20,6 +21,7 @@ from ...monitor.verdict import Verdict
 from ...world import effects as E
 from ...world.params import ModelParams
 from ..config.scenario import load
+from ..runtime.files import tie_to_parent
 from .diagnose import run_diagnosis
 
 BUILT_IN = {"speed_lag", "turn_rate_limit"}
@@ -96,7 +98,7 @@ def covered(spec: dict, v: Verdict) -> dict[str, bool]:
 
 
 def run(kind: str, workers: int = 2, observation: ObservationConfig | None = None) -> list[dict]:
-    with ProcessPoolExecutor(max(1, workers)) as pool:
+    with ProcessPoolExecutor(max(1, workers), initializer=tie_to_parent, initargs=(os.getpid(),)) as pool:
         return list(pool.map(one, jobs(kind, observation)))
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,8 @@ def with_model(
         cal = Calibration(scenario, CALIBRATION_EPISODES if episodes is None else episodes, seed)
         model, info = cal.model, cal.info()
     else:
+        if not os.path.lexists(spec):
+            raise ConfigError(f"--model: {spec!r} is no file, and not a name; allowed: calibrate, plain or MODEL.yaml")
         model, info = load_model(spec), {"model": spec}
     return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info, cal
 
@@ -92,6 +95,9 @@ def learn(
     rfile = out / "refits.json" if out else None
     tag = config_hash(scenario, seed)
     learner = _start(scenario, seed, tag, sfile, rfile, resume, learner, calibration)
+    if learner.state.generation > generations:  # it cannot go back: say so rather than answer from further on
+        raise ConfigError(f"--generations: {generations}, but the state resumed from {sfile} is at generation "
+                          f"{learner.state.generation}; allowed: {learner.state.generation} or more")  # fmt: skip
     if out:
         write_text_atomic(out / "config.yaml", dump_scenario(scenario))
     learner.threads = threads

@@ -20,7 +20,7 @@ from ...world.params import TargetSpeed
 from ..config.scenario import Scenario
 from ..runtime import evaluate as ev
 from ..runtime.build import make_world, new_learner
-from ..runtime.files import write_json_atomic
+from ..runtime.files import tie_to_parent, write_json_atomic
 from ..runtime.progress import bar
 from .calibration import Calibration
 from .learn import learn
@@ -88,7 +88,8 @@ def run_many(jobs: list[Job], workers: int, progress: bool = True) -> list[dict]
                 out[i] = _learn_one(j)
                 display.update(1)
             return out  # type: ignore[return-value]
-        with ProcessPoolExecutor(min(workers, len(jobs), os.cpu_count() or 1)) as pool:
+        n = min(workers, len(jobs), os.cpu_count() or 1)
+        with ProcessPoolExecutor(n, initializer=tie_to_parent, initargs=(os.getpid(),)) as pool:
             futures = {pool.submit(_learn_one, j): i for i, j in enumerate(jobs)}
             for f in as_completed(futures):
                 out[futures[f]] = f.result()

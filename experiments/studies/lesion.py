@@ -41,19 +41,21 @@ EXECUTORS = ("local", "dask")
 
 
 def quick(scenario: Scenario) -> Scenario:
-    """A small preset for smoke tests: the Table 1 schedule at a fifth of its length, 2 seeds.
+    """A small preset for smoke tests: the schedule at a fifth of its length (its changes moved to whole blocks), 2 seeds.
 
     The speed monitor's window shrinks with it (50 to 25 samples, a test every 10): at about 2.5 speed samples
     per executed episode, 50 samples would take the whole of a shortened segment to refit after a restart.
     """
     sched = []
+    b = scenario.anytime.block
+    end = lambda last: round(last / 5 / b) * b  # a fifth, in whole blocks: no block crosses a change
     for k, s in enumerate(scenario.anytime.schedule):
-        first = (s.first - 1) // 5 + 1
-        if s.last // 5 < first:
-            raise ConfigError(f"--quick: anytime.schedule[{k}] (episodes {s.first}-{s.last}) has no episode left at a "
-                              "fifth of its length; run the scenario without --quick")  # fmt: skip
-        sched.append(dataclasses.replace(s, first=first, last=s.last // 5))
-    ac = dataclasses.replace(scenario.anytime, episodes=scenario.anytime.episodes // 5, schedule=tuple(sched),
+        first = end(s.first - 1) + 1
+        if end(s.last) < first:
+            raise ConfigError(f"--quick: anytime.schedule[{k}] (episodes {s.first}-{s.last}) has no block of {b} left "
+                              "at a fifth of its length; run the scenario without --quick")  # fmt: skip
+        sched.append(dataclasses.replace(s, first=first, last=end(s.last)))
+    ac = dataclasses.replace(scenario.anytime, episodes=sched[-1].last, schedule=tuple(sched),
                              block_eval_episodes=200, adopt_episodes=50, seeds=2)  # fmt: skip
     mc = dataclasses.replace(scenario.monitor, window=min(scenario.monitor.window, 25),
                              test_every=min(scenario.monitor.test_every, 10))  # fmt: skip

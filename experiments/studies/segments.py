@@ -50,6 +50,10 @@ def checked_study(r: object, source: str, condition: str) -> dict:
         runs = c.get("runs") if isinstance(c, dict) else None
         if not (isinstance(runs, list) and runs and all(_score(x) for x in runs)):
             raise bad(f"blocks[{i}].{condition}.runs", "expected a list of scores, each finite and in [0, 1]")
+        if c.get("mean") is not None and not _score(c["mean"]):
+            raise bad(f"blocks[{i}].{condition}.mean", "expected a score, finite and in [0, 1]")
+        if b.get("first_episode", i * block + 1) != i * block + 1:
+            raise bad(f"blocks[{i}].first_episode", f"expected {i * block + 1} (block {i}, of {block} episodes each)")
         if n_runs is not None and len(runs) != n_runs:
             raise bad(f"blocks[{i}].{condition}.runs", f"{len(runs)} runs; block 0 has {n_runs}")
         n_runs = len(runs)
