@@ -17,14 +17,17 @@ seed gives the same numbers here as on the command line.
 from __future__ import annotations
 
 import contextlib
+import os
 from pathlib import Path
 
 from ..agents.defaults import default_strategies
 from ..agents.rules import Strategy
+from ..monitor.config import CALIBRATION_EPISODES
 from .config.scenario import Scenario, load
 from .runtime.evaluate import Evaluation
 from .runtime.evaluate import evaluate as _evaluate_in
 from .runtime.files import claim
+from .runtime.owner import model_key, owner
 from .studies.learn import LearnResult, with_model
 from .studies.learn import learn as _learn_for
 
@@ -38,7 +41,12 @@ def load_scenario(name: str | Path) -> Scenario:
 
 
 def _scenario(scenario: Scenario | str | Path) -> Scenario:
-    return scenario if isinstance(scenario, Scenario) else load(scenario)
+    if isinstance(scenario, Scenario):
+        return scenario
+    if not isinstance(scenario, (str, Path)):
+        raise TypeError(f"scenario: {type(scenario).__name__}; allowed: a Scenario (load_scenario), a shipped "
+                        "scenario's name or a YAML path")  # fmt: skip
+    return load(scenario)
 
 
 def learn(
@@ -60,7 +68,14 @@ def learn(
     physics scores. ``out`` is claimed as the command claims it (``force`` as ``--force``)."""
     sc = _scenario(scenario)
     seed = sc.seed if seed is None else seed
-    with claim(Path(out), force) if out else contextlib.nullcontext():
+    _check(generations=(generations, 1), score_episodes=(score_episodes, 1), threads=(threads, 1), seed=(seed, 0),
+           checkpoint_every=(checkpoint_every, 0), calibration_episodes=(calibration_episodes, 1))  # fmt: skip
+    if not isinstance(model, (str, Path)):
+        raise TypeError(f"model: {model!r}; allowed: 'calibrate', 'plain' or a model.yaml path")
+    model = str(model)
+    cal_n = None if model != "calibrate" else (CALIBRATION_EPISODES if calibration_episodes is None else calibration_episodes)
+    who = owner("learn", sc, seed=seed, model=model_key(model), calibration_episodes=cal_n)
+    with claim(Path(out), force, who) if out else contextlib.nullcontext():
         sc, info, calibration = with_model(sc, model, calibration_episodes, seed)
         return _learn_for(sc, generations, seed, Path(out) if out else None, resume=resume, score_episodes=score_episodes,
                           checkpoint_every=checkpoint_every, info={"learned_on": info}, threads=threads,
@@ -79,9 +94,13 @@ def evaluate(
     each) and the ``.payoffs`` array."""
     if world not in ("physics", "model"):
         raise ValueError(f"world: {world!r}; allowed: physics, model")
+    strategies = list(strategies)
+    if not strategies or not all(isinstance(s, Strategy) for s in strategies):
+        raise TypeError("strategies: expected a non-empty list of Strategy (default_strategies(), a learned .best)")
+    _check(episodes=(episodes, 1), seed=(seed, 0))
     sc = _scenario(scenario)
     n = sc.evaluation.episodes if episodes is None else episodes
-    return _evaluate_in(list(strategies), sc, world, n, sc.seed if seed is None else seed)
+    return _evaluate_in(strategies, sc, world, n, sc.seed if seed is None else seed)
 
 
 def diagnose(scenario: Scenario | str | Path, model: str | Path | None = None, episodes: int | None = None,
@@ -91,6 +110,7 @@ def diagnose(scenario: Scenario | str | Path, model: str | Path | None = None, e
     their fitted parameters and intervals, and what remains; the rest is ``diagnosis.json``'s other parts."""
     from .studies.diagnose import load_model, run_diagnosis  # matplotlib and Rerun: only when diagnosing
 
+    _check(episodes=(episodes, 8), seed=(seed, 0))
     sc = _scenario(scenario)
     seed = sc.seed if seed is None else seed
     result, _, _ = run_diagnosis(sc, load_model(None if model is None else str(model)), episodes, seed)
@@ -104,7 +124,23 @@ def run_study(scenario: Scenario | str | Path, out: str | Path, seeds: int | Non
     from .config.scenario import require_anytime
     from .studies.lesion import run_study as _run
 
+    _check(seeds=(seeds, 1), workers=(workers, 1))
     sc = _scenario(scenario)
     require_anytime(sc, str(scenario) if not isinstance(scenario, Scenario) else sc.name)
-    with claim(Path(out), force):
+    with claim(Path(out), force, owner("run", sc)):
         return _run(sc, Path(out), seeds=seeds, workers=workers, progress=False)
+
+
+def _check(**given: tuple[object, int]) -> None:
+    """Each ``name=(value, least)``: a whole number of at least ``least`` (None: the default), else a ``ValueError``
+    naming it (a ``TypeError`` for another type), before anything deep fails on it."""
+    import numbers
+
+    for name, (v, least) in given.items():
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+            raise TypeError(f"{name}: {v!r}; allowed: a whole number of at least {least}")
+        if v < least or (name == "threads" and v > (os.cpu_count() or 1)):
+            top = f" and at most {os.cpu_count() or 1} (the cores)" if name == "threads" else ""
+            raise ValueError(f"{name}: {v}; allowed: a whole number of at least {least}{top}")

@@ -57,6 +57,23 @@ def test_bad_actions_are_refused() -> None:
     env.reset(seed=0)
     with pytest.raises(ValueError, match="0..34"):
         env.step(np.array([0, 35]))
+    for bad in (np.array([1.5, 0.0]), np.array(["a", "b"]), np.array([None, 1]), np.array([True, False])):
+        with pytest.raises(ValueError, match="whole numbers in 0..34"):
+            env.step(bad)
+
+
+def test_one_episode_waits_for_reset_after_it_ends() -> None:
+    env = TrackingEnv(load("normal"), "model")
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+    env.reset(seed=1)
+    done = False
+    while not done:
+        _, _, done, _, _ = env.step(np.int64(3))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(3)
+    env.reset()
+    env.step(3)
 
 
 def test_stable_baselines3_env_checker_passes_where_it_is_installed() -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from anytime_learning.experiments.cli import main
+from anytime_learning.experiments.config.schema import ConfigError
 from tests.test_segments import summary
 
 SRC = Path(__file__).resolve().parents[1]
@@ -156,6 +157,46 @@ def test_an_out_folder_holds_one_command_with_its_settings(tmp_path, capsys) -> 
     with pytest.raises(SystemExit) as e:  # argparse's own exit, with its one line
         main([*args, "--out", ""])
     assert e.value.code == 2 and "empty folder name" in capsys.readouterr().err
+
+
+def test_the_owner_counts_files_by_content_places_by_place_and_is_left_by_a_killed_command(tmp_path, capsys, monkeypatch) -> None:
+    from anytime_learning.experiments.runtime import files
+
+    (tmp_path / "a.json").write_text(json.dumps(_study()))
+    out = tmp_path / "o"
+    assert main(["compare", str(tmp_path / "a.json"), str(tmp_path / "a.json"), "--out", str(out)]) == 0
+    monkeypatch.chdir(tmp_path)  # the same study under another spelling: the same owner
+    assert main(["compare", "./a.json", str(tmp_path / "o" / ".." / "a.json"), "--out", "o"]) == 0
+    legacy = tmp_path / "legacy"  # results from before owners were recorded
+    assert main(["compare", "a.json", "a.json", "--out", str(legacy)]) == 0
+    (legacy / files.OWNER).unlink()
+    assert main(["compare", "a.json", "a.json", "--out", str(legacy)]) == 2
+    one_line_error(capsys, "not recorded", "--force")
+    killed = tmp_path / "killed"  # the owner is on disk before the first result: as a killed command leaves it
+    with files.claim(killed, owner={"command": "learn", "settings": {"seed": 0}}):
+        files.write_text_atomic(killed / "state.npz", "x")
+        assert json.loads((killed / files.OWNER).read_text())["settings"] == {"seed": 0}
+
+
+def test_the_api_checks_its_arguments_and_its_out_folder(tmp_path) -> None:
+    import anytime_learning as al
+
+    with pytest.raises(TypeError, match="scenario: dict"):
+        al.learn({})
+    with pytest.raises(TypeError, match="generations: '2'"):
+        al.learn("normal", generations="2")
+    with pytest.raises(ValueError, match="threads: 0"):
+        al.learn("normal", threads=0)
+    with pytest.raises(TypeError, match="strategies"):
+        al.evaluate(["default"], "normal")
+    with pytest.raises(ValueError, match="episodes: 0"):
+        al.evaluate(al.default_strategies(), "normal", episodes=0)
+    with pytest.raises(ValueError, match="seeds: 0"):
+        al.run_study("table1", tmp_path / "s", seeds=0)
+    out = tmp_path / "l"
+    al.learn("normal", generations=1, seed=0, model="plain", out=out, score_episodes=20)
+    with pytest.raises(ConfigError, match="seed 0, not 5"):  # as the command claims it
+        al.learn("normal", generations=1, seed=5, model="plain", out=out, score_episodes=20)
 
 
 # ---------------------------------------------------------------- special files

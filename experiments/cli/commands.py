@@ -19,11 +19,11 @@ from typing import TYPE_CHECKING
 from ...world.errors import InputError
 from ..config.conditions import CONDITIONS
 from ..config.schema import ConfigError, read_yaml, short
-from ..runtime.files import claim, dumps, require_memory
+from ..runtime.files import claim, dumps, require_memory, results_folder
+from ..runtime.owner import file_key, model_key, owner, place_key
 
 if TYPE_CHECKING:
     from ...agents.rules import Strategy
-    from ..config.scenario import Scenario
 
 WORLDS = ("physics", "model")
 
@@ -65,6 +65,9 @@ def cmd_evaluate(a: argparse.Namespace) -> int:
 
     if a.record_episodes is not None and not a.record:
         raise ConfigError("--record-episodes: records nothing without --record OUT.rrd; allowed: both, or neither")
+    if a.record and (held := results_folder(Path(a.record))) is not None:
+        raise ConfigError(f"--record: {a.record} lies in {held}, which holds a command's results; allowed: a file "
+                          "outside results folders")  # fmt: skip
     scenario = sc.load(a.scenario)
     episodes = a.episodes or scenario.evaluation.episodes
     seed = scenario.seed if a.seed is None else a.seed
@@ -111,8 +114,9 @@ def cmd_learn(a: argparse.Namespace) -> int:
     seed = scenario.seed if a.seed is None else a.seed
     out = Path(a.out) if a.out else None
     t0 = time.perf_counter()
-    owner = _owner(a, scenario, ("resume", "checkpoint_every", "generations"), seed=seed)
-    with claim(out, a.force, owner) if out else contextlib.nullcontext():
+    who = owner("learn", scenario, seed=seed, model=model_key(a.model),
+                calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
+    with claim(out, a.force, who) if out else contextlib.nullcontext():
         scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
                   progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads,
@@ -162,7 +166,9 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
     if not gens or min(gens) < 1:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
     # held for the whole study, as the other commands hold theirs: a second study on the same --out stops at once
-    with claim(Path(a.out), a.force, _owner(a, scenario)) if a.out else contextlib.nullcontext():
+    who = owner("study-learning", scenario, kind=a.kind, seeds=a.seeds, generations=gens, model=model_key(a.model),
+                calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
+    with claim(Path(a.out), a.force, who) if a.out else contextlib.nullcontext():
         scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
         if a.kind == "curve":
             res = ls.curve_study(scenario, a.seeds, gens, a.workers, calibration)
@@ -206,7 +212,8 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
             raise ConfigError(f"--pose-every: {observation.pose_every} is more than an episode's {normal.world.task.steps} "
                               "steps; allowed: 1 to the episode's steps")  # fmt: skip
     out = Path(a.out)
-    with claim(out, a.force, _owner(a)):
+    who = owner("study-diagnosis", matrices=kinds, privileged=a.privileged, observation=given or None)
+    with claim(out, a.force, who):
         result = {}
         for k in kinds:
             rows = run(k, a.workers, observation)
@@ -235,11 +242,11 @@ def cmd_run(a: argparse.Namespace) -> int:
         _check_scheduler(a.scheduler, a.executor)
     if a.quick:
         scenario = quick(scenario)
-    owner = _owner(a, scenario, ("seeds",))  # recordings or none, the same results
+    who = owner("run", scenario)  # before --no-record: recordings or none, the same results; seeds may be added
     if a.no_record:
         scenario = dataclasses.replace(scenario, anytime=dataclasses.replace(scenario.anytime, record=False))
     out = Path(a.out)
-    with claim(out, a.force, owner):
+    with claim(out, a.force, who):
         res = run_study(scenario, out, seeds=a.seeds, workers=a.workers, executor=a.executor, scheduler=a.scheduler,
                         threads=a.threads)  # fmt: skip
     blocks = res["blocks"]
@@ -271,7 +278,9 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
         raise ConfigError(f"--candidates: {twice!r} is listed twice; allowed: each of {', '.join(CANDIDATES)} at most once")
     seed = scenario.seed if a.seed is None else a.seed
     extra = [load_strategy(f) for f in a.strategy]
-    with claim(Path(a.out), a.force, _owner(a, scenario, seed=seed)) if a.out else contextlib.nullcontext():
+    who = owner("diagnose", scenario, model=file_key(a.model), candidates=list(cands) if a.candidates else None,
+                episodes=a.episodes, seed=seed, strategies=[file_key(f) for f in a.strategy] or None)  # fmt: skip
+    with claim(Path(a.out), a.force, who) if a.out else contextlib.nullcontext():
         result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
         if a.out:
             write_outputs(Path(a.out), result, log, scenario, model)
@@ -361,29 +370,19 @@ def _writes(p: argparse.ArgumentParser, out: str | None, doc: str | None = None)
                    "not write, or the results of another command or of other settings")  # fmt: skip
 
 
+def _calibration_episodes(model: str, given: int | None) -> int | None:
+    """How many physics episodes the calibration logs, where it calibrates (its default resolved)."""
+    if model != "calibrate":
+        return None
+    from ...monitor.config import CALIBRATION_EPISODES
+
+    return CALIBRATION_EPISODES if given is None else given
+
+
 def _folder(s: str) -> str:
     if not s.strip():
         raise argparse.ArgumentTypeError("an empty folder name; allowed: a path")
     return s
-
-
-# how a command runs, and what it shows or records beside its results
-_HOW = ("fn", "command", "out", "force", "quiet", "json", "workers", "threads", "executor", "scheduler", "no_record")
-
-
-def _owner(a: argparse.Namespace, scenario: Scenario | None = None, also: tuple[str, ...] = (), **resolved: object) -> dict:
-    """Who writes ``--out`` (``files.claim``): the command and the settings its results depend on; not how it runs
-    (``_HOW``), nor ``also``: what it resumes or extends in place (``learn``'s generations, ``run``'s seeds)."""
-    import hashlib
-
-    settings = {k: v for k, v in vars(a).items() if k not in _HOW + also}
-    settings.update(resolved)
-    if scenario is not None:  # its content, whatever file or name it came from
-        from ..config.scenario import dump
-
-        settings.pop("scenario", None)
-        settings["scenario_digest"] = hashlib.sha256(dump(scenario).encode()).hexdigest()[:16]
-    return {"command": a.fn.__name__.removeprefix("cmd_").replace("_", "-"), "settings": settings}
 
 
 def _evaluate_parser(p: argparse.ArgumentParser) -> None:
@@ -574,7 +573,9 @@ def cmd_peer(a: argparse.Namespace) -> int:
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),
                         eval_every_s=a.eval_every_s, torch_threads=a.threads)  # fmt: skip
     say = None if a.json else (lambda line: print(f"peer: {line}", flush=True))
-    with claim(out, a.force, _owner(a, scenario)):
+    who = owner("peer", scenario, algo=a.algo, model=model_key(a.model), seed=a.seed, budget_s=a.budget_s,
+                recover_s=a.recover_s, move_to=list(move), eval_every_s=a.eval_every_s, envs=a.envs)  # fmt: skip
+    with claim(out, a.force, who):
         result = race(scenario, config, a.seed, a.recover_s, TargetSpeed(*move), say, a.model)
         write(out, result, scenario)
     brief = {k: {"final": result[k]["final"], "time_to": result[k]["time_to"]} for k in ("ppo", "samuel")}
@@ -639,7 +640,9 @@ def cmd_compare(a: argparse.Namespace) -> int:
     rows = compare(ra, rb, a.condition, labels, a.tolerance)
     text = table(rows, labels)
     if a.out:
-        with claim(Path(a.out), a.force, _owner(a)) as out:
+        who = owner("compare", a=place_key(a.a, a.out), b=place_key(a.b, a.out), condition=a.condition,
+                    labels=list(labels), tolerance=a.tolerance)  # fmt: skip
+        with claim(Path(a.out), a.force, who) as out:
             write_text_atomic(out / "compare.md", f"{a.condition}: {labels[0]} = {a.a}, {labels[1]} = {a.b}\n\n{text}")
             write_json_atomic(out / "compare.json", {"condition": a.condition, "labels": list(labels), "a": a.a,
                                                      "b": a.b, "tolerance": a.tolerance, "segments": rows})  # fmt: skip

@@ -17,6 +17,7 @@ before). Episodes last ``task.steps`` steps and end by the task, never by trunca
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -29,6 +30,7 @@ from ...agents.sensors import SENSORS, SPEEDS, STRAIGHT, TURNS_DEG, discretise
 from ...world.rollout import Episodes
 from ...world.task import Readings, draw_noise
 from ..config.scenario import Scenario
+from ..config.schema import short
 from ..runtime.build import make_world
 from ..runtime.seeding import generator
 from . import registration
@@ -48,7 +50,10 @@ def action_of(turn: np.ndarray, speed: np.ndarray) -> np.ndarray:
 
 def command(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(turn index, turn in radians, speed) of each action."""
-    a = np.asarray(action, np.int64)
+    raw = np.asarray(action)
+    if raw.dtype == bool or not np.issubdtype(raw.dtype, np.integer):  # 1.5 is no action, nor is "a"
+        raise ValueError(f"actions must be whole numbers in 0..{N_ACTIONS - 1}, got {raw.dtype} {short(repr(action))}")
+    a = raw.astype(np.int64)
     if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
         raise ValueError(f"actions must be in 0..{N_ACTIONS - 1}")
     turn = a // len(SPEEDS)
@@ -125,15 +130,20 @@ class TrackingEnv(gym.Env):
     def __init__(self, scenario: Scenario, world: str = "model") -> None:
         self._vec = TrackingVecEnv(scenario, world, 1)
         self.observation_space, self.action_space = OBSERVATION, ACTION
+        self._over = True  # no episode until reset()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         obs, _ = self._vec.reset(seed=seed)
+        self._over = False
         return obs[0], {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        obs, reward, done, trunc, info = self._vec.step(np.array([int(action)]))
+        if self._over:  # the vectorised env starts the next batch by itself; one episode waits for reset()
+            raise RuntimeError("the episode is over (or not started): call reset() before step()")
+        obs, reward, done, trunc, info = self._vec.step(np.reshape(action, (1,)))
         if done[0]:
+            self._over = True
             return info["final_obs"][0], float(reward[0]), True, False, {"payoff": float(reward[0])}
         return obs[0], float(reward[0]), False, False, {}
 
@@ -142,6 +152,8 @@ def make_env(world: str = "model", scenario: str = "normal") -> TrackingEnv:
     """``gymnasium.make(ENV_ID, world=..., scenario=...)``: ``scenario`` is a path or a shipped name."""
     from ..config.scenario import load
 
+    if not isinstance(scenario, (str, os.PathLike)):
+        raise TypeError(f"scenario: {type(scenario).__name__}; allowed: a shipped scenario's name or a YAML path")
     return TrackingEnv(load(scenario), world)
 
 

@@ -97,7 +97,7 @@ def finish(tmp: Path, dest: Path) -> None:
 
 _claimed: dict[Path, set[str]] = {}  # folder -> names in its manifest (this process holds the lock)
 _locks: dict[Path, int] = {}  # folder -> the descriptor holding its lock
-_wrote: set[Path] = set()  # claimed folders this command has written a result into
+_owners: dict[Path, dict[str, Any]] = {}  # claimed folder -> its owner, recorded before the first result appears
 
 
 def release_inherited() -> None:
@@ -119,7 +119,8 @@ def _note(path: Path) -> None:
     path = Path(path).resolve()
     for root, names in _claimed.items():
         if root == path.parent or root in path.parents:
-            _wrote.add(root)
+            if root in _owners:  # before the result: a command killed after it leaves its owner behind
+                _save_owner(root, _owners.pop(root))
             rel = str(path.relative_to(root))
             if rel not in names:
                 names.add(rel)
@@ -191,13 +192,13 @@ def claim(out: Path, force: bool = False, owner: dict[str, Any] | None = None) -
             _check_owner(out, _owner_of(root), owner)
         _claimed[root] = names | set(foreign)  # with --force the user has handed them over
         _locks[root] = fd
+        if owner is not None:
+            _owners[root] = owner
         yield out
     finally:
         _claimed.pop(root, None)
         _locks.pop(root, None)
-        if owner is not None and root in _wrote:
-            _save_owner(root, owner)
-        _wrote.discard(root)
+        _owners.pop(root, None)
         if created and [p.name for p in root.iterdir()] == [LOCK]:  # a command that wrote nothing leaves no folder
             (root / LOCK).unlink(missing_ok=True)
             os.close(fd)
@@ -219,9 +220,12 @@ def _owner_of(root: Path) -> dict[str, Any] | None:
 
 def _check_owner(out: Path, held: dict[str, Any] | None, owner: dict[str, Any]) -> None:
     """Refuse to write ``owner``'s results beside (or over) those of another command or other settings."""
-    if held is None or held == json.loads(json.dumps(owner)):
-        return
     hint = "; choose another folder or pass --force to write there anyway"
+    if held is None:
+        raise ConfigError(f"--out: {out} holds results whose command and settings are not recorded (written before "
+                          f"this version recorded them){hint}")  # fmt: skip
+    if held == json.loads(json.dumps(owner)):
+        return
     if held["command"] != owner["command"]:
         raise ConfigError(f"--out: {out} holds the results of `anytime {held['command']}`, not "
                           f"`anytime {owner['command']}`{hint}")  # fmt: skip
@@ -249,6 +253,15 @@ def _save_owner(root: Path, owner: dict[str, Any]) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def results_folder(path: Path) -> Path | None:
+    """The folder a command claimed that ``path`` lies in (one with a manifest), if any: a file written there by
+    anything but that folder's command would replace or mix with its results."""
+    for d in Path(path).resolve().parents:
+        if (d / MANIFEST).is_file():
+            return d
+    return None
 
 
 def _alive(pid: int) -> bool:

@@ -1,0 +1,55 @@
+"""Who writes an output folder: a command and the settings its results depend on (``files.claim`` compares them).
+
+The same settings given in another form name the same owner: a scenario or a model file by its content, whatever
+path or name it came under; a study folder that ``compare`` reads by its place relative to the output folder;
+defaults resolved. How a command runs (workers, threads, recordings) and what it resumes or extends in place
+(``learn``'s generations, ``run``'s seeds) are not settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..config.scenario import Scenario
+
+
+def owner(command: str, scenario: Scenario | None = None, **settings: Any) -> dict[str, Any]:
+    """``{"command": ..., "settings": {...}}`` for :func:`files.claim`; settings that are None are left out."""
+    out = {k: v for k, v in settings.items() if v is not None}
+    if scenario is not None:
+        from ..config.scenario import dump
+
+        out["scenario_digest"] = _digest(dump(scenario).encode())
+    return {"command": command, "settings": out}
+
+
+def file_key(path: str | Path | None) -> str | None:
+    """A file named by a setting, by its content (by its resolved path where it cannot be read: reading it
+    fails later, with its own one-line error)."""
+    if path is None:
+        return None
+    try:
+        with open(path, "rb") as f:
+            return "sha256:" + _digest(f.read(1 << 22))
+    except OSError:
+        return str(Path(path).resolve())
+
+
+def model_key(spec: str | Path | None) -> str | None:
+    """``--model``: a name (``calibrate``, ``plain``, ``physics``) as it is, a file by its content."""
+    return spec if spec in (None, "calibrate", "plain", "physics") else file_key(spec)
+
+
+def place_key(path: str | Path, out: str | Path) -> str:
+    """A study ``compare`` reads, by where its ``results.json`` lies relative to the output folder."""
+    p = Path(path)
+    p = (p / "results.json" if p.is_dir() else p).resolve()
+    return os.path.relpath(p, Path(out).resolve())
+
+
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:16]
