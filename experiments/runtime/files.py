@@ -135,14 +135,20 @@ def _note(path: Path) -> None:
 
 
 def _save_manifest(root: Path, names: set[str]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=root, prefix=f"{MANIFEST}.", suffix=".tmp")
+    _replace_unnoted(root / MANIFEST, json.dumps(sorted(names)))
+
+
+def _replace_unnoted(path: Path, text: str) -> None:
+    """``path`` written atomically, and not noted in the manifest: the folder's own bookkeeping."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as f:
-            json.dump(sorted(names), f)
-        os.replace(tmp, root / MANIFEST)
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
-        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(root / MANIFEST)) from None
+        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -241,18 +247,7 @@ def _shown(v: Any) -> str:
 
 
 def _save_owner(root: Path, owner: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=root, prefix=f"{OWNER}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(owner, f, sort_keys=True)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, root / OWNER)
-    except OSError as e:
-        Path(tmp).unlink(missing_ok=True)
-        raise OSError(e.errno, f"cannot write ({e.strerror or e}); nothing was left behind", str(root / OWNER)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    _replace_unnoted(root / OWNER, json.dumps(owner, sort_keys=True))
 
 
 def results_folder(path: Path) -> Path | None:
