@@ -79,6 +79,7 @@ def test_a_state_shifted_out_of_range_is_refused_not_run(learned, tmp_path) -> N
         bad[key] = bad[key] + delta
         np.savez(out / "state.npz", **bad)
         (out / ".anytime-manifest.json").write_text('["state.npz"]')  # as if we had written it
+        (out / ".anytime-owner.json").write_bytes((learned / ".anytime-owner.json").read_bytes())
         refused(anytime("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"),
                 "state.npz", key.split("_")[0])  # fmt: skip
     for key in ("fitness", "case_scores"):  # optional arrays of the wrong kind
@@ -86,6 +87,7 @@ def test_a_state_shifted_out_of_range_is_refused_not_run(learned, tmp_path) -> N
         out.mkdir()
         np.savez(out / "state.npz", **{**z, key: np.array(["abc"] * 50)})
         (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        (out / ".anytime-owner.json").write_bytes((learned / ".anytime-owner.json").read_bytes())
         refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "state.npz", key)
 
 
@@ -168,6 +170,7 @@ def test_truncated_flipped_and_foreign_states_are_one_line(learned, tmp_path) ->
         out.mkdir()
         (out / "state.npz").write_bytes(data)
         (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        (out / ".anytime-owner.json").write_bytes((learned / ".anytime-owner.json").read_bytes())
         refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "state.npz")
 
 
@@ -210,7 +213,9 @@ def test_resume_refuses_another_seed_scenario_or_population(learned, tmp_path) -
         out.mkdir()
         (out / "state.npz").write_bytes((learned / "state.npz").read_bytes())
         (out / ".anytime-manifest.json").write_text('["state.npz"]')
-        args = ["learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain", *extra]
+        # --force past the folder's owner check (it would refuse first, when the owner is recorded): the state's own
+        # fingerprint refuses it too
+        args = ["learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain", "--force", *extra]
         if text:
             args += ["--scenario", scenario(tmp_path, text, f"{out.name}.yaml")]
         refused(cli(*args), "meta.tag")
@@ -225,6 +230,7 @@ def test_resume_refuses_nonsense_headers(learned, tmp_path) -> None:
         out.mkdir()
         np.savez(out / "state.npz", **{**z, "meta": np.array(json.dumps(meta))})
         (out / ".anytime-manifest.json").write_text('["state.npz"]')
+        (out / ".anytime-owner.json").write_bytes((learned / ".anytime-owner.json").read_bytes())
         refused(cli("learn", "--generations", "8", "--out", out, "--resume", "--quiet", "--model", "plain"), "meta.")
 
 
