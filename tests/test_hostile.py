@@ -410,3 +410,19 @@ def test_an_interrupted_study_says_so_in_one_line(tmp_path) -> None:
     _, err = run.communicate(timeout=120)
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "anytime: interrupted", err[-800:]
     assert not (out / "results.json").exists()
+
+
+def test_a_third_pass_refusals_name_the_flag_or_file(tmp_path) -> None:
+    spin = tmp_path / "spin.yaml"
+    spin.write_text("name: spin\nrules:\n  - {if: {}, then: {turn: 90, speed: 150}}\n")
+    refused(cli("diagnose", "normal", "--episodes", 8, "--strategy", spin), "episodes: 8 for 9 strategies")
+    refused(cli("diagnose", "normal", "--candidates", ""), "--candidates: empty")
+    refused(cli("study-learning", "ablation", "--generations", "2,3"), "ablation learns for one number")
+    refused(cli("study-learning", "curve", "--generations", "3,1"), "increasing order")
+    refused(cli("bench", "--streams", 3), "--streams: only with --monitor")
+    refused(cli("bench", "--scale", "--monitor"), "--scale and --monitor")
+    refused(cli("screenshot", tmp_path / "none.rrd", tmp_path / "o.png"), "none.rrd: cannot read")
+    refused(cli("screenshot", tmp_path / "none.rrd", tmp_path / "o.png", "--settle", "nan"), "--settle")
+    refused(cli("study-diagnosis", "--dropout", 0.95, "--out", tmp_path / "d"), "--dropout: 0.95")
+    short = scenario(tmp_path, "extends: normal\nworld: {task: {steps: 1}}\n", "short.yaml")
+    refused(cli("diagnose", short, "--episodes", 8), f"{short}: world.task.steps")

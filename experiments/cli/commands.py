@@ -13,6 +13,7 @@ import dataclasses
 import os
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -116,7 +117,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     who = owner("learn", scenario, seed=seed, model=model_key(a.model),
                 calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
-    with claim(out, a.force, who) if out else contextlib.nullcontext():
+    with claim(out, a.force, who) if out else contextlib.nullcontext(), _in_file(sc.resolve(a.scenario)):
         scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
                   progress=not a.quiet, info={"learned_on": model_info}, threads=a.threads,
@@ -165,6 +166,10 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)") from None
     if not gens or min(gens) < 1:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N or N1,N2,... (positive integers)")
+    if len(gens) > 1 and a.kind not in ("curve", "ceiling"):
+        raise ConfigError(f"--generations: {a.generations!r}: {a.kind} learns for one number of generations; allowed: N")
+    if any(b <= g for g, b in zip(gens, gens[1:], strict=False)):  # each checkpoint after the one before it
+        raise ConfigError(f"--generations: {a.generations!r}; allowed: N1,N2,... in increasing order, each once")
     # held for the whole study, as the other commands hold theirs: a second study on the same --out stops at once
     who = owner("study-learning", scenario, kind=a.kind, seeds=a.seeds, generations=gens, model=model_key(a.model),
                 calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
@@ -206,8 +211,11 @@ def cmd_study_diagnosis(a: argparse.Namespace) -> int:
     normal = sc.load("normal")  # the matrices diagnose the normal scenario's world, through its pose tracker
     observation = None
     if not a.privileged:
-        observation = build(ObservationConfig, {**to_dict(normal.monitor.observation), **given},
-                            "study-diagnosis (monitor.observation)")  # fmt: skip
+        try:
+            observation = build(ObservationConfig, {**to_dict(normal.monitor.observation), **given}, "study-diagnosis")
+        except ConfigError as e:  # name the flag the value came from
+            key, _, why = str(e).removeprefix("study-diagnosis: ").partition(": ")
+            raise ConfigError(f"--{key.replace('_', '-')}: {why}") from None
         if observation.pose_every > normal.world.task.steps:
             raise ConfigError(f"--pose-every: {observation.pose_every} is more than an episode's {normal.world.task.steps} "
                               "steps; allowed: 1 to the episode's steps")  # fmt: skip
@@ -264,12 +272,14 @@ def cmd_run(a: argparse.Namespace) -> int:
 def cmd_diagnose(a: argparse.Namespace) -> int:
     from ...monitor.diagnosis import CANDIDATES  # lazy: see the module's docstring
     from ..config import scenario as sc  # lazy: see the module's docstring
-    from ..studies.diagnose import load_model, run_diagnosis, verdict_line, write_outputs
+    from ..studies.diagnose import load_model, residual_widens, run_diagnosis, verdict_line, write_outputs
 
     scenario = sc.load(a.scenario)
     if a.privileged:
         scenario = dataclasses.replace(scenario, diagnosis=dataclasses.replace(scenario.diagnosis, privileged=True))
     model = load_model(a.model)
+    if a.candidates is not None and not a.candidates.strip():
+        raise ConfigError(f"--candidates: empty; allowed: comma-separated, from {', '.join(CANDIDATES)}")
     cands = tuple(c.strip() for c in a.candidates.split(",")) if a.candidates else scenario.diagnosis.candidates
     bad = [c for c in cands if c not in CANDIDATES]
     if bad:
@@ -281,7 +291,8 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
     who = owner("diagnose", scenario, model=file_key(a.model), candidates=list(cands) if a.candidates else None,
                 episodes=a.episodes, seed=seed, strategies=[file_key(f) for f in a.strategy] or None)  # fmt: skip
     with claim(Path(a.out), a.force, who) if a.out else contextlib.nullcontext():
-        result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
+        with _in_file(sc.resolve(a.scenario)):
+            result, log, _ = run_diagnosis(scenario, model, a.episodes, seed, cands if a.candidates else None, extra)
         if a.out:
             write_outputs(Path(a.out), result, log, scenario, model)
     v = result["verdict"]
@@ -297,6 +308,7 @@ def cmd_diagnose(a: argparse.Namespace) -> int:
               f"largest cell {top['variable']} / {top['situation']} ({top['share']:.0%})"
               + (f"; with the discovered residual, RMS {v.one_step_rms_residual:.1f} ({v.residual_closure:.0%} of "
                  f"what lay above the floor), task gap {v.task_gap_residual:.3f}" if v.residual else "")
+              + (" (wider: model.yaml leaves the residual out)" if a.out and residual_widens(v) else "")
               + f"; {result['wall_s']:.1f} s")  # fmt: skip
     return 0
 
@@ -306,16 +318,23 @@ def cmd_bench(a: argparse.Namespace) -> int:
     from ..studies.bench import bench, diagnosis_seconds, study_seconds  # lazy: see the module's docstring
     from ..studies.detectors import detector_benchmark
 
+    given = [f for f, on in (("--scale", a.scale), ("--monitor", a.monitor), ("--study", a.study),
+                             ("--diagnosis", a.diagnosis)) if on]  # fmt: skip
+    if len(given) > 1 and ({"--scale", "--monitor"} & set(given)):  # each of these is a benchmark of its own
+        raise ConfigError(f"{given[0]} and {given[1]}: allowed: --scale alone, --monitor alone, or the default bench "
+                          "with --study and --diagnosis")  # fmt: skip
+    if a.streams is not None and not a.monitor:
+        raise ConfigError("--streams: only with --monitor (the detectors' streams)")
     if a.scale:
         from ..studies.scale import markdown, scale
 
         res = scale(progress=not a.json)
         print(dumps(res) if a.json else markdown(res), end="" if not a.json else "\n")
         return 0
-    out = detector_benchmark(a.streams) if a.monitor else bench(sc.load(a.scenario))
-    if a.study and not a.monitor:
+    out = detector_benchmark(a.streams or 20) if a.monitor else bench(sc.load(a.scenario))
+    if a.study:
         out["study_s"] = study_seconds(sc.load("table1"))
-    if a.diagnosis and not a.monitor:
+    if a.diagnosis:
         out.update(diagnosis_seconds(sc.load(a.scenario)))
     if a.json:
         print(dumps(out))
@@ -368,6 +387,19 @@ def _writes(p: argparse.ArgumentParser, out: str | None, doc: str | None = None)
     p.add_argument("--out", type=_folder, default=out, help=doc)
     p.add_argument("--force", action="store_true", help="write into --out even if it holds files this project did "
                    "not write, or the results of another command or of other settings")  # fmt: skip
+
+
+@contextlib.contextmanager
+def _in_file(path: object) -> Iterator[None]:
+    """A refusal that names a scenario key (``world.``, ``monitor.``, ...) but not its file gets the file."""
+    try:
+        yield
+    except ConfigError:
+        raise
+    except InputError as e:
+        if str(e).startswith(("world.", "monitor.", "learning.", "diagnosis.", "anytime.")):
+            raise ConfigError(f"{path}: {e}") from None
+        raise
 
 
 def _calibration_episodes(model: str, given: int | None) -> int | None:
@@ -459,7 +491,8 @@ def _study_diagnosis_parser(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--heading-sd-deg", type=_nonneg_float, default=None)
     p.add_argument("--dropout", type=_nonneg_float, default=None, help="chance a pose is missing, at most 0.9")
-    p.add_argument("--pose-every", type=_positive, default=None, help="a pose every this many decision steps")
+    p.add_argument("--pose-every", type=lambda s: _whole(s, 1, 100), default=None,
+                   help="a pose every this many decision steps (at most an episode's steps)")  # fmt: skip
     _writes(p, "out/diagnosis-matrix")
     p.set_defaults(fn=cmd_study_diagnosis)
 
@@ -488,7 +521,7 @@ def _bench_parser(p: argparse.ArgumentParser) -> None:
     """The ``bench`` sub-command's arguments."""
     p.add_argument("--scenario", default="normal")
     p.add_argument("--monitor", action="store_true", help="the speed monitor's detectors against river's, on Table 1 streams")
-    p.add_argument("--streams", type=_positive, default=20)
+    p.add_argument("--streams", type=_positive, default=None, help="with --monitor: how many streams (default 20)")
     p.add_argument("--study", action="store_true", help="also time the --quick Table 1 study (study_s, about a minute)")
     p.add_argument("--diagnosis", action="store_true", help="also time the scenario's diagnosis of the plain model "
                    "(diagnosis_s: median of 5 after a warm-up, about a minute and a half)")  # fmt: skip
@@ -535,7 +568,7 @@ def _screenshot_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("png", help="OUT.png")
     p.add_argument("--width", type=lambda s: _whole(s, 200, 8000), default=1800)
     p.add_argument("--height", type=lambda s: _whole(s, 200, 8000), default=1000)
-    p.add_argument("--settle", type=float, default=20.0, help="seconds to let the viewer load and draw")
+    p.add_argument("--settle", type=_settle, default=20.0, help="seconds to let the viewer load and draw (0 to 600)")
     p.set_defaults(fn=cmd_screenshot)
 
 
@@ -656,6 +689,13 @@ def cmd_screenshot(a: argparse.Namespace) -> int:
     out = screenshot(Path(a.recording), Path(a.png), a.width, a.height, a.settle)
     print(f"screenshot of {a.recording}: {out}")
     return 0
+
+
+def _settle(s: str) -> float:
+    v = _number(s)
+    if not 0.0 <= v <= 600.0:  # nan fails this too
+        raise argparse.ArgumentTypeError(f"{v} seconds is out of range; allowed: 0 to 600")
+    return v
 
 
 def _whole(s: str, lo: int, hi: int) -> int:

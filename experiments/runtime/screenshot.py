@@ -45,6 +45,9 @@ def _wait_port(port: int, seconds: float) -> None:
 
 def screenshot(rrd: Path, png: Path, width: int = 1800, height: int = 1000, settle_s: float = 20.0) -> Path:
     """Serve ``rrd`` and save a PNG of the viewer as it opens (its default blueprint and timeline)."""
+    rrd = Path(rrd)
+    if not rrd.is_file():  # the user's own mistake first, then what the machine lacks
+        raise ConfigError(f"{rrd}: cannot read: no such recording")
     try:
         from playwright.sync_api import sync_playwright  # imported here: the [screenshot] extra
     except ImportError:
@@ -52,9 +55,6 @@ def screenshot(rrd: Path, png: Path, width: int = 1800, height: int = 1000, sett
     browser = next((b for b in CHROMIUM if Path(b).exists()), None)
     if browser is None:
         raise ConfigError("screenshot: no Chromium found; install Debian's: apt-get install chromium")
-    rrd = Path(rrd)
-    if not rrd.is_file():
-        raise ConfigError(f"{rrd}: cannot read: no such recording")
     exe = shutil.which("rerun") or os.path.join(os.path.dirname(sys.executable), "rerun")
     web, grpc = _free_port(), _free_port()
     home = tempfile.mkdtemp(prefix="rerun-home-")  # the viewer writes analytics under HOME

@@ -25,11 +25,11 @@ from ...monitor.replay import EpisodeLog, open_loop
 from ...monitor.verdict import Verdict
 from ...world.params import ModelParams
 from ...world.physics import PhysicsWorld
-from ...world.residual_terms import from_coefficients
+from ...world.residual_terms import Residual, from_coefficients
 from ...world.rollout import rollout
 from ...world.task import draw_noise
 from ..config.scenario import Scenario
-from ..config.schema import build, read_yaml, to_dict
+from ..config.schema import ConfigError, build, read_yaml, to_dict
 from ..runtime.build import decision_maker
 from ..runtime.files import require_memory, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..runtime.recording import Recording, beside
@@ -75,6 +75,10 @@ def run_diagnosis(
     episodes = cfg.episodes
     require_diagnosis_memory(scenario, episodes, "a diagnosis")
     strategies = diagnosis_strategies(cfg, seed) + list(extra or [])
+    if episodes < len(strategies):  # episodes go to the strategies in turn: the last would play none
+        raise ConfigError(f"episodes: {episodes} for {len(strategies)} strategies (the diagnosis's "
+                          f"{len(strategies) - len(extra or [])} and {len(extra or [])} given); allowed: at least one "
+                          "episode per strategy (--episodes, diagnosis.episodes)")  # fmt: skip
     log = log_physics(scenario, strategies, episodes, seed)
     result, ho_set = diagnose_log(scenario, model, log, strategies, cfg, seed)
     result["wall_s"] = time.perf_counter() - t0
@@ -117,8 +121,11 @@ def as_recorded(scenario: Scenario, log: EpisodeLog, seed: int, stream: tuple[in
 def write_outputs(out: Path, result: dict, log: EpisodeLog, scenario: Scenario, model: ModelParams) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "diagnosis.json", result)
-    final = final_model(result, model)
-    write_text_atomic(out / "model.yaml", "# the diagnosed model: pass it back with --model\n"
+    final, note = final_model(result, model), ""
+    if residual_widens(result["verdict"]):  # a learner would meet a worse model with it than without
+        final = dataclasses.replace(final, residual=Residual())
+        note = "# the discovered residual is left out: it widens the held-out task gap (diagnosis.json has it)\n"
+    write_text_atomic(out / "model.yaml", "# the diagnosed model: pass it back with --model\n" + note
                       + yaml.safe_dump(to_dict(final), sort_keys=False))  # fmt: skip
     write_text_atomic(out / "report.md", report(result))
     shown = _drawable(log)
@@ -299,6 +306,11 @@ def plots(out: Path, r: dict, log: EpisodeLog, model: ModelParams) -> None:
         ax.set_title(f"held-out episode {k}")
     axes[0].legend(fontsize=7)
     save(fig, "overlay_before_after.png")
+
+
+def residual_widens(v: Verdict) -> bool:
+    """Whether the discovered residual leaves a wider task gap on the held-out episodes than the catalogue's model."""
+    return bool(v.residual) and v.task_gap_residual > v.task_gap_after
 
 
 def final_model(r: dict, model: ModelParams) -> ModelParams:
