@@ -22,12 +22,11 @@ from pathlib import Path
 
 from ..agents.defaults import default_strategies
 from ..agents.rules import Strategy
-from ..monitor.config import CALIBRATION_EPISODES
 from .config.scenario import Scenario, load
 from .runtime.evaluate import Evaluation
 from .runtime.evaluate import evaluate as _evaluate_in
 from .runtime.files import claim
-from .runtime.owner import model_key, owner
+from .runtime.owner import learn_owner, owner
 from .studies.learn import LearnResult, with_model
 from .studies.learn import learn as _learn_for
 
@@ -73,9 +72,7 @@ def learn(
     if not isinstance(model, (str, Path)):
         raise TypeError(f"model: {model!r}; allowed: 'calibrate', 'plain' or a model.yaml path")
     model = str(model)
-    cal_n = None if model != "calibrate" else (CALIBRATION_EPISODES if calibration_episodes is None else calibration_episodes)
-    who = owner("learn", sc, seed=seed, model=model_key(model), calibration_episodes=cal_n)
-    with claim(Path(out), force, who) if out else contextlib.nullcontext():
+    with claim(Path(out), force, learn_owner(sc, seed, model, calibration_episodes)) if out else contextlib.nullcontext():
         sc, info, calibration = with_model(sc, model, calibration_episodes, seed)
         return _learn_for(sc, generations, seed, Path(out) if out else None, resume=resume, score_episodes=score_episodes,
                           checkpoint_every=checkpoint_every, info={"learned_on": info}, threads=threads,

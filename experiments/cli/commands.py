@@ -21,7 +21,7 @@ from ...world.errors import InputError
 from ..config.conditions import CONDITIONS
 from ..config.schema import ConfigError, read_yaml, short
 from ..runtime.files import claim, dumps, require_memory, results_folder
-from ..runtime.owner import file_key, model_key, owner, place_key
+from ..runtime.owner import calibration_episodes, file_key, learn_owner, model_key, owner, place_key, require_file_or_name
 
 if TYPE_CHECKING:
     from ...agents.rules import Strategy
@@ -54,9 +54,7 @@ def _strategies(spec: str, episodes: int, seed: int) -> tuple[list[Strategy], bo
         if not chosen:
             raise ConfigError(f"--strategy: {name!r} is not a default strategy; allowed: {', '.join(d.name for d in ds)}")
         return chosen, False
-    if not os.path.lexists(spec):
-        raise ConfigError(f"--strategy: {spec!r} is no file, and not a name; allowed: default, default:NAME, random or "
-                          "FILE.yaml")  # fmt: skip
+    require_file_or_name("--strategy", spec, "default, default:NAME, random or FILE.yaml")
     return [load_strategy(spec)], False
 
 
@@ -115,8 +113,7 @@ def cmd_learn(a: argparse.Namespace) -> int:
     seed = scenario.seed if a.seed is None else a.seed
     out = Path(a.out) if a.out else None
     t0 = time.perf_counter()
-    who = owner("learn", scenario, seed=seed, model=model_key(a.model),
-                calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
+    who = learn_owner(scenario, seed, a.model, a.calibration_episodes)
     with claim(out, a.force, who) if out else contextlib.nullcontext(), _in_file(sc.resolve(a.scenario)):
         scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, seed)
         r = learn(scenario, a.generations, seed, out, resume=a.resume, checkpoint_every=a.checkpoint_every,
@@ -172,7 +169,7 @@ def cmd_study_learning(a: argparse.Namespace) -> int:
         raise ConfigError(f"--generations: {a.generations!r}; allowed: N1,N2,... in increasing order, each once")
     # held for the whole study, as the other commands hold theirs: a second study on the same --out stops at once
     who = owner("study-learning", scenario, kind=a.kind, seeds=a.seeds, generations=gens, model=model_key(a.model),
-                calibration_episodes=_calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
+                calibration_episodes=calibration_episodes(a.model, a.calibration_episodes))  # fmt: skip
     with claim(Path(a.out), a.force, who) if a.out else contextlib.nullcontext():
         scenario, model_info, calibration = with_model(scenario, a.model, a.calibration_episodes, scenario.seed)
         if a.kind == "curve":
@@ -402,15 +399,6 @@ def _in_file(path: object) -> Iterator[None]:
         raise
 
 
-def _calibration_episodes(model: str, given: int | None) -> int | None:
-    """How many physics episodes the calibration logs, where it calibrates (its default resolved)."""
-    if model != "calibrate":
-        return None
-    from ...monitor.config import CALIBRATION_EPISODES
-
-    return CALIBRATION_EPISODES if given is None else given
-
-
 def _folder(s: str) -> str:
     if not s.strip():
         raise argparse.ArgumentTypeError("an empty folder name; allowed: a path")
@@ -598,9 +586,7 @@ def cmd_peer(a: argparse.Namespace) -> int:
     if a.model not in ("calibrate", "plain", "physics"):
         from ..studies.diagnose import load_model
 
-        if not os.path.lexists(a.model):
-            raise ConfigError(f"--model: {a.model!r} is no file, and not a name; allowed: calibrate, plain, physics or "
-                              "MODEL.yaml")  # fmt: skip
+        require_file_or_name("--model", a.model, "calibrate, plain, physics or MODEL.yaml")
         load_model(a.model)  # a bad model file is refused before --out is claimed
     out = Path(a.out)
     config = PeerConfig(budget_s=a.budget_s, num_envs=a.envs, batch_size=min(PeerConfig.batch_size, a.envs * PeerConfig.n_steps),

@@ -230,12 +230,13 @@ def _check_owner(out: Path, held: dict[str, Any] | None, owner: dict[str, Any]) 
     if held is None:
         raise ConfigError(f"--out: {out} holds results whose command and settings are not recorded (written before "
                           f"this version recorded them){hint}")  # fmt: skip
-    if held == json.loads(json.dumps(owner)):
+    owner = json.loads(json.dumps(owner))  # as it reads back from its file (tuples as lists)
+    if held == owner:
         return
     if held["command"] != owner["command"]:
         raise ConfigError(f"--out: {out} holds the results of `anytime {held['command']}`, not "
                           f"`anytime {owner['command']}`{hint}")  # fmt: skip
-    old, new = held["settings"], json.loads(json.dumps(owner["settings"]))
+    old, new = held["settings"], owner["settings"]
     key = next((k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)), "settings")
     what = ("another scenario (its resolved content differs)" if key == "scenario_digest" else
             f"{key} {_shown(old.get(key))}, not {_shown(new.get(key))}")  # fmt: skip

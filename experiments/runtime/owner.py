@@ -39,6 +39,29 @@ def file_key(path: str | Path | None) -> str | None:
         return str(Path(path).resolve())
 
 
+def require_file_or_name(flag: str, spec: str, names: str) -> None:
+    """A flag that takes a name or a file: a value that is neither is refused, listing the names (``names``)."""
+    if not os.path.lexists(spec):
+        from ..config.schema import ConfigError
+
+        raise ConfigError(f"{flag}: {spec!r} is no file, and not a name; allowed: {names}")
+
+
+def calibration_episodes(model: str, given: int | None) -> int | None:
+    """How many physics episodes the calibration logs, where it calibrates (its default resolved)."""
+    if model != "calibrate":
+        return None
+    from ...monitor.config import CALIBRATION_EPISODES
+
+    return CALIBRATION_EPISODES if given is None else given
+
+
+def learn_owner(scenario: Scenario, seed: int, model: str, given_episodes: int | None) -> dict[str, Any]:
+    """Who a ``learn`` is, for the command and the API alike."""
+    return owner("learn", scenario, seed=seed, model=model_key(model),
+                 calibration_episodes=calibration_episodes(model, given_episodes))  # fmt: skip
+
+
 def model_key(spec: str | Path | None) -> str | None:
     """``--model``: a name (``calibrate``, ``plain``, ``physics``) as it is, a file by its content."""
     return spec if spec in (None, "calibrate", "plain", "physics") else file_key(spec)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from ..config.schema import ConfigError
 from ..runtime import evaluate as ev
 from ..runtime.build import new_learner
 from ..runtime.files import write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..runtime.owner import require_file_or_name
 from ..runtime.progress import bar
 from ..runtime.recording import record_curves
 from .calibration import Calibration
@@ -58,8 +58,7 @@ def with_model(
         cal = Calibration(scenario, CALIBRATION_EPISODES if episodes is None else episodes, seed)
         model, info = cal.model, cal.info()
     else:
-        if not os.path.lexists(spec):
-            raise ConfigError(f"--model: {spec!r} is no file, and not a name; allowed: calibrate, plain or MODEL.yaml")
+        require_file_or_name("--model", spec, "calibrate, plain or MODEL.yaml")
         model, info = load_model(spec), {"model": spec}
     return dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, model=model)), info, cal
 
