@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -46,14 +48,26 @@ def compile_before_workers(scenario: Scenario, progress: bool = True, threads: i
     It is only a head start: if it fails, the runs compile what they need, and the study goes on."""
     ctx = multiprocessing.get_context("spawn")
     t0 = time.perf_counter()
+    interrupted = []
+
+    def interrupt(signum: int, frame: object) -> None:  # as Python's own, and remembered: an interrupt that reached
+        interrupted.append(signum)  # the compile process too breaks its pool, and that error must not hide it
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGINT, interrupt) if threading.current_thread() is threading.main_thread() else None
     try:
         with ProcessPoolExecutor(1, mp_context=ctx, initializer=tie_to_parent, initargs=(os.getpid(),)) as pool:
             return pool.submit(compile_kernels, scenario, progress, threads).result()
     except Exception as e:  # any failure of the head start leaves the runs to compile
+        if interrupted:
+            raise KeyboardInterrupt from None
         if progress:
             print(f"\ncompiling the kernels ahead failed ({type(e).__name__}: {str(e)[:120]}); the runs compile them",
                   file=sys.stderr, flush=True)  # fmt: skip
         return time.perf_counter() - t0
+    finally:
+        if before is not None:
+            signal.signal(signal.SIGINT, before)
 
 
 def compile_kernels(scenario: Scenario, progress: bool = True, threads: int = 1) -> float:
